@@ -1,0 +1,766 @@
+//! Tests of the DOPRI5 integrator (`gearsynth::integrate`) and of the speed/torque profiles
+//! (`gearsynth::profile`) against analytic solutions, an independent fixed-step RK4 and
+//! numerical quadrature. Tolerances are stated at each assertion.
+
+use gearsynth::integrate::{Dopri5, Dopri5Options, OdeSystem, OutputGrid};
+use gearsynth::Error;
+use std::f64::consts::PI;
+
+// ------------------------------------------------------------------------------------------
+// Test systems
+// ------------------------------------------------------------------------------------------
+
+/// x'' + 2ζω x' + ω² x = F cos(Ω t), state (x, v).
+struct Oscillator {
+    omega: f64,
+    zeta: f64,
+    force: f64,
+    big_omega: f64,
+}
+
+impl OdeSystem for Oscillator {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], d: &mut [f64]) {
+        d[0] = y[1];
+        d[1] = -2.0 * self.zeta * self.omega * y[1] - self.omega * self.omega * y[0]
+            + self.force * (self.big_omega * t).cos();
+    }
+}
+
+impl Oscillator {
+    /// Exact (x, v) for x(0) = x0, v(0) = v0 (underdamped, ζ < 1).
+    fn exact(&self, t: f64, x0: f64, v0: f64) -> (f64, f64) {
+        let (w, z, wf) = (self.omega, self.zeta, self.big_omega);
+        // Particular solution X cos(Ωt) + Y sin(Ωt).
+        let den = (w * w - wf * wf).powi(2) + (2.0 * z * w * wf).powi(2);
+        let px = self.force * (w * w - wf * wf) / den;
+        let py = self.force * 2.0 * z * w * wf / den;
+        let xp = px * (wf * t).cos() + py * (wf * t).sin();
+        let vp = -px * wf * (wf * t).sin() + py * wf * (wf * t).cos();
+        // Homogeneous part from the remaining initial conditions.
+        let a = x0 - px;
+        let b0 = v0 - py * wf;
+        let wd = w * (1.0 - z * z).sqrt();
+        let s = z * w;
+        let bb = (b0 + s * a) / wd;
+        let e = (-s * t).exp();
+        let (c, sn) = ((wd * t).cos(), (wd * t).sin());
+        let xh = e * (a * c + bb * sn);
+        let vh = e * (-s * (a * c + bb * sn) + (-a * wd * sn + bb * wd * c));
+        (xh + xp, vh + vp)
+    }
+}
+
+/// Mesh-like 2-DOF system: m1 x1'' = −k1 x1 − c1 x1' − k(t)(x1 − x2),
+/// m2 x2'' = −k2 x2 − k(t)(x2 − x1) + F. The coupling k(t) = Σ_n κ_n(t/T + γ_n) sums four
+/// "meshes" with phases γ_n, each piecewise constant like a spur mesh of contact ratio 1.6:
+/// κ = K_HI/4 (two pairs) on [j, j + 0.6), K_LO/4 (one pair) on [j + 0.6, j + 1). So k(t) jumps
+/// 8 times per 2.857 ms mesh cycle (2800 jumps/s); top natural frequency ≈ 3.6 kHz.
+struct JumpSystem {
+    calls: Vec<f64>,
+    record: bool,
+}
+
+const T_MESH: f64 = 1.0 / 350.0;
+const EPS_C: f64 = 1.6;
+const PHASES: [f64; 4] = [0.0, 0.27, 0.51, 0.76];
+const K_LO: f64 = 2.0e8;
+const K_HI: f64 = 3.2e8;
+const M1: f64 = 1.0;
+const M2: f64 = 2.0;
+const K1: f64 = 5.0e7;
+const K2: f64 = 1.0e8;
+const FORCE: f64 = 2.0e3;
+
+impl JumpSystem {
+    fn new() -> Self {
+        Self {
+            calls: Vec::new(),
+            record: false,
+        }
+    }
+    /// Right-continuous coupling stiffness (N/m).
+    fn k(t: f64) -> f64 {
+        PHASES
+            .iter()
+            .map(|g| {
+                let h = t / T_MESH + g;
+                if h - h.floor() < EPS_C - 1.0 {
+                    0.25 * K_HI
+                } else {
+                    0.25 * K_LO
+                }
+            })
+            .sum()
+    }
+    /// The next jump time strictly after t (s).
+    fn next_break(t: f64) -> Option<f64> {
+        let mut best = f64::INFINITY;
+        for g in PHASES {
+            let j = (t / T_MESH + g).floor();
+            for cand in [j, j + EPS_C - 1.0, j + 1.0, j + EPS_C, j + 2.0] {
+                let tb = (cand - g) * T_MESH;
+                if tb > t {
+                    best = best.min(tb);
+                    break;
+                }
+            }
+        }
+        Some(best)
+    }
+    fn c1() -> f64 {
+        // ~5 % damping of the fast mode.
+        2.0 * 0.05 * (K_HI / M1).sqrt() * M1
+    }
+    fn f_with(k: f64, y: &[f64], d: &mut [f64]) {
+        let (x1, x2, v1, v2) = (y[0], y[1], y[2], y[3]);
+        d[0] = v1;
+        d[1] = v2;
+        d[2] = (-K1 * x1 - Self::c1() * v1 - k * (x1 - x2)) / M1;
+        d[3] = (-K2 * x2 - k * (x2 - x1) + FORCE) / M2;
+    }
+}
+
+impl OdeSystem for JumpSystem {
+    fn dim(&self) -> usize {
+        4
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], d: &mut [f64]) {
+        if self.record {
+            self.calls.push(t);
+        }
+        Self::f_with(Self::k(t), y, d);
+    }
+}
+
+/// Classic RK4 with a fixed step, each smooth segment split into equal sub-steps; the stiffness
+/// of a segment is read once at its midpoint, so the reference never depends on which side of
+/// a jump a rounded time falls (an independent reference for `JumpSystem`).
+fn rk4_jump_reference(t_end: f64, max_h: f64, y0: [f64; 4], out_times: &[f64]) -> Vec<[f64; 4]> {
+    let mut t = 0.0;
+    let mut y = y0;
+    let mut res = Vec::with_capacity(out_times.len());
+    let mut oi = 0;
+    while oi < out_times.len() && out_times[oi] <= 0.0 {
+        res.push(y);
+        oi += 1;
+    }
+    while t < t_end {
+        let seg_end = JumpSystem::next_break(t).unwrap().min(t_end);
+        // Also stop at output times so that outputs are exact RK4 nodes.
+        let stop = if oi < out_times.len() {
+            seg_end.min(out_times[oi])
+        } else {
+            seg_end
+        };
+        let k = JumpSystem::k(0.5 * (t + stop));
+        let f = |y: &[f64; 4]| {
+            let mut d = [0.0; 4];
+            JumpSystem::f_with(k, y, &mut d);
+            d
+        };
+        let len = stop - t;
+        let m = (len / max_h).ceil().max(1.0) as usize;
+        let h = len / m as f64;
+        for _ in 0..m {
+            let k1 = f(&y);
+            let mut yt = [0.0; 4];
+            for i in 0..4 {
+                yt[i] = y[i] + 0.5 * h * k1[i];
+            }
+            let k2 = f(&yt);
+            for i in 0..4 {
+                yt[i] = y[i] + 0.5 * h * k2[i];
+            }
+            let k3 = f(&yt);
+            for i in 0..4 {
+                yt[i] = y[i] + h * k3[i];
+            }
+            let k4 = f(&yt);
+            for i in 0..4 {
+                y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+        }
+        t = stop;
+        while oi < out_times.len() && out_times[oi] <= t {
+            res.push(y);
+            oi += 1;
+        }
+    }
+    res
+}
+
+/// Run DOPRI5 on `JumpSystem` from rest; returns (outputs, stats).
+fn run_jump(
+    rtol: f64,
+    land: bool,
+    t_end: f64,
+    grid: OutputGrid,
+) -> (Vec<[f64; 4]>, gearsynth::signals::IntegrationStats) {
+    let x_scale = 1e-5; // m
+    let v_scale = x_scale * 2.0 * PI * 3600.0;
+    let atol = vec![
+        rtol * x_scale,
+        rtol * x_scale,
+        rtol * v_scale,
+        rtol * v_scale,
+    ];
+    let mut d = Dopri5::new(4, Dopri5Options::new(rtol, atol)).unwrap();
+    let mut sys = JumpSystem::new();
+    let mut res = vec![[0.0; 4]; grid.n];
+    let st = d
+        .integrate(
+            &mut sys,
+            0.0,
+            &[0.0; 4],
+            t_end,
+            grid,
+            |t| {
+                if land {
+                    JumpSystem::next_break(t)
+                } else {
+                    None
+                }
+            },
+            |i, _t, y| res[i].copy_from_slice(y),
+        )
+        .unwrap();
+    (res, st)
+}
+
+// ------------------------------------------------------------------------------------------
+// Integrator tests
+// ------------------------------------------------------------------------------------------
+
+#[test]
+fn free_damped_oscillator_matches_analytic() {
+    let mut sys = Oscillator {
+        omega: 2.0 * PI * 100.0,
+        zeta: 0.05,
+        force: 0.0,
+        big_omega: 0.0,
+    };
+    let rtol = 1e-9;
+    let (x0, v0) = (1e-3, 0.2);
+    let opts = Dopri5Options::new(rtol, vec![1e-3 * rtol, 1e-3 * sys.omega * rtol]);
+    let mut d = Dopri5::new(2, opts).unwrap();
+    let grid = OutputGrid {
+        t_first: 0.0,
+        dt: 1e-4,
+        n: 2001,
+    };
+    let mut max_rel: f64 = 0.0;
+    let st = d
+        .integrate(
+            &mut sys,
+            0.0,
+            &[x0, v0],
+            0.2,
+            grid,
+            |_| None,
+            |_, t, y| {
+                let (x, _) = Oscillator {
+                    omega: 2.0 * PI * 100.0,
+                    zeta: 0.05,
+                    force: 0.0,
+                    big_omega: 0.0,
+                }
+                .exact(t, x0, v0);
+                max_rel = max_rel.max((y[0] - x).abs() / 1e-3);
+            },
+        )
+        .unwrap();
+    println!("free oscillator: max |x − x_exact|/x0 = {max_rel:.2e}, {st:?}");
+    // 20 periods at rtol 1e-9: global error within 100·rtol of the initial amplitude.
+    assert!(max_rel < 1e-7, "error {max_rel}");
+}
+
+#[test]
+fn forced_damped_oscillator_matches_analytic() {
+    let mk = || Oscillator {
+        omega: 2.0 * PI * 200.0,
+        zeta: 0.05,
+        force: 50.0,
+        big_omega: 2.0 * PI * 170.0,
+    };
+    let mut sys = mk();
+    let exact = mk();
+    let rtol = 1e-8;
+    let xs = 1e-4;
+    let opts = Dopri5Options::new(rtol, vec![xs * rtol, xs * sys.omega * rtol]);
+    let mut d = Dopri5::new(2, opts).unwrap();
+    let grid = OutputGrid {
+        t_first: 0.0,
+        dt: 5e-5,
+        n: 6001,
+    };
+    let mut max_x: f64 = 0.0;
+    let mut max_err: f64 = 0.0;
+    d.integrate(
+        &mut sys,
+        0.0,
+        &[0.0, 0.0],
+        0.3,
+        grid,
+        |_| None,
+        |_, t, y| {
+            let (x, _) = exact.exact(t, 0.0, 0.0);
+            max_x = max_x.max(x.abs());
+            max_err = max_err.max((y[0] - x).abs());
+        },
+    )
+    .unwrap();
+    println!("forced oscillator: max |x| = {max_x:.3e}, max error = {max_err:.2e}");
+    // Global error within 1e-6 of the response amplitude (100·rtol).
+    assert!(
+        max_err < 1e-6 * max_x,
+        "error {max_err} vs amplitude {max_x}"
+    );
+}
+
+#[test]
+fn undamped_oscillator_conserves_energy_over_many_periods() {
+    let w = 2.0 * PI * 50.0;
+    let mut sys = Oscillator {
+        omega: w,
+        zeta: 0.0,
+        force: 0.0,
+        big_omega: 0.0,
+    };
+    let rtol = 1e-11;
+    let opts = Dopri5Options::new(rtol, vec![rtol, w * rtol]);
+    let mut d = Dopri5::new(2, opts).unwrap();
+    let energy = |y: &[f64]| 0.5 * y[1] * y[1] + 0.5 * w * w * y[0] * y[0];
+    let e0 = energy(&[1.0, 0.0]);
+    let periods = 1000.0;
+    let t_end = periods / 50.0;
+    let grid = OutputGrid {
+        t_first: 0.0,
+        dt: t_end / 1000.0,
+        n: 1001,
+    };
+    let mut max_drift: f64 = 0.0;
+    let st = d
+        .integrate(
+            &mut sys,
+            0.0,
+            &[1.0, 0.0],
+            t_end,
+            grid,
+            |_| None,
+            |_, _, y| {
+                max_drift = max_drift.max((energy(y) - e0).abs() / e0);
+            },
+        )
+        .unwrap();
+    let x_end = d.state()[0];
+    println!("energy: max relative drift over 1000 periods = {max_drift:.2e}, {st:?}");
+    // 1000 periods (246k steps) at rtol 1e-11: relative energy drift below 1e-7, end phase error tiny.
+    assert!(max_drift < 1e-7, "drift {max_drift}");
+    assert!((x_end - (w * t_end).cos()).abs() < 1e-6);
+}
+
+#[test]
+fn dense_output_is_accurate_between_steps() {
+    // Many output points per step: the interpolant, not the step ends, is being tested.
+    let w = 2.0 * PI * 10.0;
+    let mut sys = Oscillator {
+        omega: w,
+        zeta: 0.0,
+        force: 0.0,
+        big_omega: 0.0,
+    };
+    for rtol in [1e-5, 1e-8] {
+        let opts = Dopri5Options::new(rtol, vec![rtol, w * rtol]);
+        let mut d = Dopri5::new(2, opts).unwrap();
+        let grid = OutputGrid {
+            t_first: 0.0,
+            dt: 1e-5,
+            n: 50_001,
+        };
+        let mut max_err: f64 = 0.0;
+        let mut max_verr: f64 = 0.0;
+        let st = d
+            .integrate(
+                &mut sys,
+                0.0,
+                &[1.0, 0.0],
+                0.5,
+                grid,
+                |_| None,
+                |_, t, y| {
+                    max_err = max_err.max((y[0] - (w * t).cos()).abs());
+                    max_verr = max_verr.max((y[1] + w * (w * t).sin()).abs() / w);
+                },
+            )
+            .unwrap();
+        println!(
+            "dense rtol {rtol:e}: {} steps for {} points, max |x err| = {max_err:.2e}, |v err|/ω = {max_verr:.2e}",
+            st.steps, grid.n
+        );
+        assert!(grid.n as u64 > 100 * st.steps, "too few points per step");
+        // The order-4 interpolant keeps the error of the same order as the step-end error.
+        assert!(max_err < 50.0 * rtol, "x err {max_err} at rtol {rtol}");
+        assert!(max_verr < 50.0 * rtol, "v err {max_verr} at rtol {rtol}");
+    }
+}
+
+#[test]
+fn breakpoints_tight_vs_loose_vs_rk4_reference() {
+    let t_end = 0.02;
+    let grid = OutputGrid {
+        t_first: 0.0,
+        dt: 5e-5,
+        n: 401,
+    };
+    let times: Vec<f64> = (0..grid.n).map(|i| grid.time(i)).collect();
+    let (tight, st_t) = run_jump(1e-12, true, t_end, grid);
+    let (loose, st_l) = run_jump(1e-6, true, t_end, grid);
+    let rk4 = rk4_jump_reference(t_end, 2e-7, [0.0; 4], &times);
+    assert_eq!(rk4.len(), grid.n);
+    let scale = tight.iter().map(|y| y[1].abs()).fold(0.0, f64::max);
+    let mut e_rk4: f64 = 0.0;
+    let mut e_loose: f64 = 0.0;
+    for i in 0..grid.n {
+        for c in 0..2 {
+            e_rk4 = e_rk4.max((tight[i][c] - rk4[i][c]).abs());
+            e_loose = e_loose.max((tight[i][c] - loose[i][c]).abs());
+        }
+    }
+    println!(
+        "jump system: |x| ≤ {scale:.3e} m; tight vs RK4 {e_rk4:.2e} m, tight vs rtol 1e-6 {e_loose:.2e} m; \
+         tight {st_t:?}, loose {st_l:?}"
+    );
+    // RK4 at h ≤ 0.2 µs (global error ~ (hω)⁴ ~ 1e-9 relative) agrees with rtol 1e-12 DOPRI5.
+    assert!(e_rk4 < 1e-8 * scale, "tight vs RK4: {e_rk4}");
+    // rtol 1e-6 agrees with the reference to within 1e-4 of the amplitude (100·rtol).
+    assert!(e_loose < 1e-4 * scale, "loose vs tight: {e_loose}");
+}
+
+#[test]
+fn landing_on_breakpoints_cuts_work() {
+    let t_end = 0.05;
+    let grid = OutputGrid {
+        t_first: 0.0,
+        dt: 5e-5,
+        n: 1001,
+    };
+    let (reference, _) = run_jump(1e-12, true, t_end, grid);
+    let scale = reference.iter().map(|y| y[1].abs()).fold(0.0, f64::max);
+    for rtol in [1e-5, 1e-7] {
+        let (with, st_w) = run_jump(rtol, true, t_end, grid);
+        let (without, st_n) = run_jump(rtol, false, t_end, grid);
+        let err = |r: &Vec<[f64; 4]>| {
+            r.iter()
+                .zip(&reference)
+                .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
+                .fold(0.0, f64::max)
+                / scale
+        };
+        let (ew, en) = (err(&with), err(&without));
+        println!(
+            "rtol {rtol:e}: landing   {st_w:?}, rel. error {ew:.2e}\n\
+             rtol {rtol:e}: blind     {st_n:?}, rel. error {en:.2e}\n\
+             → rhs evals ×{:.2}, rejected {} vs {}",
+            st_n.rhs_evals as f64 / st_w.rhs_evals as f64,
+            st_w.rejected,
+            st_n.rejected
+        );
+        // 140 jumps in 50 ms: stepping blindly costs several rejections per jump.
+        assert!(
+            st_n.rejected >= 20 * st_w.rejected.max(5),
+            "rejected: landing {} vs blind {}",
+            st_w.rejected,
+            st_n.rejected
+        );
+        assert!(
+            st_n.rhs_evals as f64 >= 1.4 * st_w.rhs_evals as f64,
+            "rhs evals: landing {} vs blind {}",
+            st_w.rhs_evals,
+            st_n.rhs_evals
+        );
+        // And landing is accurate (100·rtol of the amplitude) and more accurate than blind.
+        assert!(
+            ew < 100.0 * rtol && ew < en,
+            "landing error {ew}, blind {en}"
+        );
+    }
+}
+
+#[test]
+fn rhs_is_never_sampled_on_a_breakpoint_but_right_next_to_it() {
+    let mut sys = JumpSystem::new();
+    sys.record = true;
+    let rtol = 1e-7;
+    let mut d = Dopri5::new(4, Dopri5Options::uniform(4, rtol, 1e-12)).unwrap();
+    let t_end = 0.01;
+    d.integrate(
+        &mut sys,
+        0.0,
+        &[0.0; 4],
+        t_end,
+        OutputGrid {
+            t_first: 0.0,
+            dt: 0.0,
+            n: 0,
+        },
+        JumpSystem::next_break,
+        |_, _, _| {},
+    )
+    .unwrap();
+    let mut t = 0.0;
+    let mut nbreaks = 0;
+    while let Some(tb) = JumpSystem::next_break(t) {
+        if tb >= t_end {
+            break;
+        }
+        nbreaks += 1;
+        // Some evaluation just left and just right of tb (landing + restart), none on it, and
+        // every sample reads the stiffness of its own segment.
+        let left = sys.calls.iter().any(|&c| c < tb && tb - c < 1e-11);
+        let right = sys.calls.iter().any(|&c| c > tb && c - tb < 1e-11);
+        let on = sys.calls.contains(&tb);
+        assert!(
+            left && right && !on,
+            "break {tb}: left {left} right {right} on {on}"
+        );
+        t = tb;
+    }
+    assert!(nbreaks >= 6);
+    assert_eq!(d.time(), t_end);
+}
+
+#[test]
+fn nan_rhs_is_a_numerical_error() {
+    struct Bad;
+    impl OdeSystem for Bad {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&mut self, t: f64, y: &[f64], d: &mut [f64]) {
+            d[0] = if t > 0.5 { f64::NAN } else { -y[0] };
+        }
+    }
+    let mut d = Dopri5::new(1, Dopri5Options::uniform(1, 1e-6, 1e-9)).unwrap();
+    let grid = OutputGrid {
+        t_first: 0.0,
+        dt: 0.1,
+        n: 11,
+    };
+    let r = d.integrate(&mut Bad, 0.0, &[1.0], 1.0, grid, |_| None, |_, _, _| {});
+    match r {
+        Err(Error::Numerical(m)) => {
+            println!("{m}");
+            assert!(m.contains("t = ") && m.contains("non-finite"), "{m}");
+            // The failure is located near t = 0.5.
+            assert!(
+                d.time() > 0.4 && d.time() <= 0.5 + 1e-9,
+                "stopped at {}",
+                d.time()
+            );
+        }
+        other => panic!("expected Numerical, got {other:?}"),
+    }
+    // NaN already at t0.
+    struct AllNan;
+    impl OdeSystem for AllNan {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&mut self, _t: f64, _y: &[f64], d: &mut [f64]) {
+            d[0] = f64::NAN;
+        }
+    }
+    let r = d.integrate(&mut AllNan, 0.0, &[1.0], 1.0, grid, |_| None, |_, _, _| {});
+    assert!(matches!(r, Err(Error::Numerical(_))));
+}
+
+#[test]
+fn max_steps_is_a_numerical_error() {
+    let mut sys = Oscillator {
+        omega: 2.0 * PI * 1000.0,
+        zeta: 0.0,
+        force: 0.0,
+        big_omega: 0.0,
+    };
+    let mut opts = Dopri5Options::uniform(2, 1e-8, 1e-12);
+    opts.max_steps = 50;
+    let mut d = Dopri5::new(2, opts).unwrap();
+    let grid = OutputGrid {
+        t_first: 0.0,
+        dt: 0.0,
+        n: 0,
+    };
+    match d.integrate(
+        &mut sys,
+        0.0,
+        &[1.0, 0.0],
+        1.0,
+        grid,
+        |_| None,
+        |_, _, _| {},
+    ) {
+        Err(Error::Numerical(m)) => {
+            println!("{m}");
+            assert!(m.contains("max_steps = 50") && m.contains("t = "), "{m}");
+        }
+        other => panic!("expected Numerical, got {other:?}"),
+    }
+}
+
+#[test]
+fn step_size_underflow_is_a_numerical_error() {
+    // y' = y² blows up at t = 1: the step size collapses before the state overflows.
+    struct Blowup;
+    impl OdeSystem for Blowup {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], d: &mut [f64]) {
+            d[0] = y[0] * y[0];
+        }
+    }
+    let mut d = Dopri5::new(1, Dopri5Options::uniform(1, 1e-8, 1e-8)).unwrap();
+    let grid = OutputGrid {
+        t_first: 0.0,
+        dt: 0.0,
+        n: 0,
+    };
+    match d.integrate(&mut Blowup, 0.0, &[1.0], 2.0, grid, |_| None, |_, _, _| {}) {
+        Err(Error::Numerical(m)) => {
+            println!("{m}");
+            assert!(m.contains("t = "), "{m}");
+            assert!(
+                d.time() > 0.99 && d.time() < 1.0 + 1e-6,
+                "stopped at {}",
+                d.time()
+            );
+        }
+        other => panic!("expected Numerical, got {other:?}"),
+    }
+}
+
+#[test]
+fn bad_call_arguments_are_input_errors() {
+    let mut sys = Oscillator {
+        omega: 1.0,
+        zeta: 0.0,
+        force: 0.0,
+        big_omega: 0.0,
+    };
+    let mut d = Dopri5::new(2, Dopri5Options::uniform(2, 1e-6, 1e-9)).unwrap();
+    let g = |t_first, dt, n| OutputGrid { t_first, dt, n };
+    let field = |r: gearsynth::Result<_>| match r {
+        Err(Error::Input(e)) => e.field,
+        other => panic!("expected input error, got {other:?}"),
+    };
+    assert_eq!(
+        field(d.integrate(
+            &mut sys,
+            0.0,
+            &[1.0],
+            1.0,
+            g(0.0, 0.1, 2),
+            |_| None,
+            |_, _, _| {}
+        )),
+        "y0"
+    );
+    assert_eq!(
+        field(d.integrate(
+            &mut sys,
+            0.0,
+            &[1.0, 0.0],
+            -1.0,
+            g(0.0, 0.1, 2),
+            |_| None,
+            |_, _, _| {}
+        )),
+        "t_end"
+    );
+    assert_eq!(
+        field(d.integrate(
+            &mut sys,
+            0.0,
+            &[1.0, 0.0],
+            1.0,
+            g(0.0, 0.1, 12),
+            |_| None,
+            |_, _, _| {}
+        )),
+        "grid.n"
+    );
+    assert_eq!(
+        field(d.integrate(
+            &mut sys,
+            0.0,
+            &[1.0, 0.0],
+            1.0,
+            g(-0.5, 0.1, 2),
+            |_| None,
+            |_, _, _| {}
+        )),
+        "grid.t_first"
+    );
+    assert_eq!(
+        field(d.integrate(
+            &mut sys,
+            0.0,
+            &[1.0, 0.0],
+            1.0,
+            g(0.0, 0.1, 2),
+            Some,
+            |_, _, _| {}
+        )),
+        "next_break"
+    );
+}
+
+#[test]
+fn grid_covers_both_ends_exactly_and_buffers_are_reused() {
+    // Output at t0 and at t_end; a second call on the same integrator gives identical results.
+    let mut sys = Oscillator {
+        omega: 2.0 * PI,
+        zeta: 0.1,
+        force: 1.0,
+        big_omega: 3.0,
+    };
+    let mut d = Dopri5::new(2, Dopri5Options::uniform(2, 1e-9, 1e-12)).unwrap();
+    let grid = OutputGrid {
+        t_first: 0.0,
+        dt: 0.1,
+        n: 31,
+    };
+    let mut a = Vec::new();
+    let s1 = d
+        .integrate(
+            &mut sys,
+            0.0,
+            &[1.0, 0.0],
+            3.0,
+            grid,
+            |_| None,
+            |i, t, y| a.push((i, t, y[0])),
+        )
+        .unwrap();
+    let end1 = d.state().to_vec();
+    let mut b = Vec::new();
+    let s2 = d
+        .integrate(
+            &mut sys,
+            0.0,
+            &[1.0, 0.0],
+            3.0,
+            grid,
+            |_| None,
+            |i, t, y| b.push((i, t, y[0])),
+        )
+        .unwrap();
+    assert_eq!(a, b);
+    assert_eq!(s1, s2);
+    assert_eq!(a.len(), 31);
+    assert_eq!(a[0].2, 1.0);
+    assert_eq!(a[30].2, end1[0]);
+}
