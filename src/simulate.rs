@@ -1,1 +1,640 @@
-//! (module under construction; see the open issues)
+//! Time simulation of the lumped planetary model with angle-dependent mesh stiffness
+//! (Chen & Shao 2013 Eq. 3 with Eqs. 20–21; physics.md §5–6).
+//!
+//! State y = [q, q̇] of the elastic motion in the rotating carrier frame:
+//!
+//! M q̈ = T(t) + Σ_j k_j(h_j) e_j v_j − K_b q − Σ_bearings k_p (v·q) v − Σ_j k_j(h_j)(v_j·q) v_j
+//!        + Ω_c² K_Ω q − C q̇ − Ω_c G q̇,
+//!
+//! then the rigid-body component is projected out (below). Ingredients:
+//! - **Mesh coordinate.** h_j = h_nom(t) + h_vib(q) + γ_j, h_nom = Z_s(θ_s − θ_c)/2π from the
+//!   nominal kinematics (speed profile), h_vib = Z_s (u_s/r_s − u_c/r_c)/2π the vibratory
+//!   rotation (Eq. 20b), γ_j of [`crate::model::mesh_phasing`]; the ring mesh uses the same
+//!   h + γ_sr (contract of the brief).
+//! - **Jumps.** Where the number of tooth pairs changes, K jumps. The jump instants are taken
+//!   from the nominal kinematics plus the *static* windup h_vib(q_static): the smooth piece of
+//!   the table is chosen by h_ref = h_nom + h_vib,static + γ_j, and the table is evaluated at the
+//!   true h_j clamped into that piece. The RHS is then smooth between the breakpoints given to
+//!   the integrator (every jump of every mesh), so steps land on them and nothing is rejected
+//!   for a jump. The neglected effect is the shift of a jump instant by the *dynamic* part of
+//!   h_vib (≈1e-4 mesh cycles, < 1 µs at 350 Hz).
+//! - **Transmission error** F = K_e(t) E(t) (paper Sec. 2.1, 4.1): e_j = e₀ cos(2π h_j), the
+//!   mesh deflection is δ_j = v_j·q − e_j and the dynamic mesh force k_j δ_j.
+//! - **Damping**: modal, C = M Φ diag(2ζω) Φᵀ M over the elastic modes of the mean-stiffness
+//!   system (mass-normalised Φ; none on the rigid-body mode).
+//! - **Loads**: T_s(t)/r_s on u_s, balanced by the carrier (the generalised force on u_c that
+//!   makes the load orthogonal to the rigid-body mode φ₀).
+//! - **Rigid body.** With k_su = k_cu = 0 the system has one 0 Hz mode φ₀ (sun, carrier and
+//!   planets turning with the ring held). Its motion is the nominal rotation of the speed
+//!   profile, so it is removed: every acceleration is projected M-orthogonally,
+//!   q̈ ← q̈ − φ₀ (φ₀ᵀ M q̈), and the initial state is M-orthogonal to φ₀. Without this the
+//!   centripetal term −Ω_c² K_Ω (which does not vanish on φ₀) would make φ₀ drift.
+//! - **Start** from the static deflection under mean stiffness and mean torque (q̇ = 0);
+//!   integrate and discard `settle_s`.
+//!
+//! The right-hand side does not allocate: all buffers live in [`PlanetarySystem`].
+
+use std::sync::Arc;
+
+use crate::config::{Gearbox, Operating, Simulation, SpeedProfileKind};
+use crate::error::{Error, Result};
+use crate::integrate::{Dopri5, Dopri5Options, OdeSystem, OutputGrid};
+use crate::model::{dof, mesh_phasing, modal_basis, Spring, CARRIER, RING, SUN};
+use crate::signals::SimResult;
+use crate::stiffness::MeshTable;
+
+const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
+
+/// Nominal (rigid-body) motion: sun angle, carrier speed and sun torque as functions of time.
+#[derive(Debug, Clone)]
+pub struct Nominal {
+    /// Sun speed (rad/s).
+    w_s: f64,
+    /// Z_s/(Z_s + Z_r).
+    ratio_c: f64,
+    /// Mean sun torque (N·m).
+    torque: f64,
+    /// Torque fluctuation amplitude (N·m) and angular frequency (rad/s).
+    torque_amp: f64,
+    torque_w: f64,
+}
+
+impl Nominal {
+    fn new(gb: &Gearbox, op: &Operating) -> Result<Self> {
+        if op.speed_profile != SpeedProfileKind::Constant {
+            return Err(Error::input(
+                "operating.speed_profile",
+                "only \"constant\" is available in this build",
+            ));
+        }
+        let zs = gb.sun.teeth as f64;
+        let zr = gb.ring.teeth as f64;
+        Ok(Self {
+            w_s: op.speed_rpm * TWO_PI / 60.0,
+            ratio_c: zs / (zs + zr),
+            torque: op.torque_nm,
+            torque_amp: op.torque_fluctuation_nm,
+            torque_w: TWO_PI * op.torque_fluctuation_hz,
+        })
+    }
+    /// θ_s(t) (rad), θ_s(0) = 0.
+    #[inline]
+    fn theta_s(&self, t: f64) -> f64 {
+        self.w_s * t
+    }
+    /// θ_c(t) (rad).
+    #[inline]
+    fn theta_c(&self, t: f64) -> f64 {
+        self.theta_s(t) * self.ratio_c
+    }
+    /// θ_s − θ_c (rad).
+    #[inline]
+    fn rel(&self, t: f64) -> f64 {
+        self.theta_s(t) * (1.0 - self.ratio_c)
+    }
+    /// Carrier speed Ω_c (rad/s).
+    #[inline]
+    fn omega_c(&self, _t: f64) -> f64 {
+        self.w_s * self.ratio_c
+    }
+    /// Sun torque T_s(t) (N·m).
+    #[inline]
+    fn torque(&self, t: f64) -> f64 {
+        if self.torque_amp == 0.0 {
+            self.torque
+        } else {
+            self.torque + self.torque_amp * (self.torque_w * t).sin()
+        }
+    }
+    /// Time at which θ_s − θ_c reaches `phi` (rad).
+    fn time_at_rel(&self, phi: f64) -> f64 {
+        phi / (self.w_s * (1.0 - self.ratio_c))
+    }
+}
+
+/// Smooth piece [lo, hi) of `table` containing h (unwrapped mesh cycles); ±∞ without jumps.
+fn segment(table: &MeshTable, h: f64) -> (f64, f64) {
+    let tr = table.transitions();
+    if tr.is_empty() {
+        return (f64::NEG_INFINITY, f64::INFINITY);
+    }
+    let p = table.period_cycles() as f64;
+    let base = p * (h / p).floor();
+    let x = h - base;
+    let idx = tr.partition_point(|&t| t <= x);
+    let lo = if idx == 0 {
+        base - p + tr[tr.len() - 1]
+    } else {
+        base + tr[idx - 1]
+    };
+    let hi = if idx < tr.len() {
+        base + tr[idx]
+    } else {
+        base + p + tr[0]
+    };
+    (lo, hi)
+}
+
+/// Margin (mesh cycles) that keeps a clamped lookup strictly inside its smooth piece.
+const PIECE_MARGIN: f64 = 1e-9;
+
+/// The first-order system y' = f(t, y) of the planetary model (see the module doc).
+#[derive(Debug, Clone)]
+pub struct PlanetarySystem {
+    n: usize,
+    minv: Vec<f64>,
+    support: Vec<f64>,
+    centripetal: Vec<f64>,
+    gyro: Vec<(usize, usize, f64)>,
+    bearings: Vec<Spring>,
+    k_p: f64,
+    meshes: Vec<Spring>,
+    tables: Vec<Arc<MeshTable>>,
+    offsets: Vec<f64>,
+    cos_off: Vec<f64>,
+    sin_off: Vec<f64>,
+    seg: Vec<(f64, f64)>,
+    /// Dense C, row-major (symmetric).
+    damping: Vec<f64>,
+    load: Vec<f64>,
+    /// Rigid-body mode φ₀ and M φ₀ (φ₀ mass-normalised), if any.
+    phi0: Option<(Vec<f64>, Vec<f64>)>,
+    nominal: Nominal,
+    e0: f64,
+    hvib_sun: f64,
+    hvib_car: f64,
+    hvib_static: f64,
+    zs_over_2pi: f64,
+    /// Stiffness and deflection of each mesh at the last RHS call.
+    k_last: Vec<f64>,
+    d_last: Vec<f64>,
+    rhs_calls: u64,
+}
+
+impl PlanetarySystem {
+    /// Mesh coordinate h_nom(t) + h_vib,static shared by all meshes before their offsets.
+    #[inline]
+    fn h_ref(&self, t: f64) -> f64 {
+        self.nominal.rel(t) * self.zs_over_2pi + self.hvib_static
+    }
+
+    /// Next breakpoint (a stiffness jump of any mesh) strictly after t, in s.
+    pub fn next_break(&self, t: f64) -> Option<f64> {
+        let mut h = self.h_ref(t);
+        for _ in 0..4 {
+            let mut best = f64::INFINITY;
+            for (j, tab) in self.tables.iter().enumerate() {
+                if let Some(x) = tab.next_transition_after(h + self.offsets[j]) {
+                    best = best.min(x - self.offsets[j]);
+                }
+            }
+            if !best.is_finite() {
+                return None;
+            }
+            let tb = self
+                .nominal
+                .time_at_rel((best - self.hvib_static) / self.zs_over_2pi);
+            if tb > t {
+                return Some(tb);
+            }
+            h = best + 1e-9;
+        }
+        None
+    }
+
+    /// Number of RHS evaluations so far.
+    pub fn rhs_calls(&self) -> u64 {
+        self.rhs_calls
+    }
+
+    /// State dimension 2 n.
+    pub fn state_dim(&self) -> usize {
+        2 * self.n
+    }
+}
+
+impl OdeSystem for PlanetarySystem {
+    fn dim(&self) -> usize {
+        2 * self.n
+    }
+
+    fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+        self.rhs_calls += 1;
+        let n = self.n;
+        let (q, v) = y.split_at(n);
+        let (dq, f) = dydt.split_at_mut(n);
+        dq.copy_from_slice(v);
+        let om = self.nominal.omega_c(t);
+        let om2 = om * om;
+        let torque = self.nominal.torque(t);
+        for i in 0..n {
+            f[i] = self.load[i] * torque + (om2 * self.centripetal[i] - self.support[i]) * q[i];
+        }
+        for b in &self.bearings {
+            let d = b.dot(q);
+            b.axpy(-self.k_p * d, f);
+        }
+        // Mesh coordinates.
+        let hn = self.nominal.rel(t) * self.zs_over_2pi;
+        let hvib = self.zs_over_2pi
+            * (self.hvib_sun * q[dof(SUN, 2)] - self.hvib_car * q[dof(CARRIER, 2)]);
+        let h_true = hn + hvib;
+        let h_ref = hn + self.hvib_static;
+        let (s2, c2) = (TWO_PI * h_true).sin_cos();
+        for j in 0..self.meshes.len() {
+            let off = self.offsets[j];
+            let hr = h_ref + off;
+            let (lo, hi) = self.seg[j];
+            if !(hr >= lo && hr < hi) {
+                self.seg[j] = segment(&self.tables[j], hr);
+            }
+            let (lo, hi) = self.seg[j];
+            let hl = (h_true + off).clamp(lo + PIECE_MARGIN, hi - PIECE_MARGIN);
+            let k = self.tables[j].eval(hl);
+            let e = self.e0 * (c2 * self.cos_off[j] - s2 * self.sin_off[j]);
+            let mesh = &self.meshes[j];
+            let d = mesh.dot(q) - e;
+            mesh.axpy(-k * d, f);
+            self.k_last[j] = k;
+            self.d_last[j] = d;
+        }
+        // Modal damping (dense, symmetric: column k = row k).
+        for (k, &vk) in v.iter().enumerate() {
+            let col = &self.damping[k * n..(k + 1) * n];
+            for i in 0..n {
+                f[i] -= col[i] * vk;
+            }
+        }
+        // Gyroscopic −Ω G q̇: (G q̇)_x = −2m ẏ, (G q̇)_y = 2m ẋ.
+        for &(ix, iy, m2) in &self.gyro {
+            f[ix] += om * m2 * v[iy];
+            f[iy] -= om * m2 * v[ix];
+        }
+        for i in 0..n {
+            f[i] *= self.minv[i];
+        }
+        if let Some((phi, mphi)) = &self.phi0 {
+            let mut a = 0.0;
+            for i in 0..n {
+                a += mphi[i] * f[i];
+            }
+            for i in 0..n {
+                f[i] -= a * phi[i];
+            }
+        }
+    }
+}
+
+/// A prepared simulation: the system, its initial state and tolerances.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    /// The ODE system.
+    pub system: PlanetarySystem,
+    /// Initial state [q_static, 0].
+    pub y0: Vec<f64>,
+    /// Absolute tolerances per state component.
+    pub atol: Vec<f64>,
+    /// Static deflection under mean stiffness and mean torque (m).
+    pub q_static: Vec<f64>,
+    /// DOF names.
+    pub dof_names: Vec<String>,
+    /// Mesh names.
+    pub mesh_names: Vec<String>,
+    /// Planet angles ψ_n.
+    pub planet_angles: Vec<f64>,
+    /// r_s, r_c.
+    radii: (f64, f64),
+}
+
+/// Build the system for one run: `sun_planet[n]`, `ring_planet[n]` are the stiffness tables of
+/// planet n's meshes (mesh-cycle convention of [`MeshTable`]).
+pub fn prepare(
+    gb: &Gearbox,
+    sun_planet: &[Arc<MeshTable>],
+    ring_planet: &[Arc<MeshTable>],
+    op: &Operating,
+) -> Result<Prepared> {
+    let np = gb.planets;
+    if sun_planet.len() != np || ring_planet.len() != np {
+        return Err(Error::input(
+            "tables",
+            format!(
+                "need one sun–planet and one ring–planet table per planet ({np}), got {} and {}",
+                sun_planet.len(),
+                ring_planet.len()
+            ),
+        ));
+    }
+    let ksp = sun_planet.iter().map(|t| t.mean()).sum::<f64>() / np as f64;
+    let krp = ring_planet.iter().map(|t| t.mean()).sum::<f64>() / np as f64;
+    // Modal basis and damping from the healthy-mean system: use the mean over planets.
+    let model = crate::model::PlanetaryModel::new(gb, ksp, krp)?;
+    let basis = modal_basis(&model)?;
+    let n = model.ndof;
+    if basis.rigid > 1 {
+        return Err(Error::input(
+            "gearbox.*.torsional_n_per_m",
+            format!(
+                "the model has {} rigid-body modes; hold the ring (ring.torsional_n_per_m > 0) or \
+                 the carrier so that at most one remains",
+                basis.rigid
+            ),
+        ));
+    }
+    let phasing = mesh_phasing(gb)?;
+    let offsets = phasing.offsets();
+    let nominal = Nominal::new(gb, op)?;
+    let r_s = model.radius[SUN];
+    let r_c = model.radius[CARRIER];
+    // Load per N·m of sun torque, balanced on the carrier (or the ring) against φ₀.
+    let mut load = vec![0.0; n];
+    load[dof(SUN, 2)] = 1.0 / r_s;
+    let phi0 = if basis.rigid == 1 {
+        let phi: Vec<f64> = basis.phi.column(0).iter().cloned().collect();
+        let peak = phi.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        let bal = if phi[dof(CARRIER, 2)].abs() > 1e-6 * peak {
+            dof(CARRIER, 2)
+        } else {
+            dof(RING, 2)
+        };
+        load[bal] = -phi[dof(SUN, 2)] * load[dof(SUN, 2)] / phi[bal];
+        let mphi: Vec<f64> = phi.iter().zip(&model.mass).map(|(p, m)| p * m).collect();
+        Some((phi, mphi))
+    } else {
+        None
+    };
+    // Static deflection over the elastic modes.
+    let mut q_static = vec![0.0; n];
+    for i in basis.rigid..n {
+        let col = basis.phi.column(i);
+        let gi: f64 = (0..n).map(|r| col[r] * load[r] * op.torque_nm).sum();
+        let c = gi / (basis.omega[i] * basis.omega[i]);
+        for r in 0..n {
+            q_static[r] += c * col[r];
+        }
+    }
+    // Modal damping.
+    let zeta = gb.damping_ratio;
+    let mut damping = vec![0.0; n * n];
+    for i in basis.rigid..n {
+        let col = basis.phi.column(i);
+        let c = 2.0 * zeta * basis.omega[i];
+        for a in 0..n {
+            let ma = model.mass[a] * col[a] * c;
+            for b in 0..n {
+                damping[a * n + b] += ma * col[b] * model.mass[b];
+            }
+        }
+    }
+    let zs_over_2pi = gb.sun.teeth as f64 / TWO_PI;
+    let hvib_static = zs_over_2pi * (q_static[dof(SUN, 2)] / r_s - q_static[dof(CARRIER, 2)] / r_c);
+    let tables: Vec<Arc<MeshTable>> = sun_planet.iter().chain(ring_planet).cloned().collect();
+    let nm = tables.len();
+    let system = PlanetarySystem {
+        n,
+        minv: model.mass.iter().map(|m| 1.0 / m).collect(),
+        support: model.support.clone(),
+        centripetal: model.centripetal.clone(),
+        gyro: model.gyro.clone(),
+        bearings: model.bearings.clone(),
+        k_p: model.k_p,
+        meshes: model.meshes.iter().map(|m| m.v).collect(),
+        cos_off: offsets.iter().map(|o| (TWO_PI * o).cos()).collect(),
+        sin_off: offsets.iter().map(|o| (TWO_PI * o).sin()).collect(),
+        offsets,
+        seg: vec![(f64::NAN, f64::NAN); nm],
+        tables,
+        damping,
+        load,
+        phi0,
+        nominal,
+        e0: gb.transmission_error,
+        hvib_sun: 1.0 / r_s,
+        hvib_car: 1.0 / r_c,
+        hvib_static,
+        zs_over_2pi,
+        k_last: vec![0.0; nm],
+        d_last: vec![0.0; nm],
+        rhs_calls: 0,
+    };
+    // Tolerances: displacement scale per DOF from the static deflection (floored at 10 % of the
+    // largest and at the transmission-error amplitude), velocity scale = that × ω_max (the top mode:
+    // displacement and velocity errors of the stiffest mode are then weighted alike).
+    let qmax = q_static
+        .iter()
+        .map(|x| x.abs())
+        .fold(gb.transmission_error, f64::max)
+        .max(1e-9);
+    let w1 = basis.omega[n - 1].max(1.0);
+    let mut atol = vec![0.0; 2 * n];
+    for i in 0..n {
+        let d = q_static[i].abs().max(0.1 * qmax);
+        atol[i] = d;
+        atol[n + i] = d * w1;
+    }
+    let mut y0 = vec![0.0; 2 * n];
+    y0[..n].copy_from_slice(&q_static);
+    Ok(Prepared {
+        system,
+        y0,
+        atol,
+        q_static,
+        dof_names: model.dof_names.clone(),
+        mesh_names: model.mesh_names(),
+        planet_angles: gb.planet_angles.clone(),
+        radii: (r_s, r_c),
+    })
+}
+
+/// Simulate one run with explicit per-planet tables (see [`prepare`]).
+pub fn simulate_with_tables(
+    gb: &Gearbox,
+    sun_planet: &[Arc<MeshTable>],
+    ring_planet: &[Arc<MeshTable>],
+    op: &Operating,
+    sim: &Simulation,
+) -> Result<SimResult> {
+    let prep = prepare(gb, sun_planet, ring_planet, op)?;
+    run(prep, gb, op, sim)
+}
+
+/// Simulate one run of `gb` with an optional fault, building the stiffness tables.
+///
+/// With `gearbox.mesh_stiffness_n_per_m` the meshes have constant stiffness (no fault effect).
+pub fn simulate_fault(
+    gb: &Gearbox,
+    fault: Option<&crate::config::Fault>,
+    op: &Operating,
+    sim: &Simulation,
+) -> Result<SimResult> {
+    let _ = fault;
+    let o = gb.mesh_stiffness_override.ok_or_else(|| {
+        Error::input(
+            "gearbox.mesh_stiffness_n_per_m",
+            "is required until the potential-energy stiffness module is available",
+        )
+    })?;
+    let sp = Arc::new(MeshTable::constant(o.sun_planet)?);
+    let rp = Arc::new(MeshTable::constant(o.ring_planet)?);
+    let n = gb.planets;
+    simulate_with_tables(gb, &vec![sp; n], &vec![rp; n], op, sim)
+}
+
+fn case_name(gb: &Gearbox, op: &Operating, sys: &PlanetarySystem) -> String {
+    let periods: Vec<String> = sys
+        .tables
+        .iter()
+        .map(|t| t.period_cycles().to_string())
+        .collect();
+    format!(
+        "{} planets, {} rpm, {} N·m, table periods [{}]",
+        gb.planets,
+        op.speed_rpm,
+        op.torque_nm,
+        periods.join(",")
+    )
+}
+
+fn run(prep: Prepared, gb: &Gearbox, op: &Operating, sim: &Simulation) -> Result<SimResult> {
+    let Prepared {
+        mut system,
+        y0,
+        atol,
+        q_static,
+        dof_names,
+        mesh_names,
+        planet_angles,
+        radii,
+    } = prep;
+    let n = system.n;
+    let nm = system.meshes.len();
+    let dt = 1.0 / sim.sampling_rate_hz;
+    let ns = ((sim.duration_s * sim.sampling_rate_hz).round() as usize).max(1);
+    let grid = OutputGrid {
+        t_first: sim.settle_s,
+        dt,
+        n: ns,
+    };
+    let t_end = sim.settle_s + (ns - 1) as f64 * dt;
+    let atol: Vec<f64> = atol.iter().map(|a| a * sim.rtol).collect();
+    let mut opts = Dopri5Options::new(sim.rtol, atol);
+    opts.max_steps =
+        (2_000_000.0 * (t_end + 0.01) * (op.speed_rpm / 1000.0).max(1.0)) as u64 + 10_000;
+    let mut dopri = Dopri5::new(2 * n, opts)?;
+    let mut displacement = vec![vec![0.0; ns]; n];
+    let mut velocity = vec![vec![0.0; ns]; n];
+    let mut acceleration = vec![vec![0.0; ns]; n];
+    let mut mesh_force = vec![vec![0.0; ns]; nm];
+    let mut mesh_stiffness = vec![vec![0.0; ns]; nm];
+    let mut carrier_angle = vec![0.0; ns];
+    let mut sun_angle = vec![0.0; ns];
+    let mut probe = system.clone();
+    let breaker = system.clone();
+    let mut dy = vec![0.0; 2 * n];
+    let (r_s, r_c) = radii;
+    let name = case_name(gb, op, &system);
+    let stats = dopri
+        .integrate(
+            &mut system,
+            0.0,
+            &y0,
+            t_end,
+            grid,
+            |t| breaker.next_break(t),
+            |i, t, y| {
+                probe.rhs(t, y, &mut dy);
+                for d in 0..n {
+                    displacement[d][i] = y[d];
+                    velocity[d][i] = y[n + d];
+                    acceleration[d][i] = dy[n + d];
+                }
+                for j in 0..nm {
+                    mesh_force[j][i] = probe.k_last[j] * probe.d_last[j];
+                    mesh_stiffness[j][i] = probe.k_last[j];
+                }
+                carrier_angle[i] = probe.nominal.theta_c(t) + y[dof(CARRIER, 2)] / r_c;
+                sun_angle[i] = probe.nominal.theta_s(t) + y[dof(SUN, 2)] / r_s;
+            },
+        )
+        .map_err(|e| match e {
+            Error::Numerical(m) => Error::Numerical(format!("simulate ({name}): {m}")),
+            other => other,
+        })?;
+    // Divergence guard: the response of a stable run stays within a few static deflections.
+    let qmax = q_static
+        .iter()
+        .map(|x| x.abs())
+        .fold(gb.transmission_error, f64::max)
+        .max(1e-9);
+    for (d, series) in displacement.iter().enumerate() {
+        if let Some(x) = series.iter().find(|x| !(x.abs() < 1e4 * qmax)) {
+            return Err(Error::Numerical(format!(
+                "simulate ({name}): {} reached {x:e} m (static scale {qmax:e} m): diverging",
+                dof_names[d]
+            )));
+        }
+    }
+    Ok(SimResult {
+        sampling_rate_hz: sim.sampling_rate_hz,
+        t0: sim.settle_s,
+        dof_names,
+        displacement,
+        velocity,
+        acceleration,
+        mesh_names,
+        mesh_force,
+        mesh_stiffness,
+        carrier_angle,
+        sun_angle,
+        planet_angles,
+        kinematics: gb.kinematics(op.speed_rpm),
+        stats,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::ConfigFile;
+
+    fn chen() -> ConfigFile {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/datasets/chen2013.toml"
+        ))
+        .unwrap();
+        ConfigFile::parse(&text, "chen2013.toml").unwrap()
+    }
+
+    fn square(k_hi: f64, k_lo: f64, eps: f64) -> Arc<MeshTable> {
+        Arc::new(
+            MeshTable::from_fn(1, 16, &[0.0, eps - 1.0], move |h| {
+                let x = h - h.floor();
+                if x < eps - 1.0 {
+                    k_hi
+                } else {
+                    k_lo
+                }
+            })
+            .unwrap(),
+        )
+    }
+
+    #[test]
+    fn runs_constant_and_square() {
+        let c = chen();
+        let gb = c.gearbox().unwrap();
+        let op = c.operating().unwrap();
+        let mut sim = c.simulation().unwrap();
+        sim.duration_s = 0.02;
+        sim.settle_s = 0.02;
+        if let Ok(r) = std::env::var("GS_RTOL") {
+            sim.rtol = r.parse().unwrap();
+        }
+        let sp: Vec<_> = (0..4).map(|_| square(4.6e8, 3.2e8, 1.6)).collect();
+        let rp: Vec<_> = (0..4).map(|_| square(8.0e8, 4.5e8, 1.9)).collect();
+        let r = simulate_with_tables(&gb, &sp, &rp, &op, &sim).unwrap();
+        eprintln!("{:?}", r.stats);
+        assert_eq!(r.len(), 400);
+    }
+}

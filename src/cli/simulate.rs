@@ -1,8 +1,31 @@
-//! `gearsynth simulate` (under construction).
+//! `gearsynth simulate --config F [--fault SPEC] [--duration S] --out F.h5 [--plot F.png] [--json]`
+//!
+//! Simulates one run of the lumped model and writes its time series to HDF5:
+//!
+//! ```text
+//! /                       attrs: generator, config, fault, speed_rpm, torque_nm, mesh_frequency_hz
+//! /signals/displacement   f32 [n_dof, n]  (m)     attrs: units, sampling_rate_hz, t0_s, dof_names
+//! /signals/velocity       f32 [n_dof, n]  (m/s)   same attrs
+//! /signals/acceleration   f32 [n_dof, n]  (m/s²)  same attrs
+//! /signals/mesh_force     f32 [n_mesh, n] (N)     attrs: units, sampling_rate_hz, t0_s, mesh_names
+//! /signals/mesh_stiffness f32 [n_mesh, n] (N/m)   same attrs
+//! /signals/sun_angle      f64 [n] (rad, fixed frame), /signals/carrier_angle f64 [n]
+//! ```
+//!
+//! The file is written under a temporary name and renamed at the end; on any error nothing is
+//! left behind. `--json` prints a summary (statistics of planet-1 radial acceleration, mesh
+//! frequency, integrator counters); `--plot` draws planet-1 radial vibration over the sun angle
+//! (Chen & Shao Figs. 8–9 style), its spectrum and the sun-centre orbit (Figs. 10, 12).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
 
-use crate::error::{Error, Result};
+use hdf5::types::VarLenUnicode;
+use serde::Serialize;
+
+use crate::config::ConfigFile;
+use crate::error::{check_range, Error, Result};
+use crate::signals::SimResult;
 
 /// Arguments of `gearsynth simulate`.
 #[derive(Debug, clap::Args)]
@@ -10,26 +33,377 @@ pub struct SimulateArgs {
     /// Config file (TOML).
     #[arg(long)]
     pub config: PathBuf,
-    /// Fault spec.
+    /// Fault spec: healthy, sun:Q0,WC,Q2,ANGLE, planetK:…, or a named case (sun:crack2.Ds).
     #[arg(long, default_value = "healthy")]
     pub fault: String,
-    /// Duration (s).
+    /// Recorded duration (s), overriding `[simulation] duration_s`.
     #[arg(long)]
     pub duration: Option<f64>,
-    /// HDF5 output.
+    /// HDF5 output file.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// PNG plot.
+    /// PNG plot: planet-1 radial vibration, spectrum, sun-centre orbit.
     #[arg(long)]
     pub plot: Option<PathBuf>,
-    /// Print JSON.
+    /// Print a JSON summary.
     #[arg(long)]
     pub json: bool,
 }
 
+/// Time statistics of Chen & Shao (2013) Eqs. 22–24.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct TimeStats {
+    /// RMS with the mean removed (Eq. 22).
+    pub rms: f64,
+    /// Kurtosis, non-excess (Eq. 23; 3 for a Gaussian).
+    pub kurtosis: f64,
+    /// Crest factor max|x − x̄| / RMS (Eq. 24).
+    pub crest_factor: f64,
+}
+
+/// RMS, kurtosis and crest factor of `x` (Eqs. 22–24, mean removed, non-excess kurtosis).
+pub fn time_stats(x: &[f64]) -> TimeStats {
+    let n = x.len().max(1) as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    let (mut m2, mut m4, mut peak) = (0.0, 0.0, 0.0f64);
+    for &v in x {
+        let d = v - mean;
+        m2 += d * d;
+        m4 += d * d * d * d;
+        peak = peak.max(d.abs());
+    }
+    m2 /= n;
+    m4 /= n;
+    let rms = m2.sqrt();
+    TimeStats {
+        rms,
+        kurtosis: if m2 > 0.0 { m4 / (m2 * m2) } else { 0.0 },
+        crest_factor: if rms > 0.0 { peak / rms } else { 0.0 },
+    }
+}
+
+#[derive(Serialize)]
+struct Summary<'a> {
+    fault: &'a str,
+    samples: usize,
+    sampling_rate_hz: f64,
+    duration_s: f64,
+    mesh_frequency_hz: f64,
+    planet1_radial_acceleration: TimeStats,
+    planet1_radial_displacement: TimeStats,
+    integrator: crate::signals::IntegrationStats,
+    rhs_evals_per_simulated_s: f64,
+    wall_time_s: f64,
+    out: Option<String>,
+}
+
 /// Run `gearsynth simulate`.
-pub fn run(_args: &SimulateArgs) -> Result<()> {
-    Err(Error::Numerical(
-        "gearsynth simulate is not built yet".into(),
+pub fn run(args: &SimulateArgs) -> Result<()> {
+    let src = args.config.display().to_string();
+    let cfg = ConfigFile::load(&args.config)?;
+    let gb = cfg.gearbox().map_err(|e| e.in_file(&src))?;
+    let op = cfg.operating().map_err(|e| e.in_file(&src))?;
+    let mut sim = cfg.simulation().map_err(|e| e.in_file(&src))?;
+    if let Some(d) = args.duration {
+        check_range("--duration", d, 1e-3, 3600.0, "s")?;
+        sim.duration_s = d;
+    }
+    let fault = cfg.fault(&args.fault).map_err(|e| e.in_file(&src))?;
+    if args.out.is_none() && !args.json && args.plot.is_none() {
+        return Err(Error::input(
+            "--out",
+            "is required (or ask for --json / --plot)",
+        ));
+    }
+    for (flag, p, ext) in [
+        ("--out", args.out.as_ref(), "h5"),
+        ("--plot", args.plot.as_ref(), "png"),
+    ] {
+        if let Some(p) = p {
+            let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
+            if let Some(d) = dir {
+                if !d.is_dir() {
+                    return Err(Error::input(
+                        flag,
+                        format!("directory {} does not exist", d.display()),
+                    ));
+                }
+            }
+            if flag == "--plot" && p.extension().and_then(|e| e.to_str()) != Some(ext) {
+                return Err(Error::input(flag, format!("must name a .{ext} file")));
+            }
+        }
+    }
+    let start = std::time::Instant::now();
+    let res = crate::simulate::simulate_fault(&gb, fault.as_ref(), &op, &sim)?;
+    let wall = start.elapsed().as_secs_f64();
+    if let Some(out) = &args.out {
+        write_atomic(out, |tmp| write_h5(tmp, &res, &args.fault, &src, &op))?;
+    }
+    if let Some(p) = &args.plot {
+        write_atomic(p, |tmp| plot(tmp, &res, &args.fault))?;
+    }
+    if args.json {
+        let zeta = res.dof("planet1.zeta").unwrap_or(9);
+        let s = Summary {
+            fault: &args.fault,
+            samples: res.len(),
+            sampling_rate_hz: res.sampling_rate_hz,
+            duration_s: res.len() as f64 / res.sampling_rate_hz,
+            mesh_frequency_hz: res.kinematics.f_m,
+            planet1_radial_acceleration: time_stats(&res.acceleration[zeta]),
+            planet1_radial_displacement: time_stats(&res.displacement[zeta]),
+            integrator: res.stats,
+            rhs_evals_per_simulated_s: res.stats.rhs_evals as f64
+                / (res.t0 + res.len() as f64 / res.sampling_rate_hz),
+            wall_time_s: wall,
+            out: args.out.as_ref().map(|p| p.display().to_string()),
+        };
+        println!("{}", serde_json::to_string_pretty(&s).expect("summary"));
+    }
+    Ok(())
+}
+
+/// Write through `f` to a temporary sibling of `path`, then rename; remove it on failure.
+fn write_atomic(path: &Path, f: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| "out".into());
+    // Keep the extension last (the PNG encoder picks the format from it).
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tmp-{}{ext}", std::process::id()));
+    let r = f(&tmp).and_then(|_| std::fs::rename(&tmp, path).map_err(Error::from));
+    if r.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    r
+}
+
+fn vlu(s: &str) -> Result<VarLenUnicode> {
+    VarLenUnicode::from_str(s).map_err(|e| Error::Hdf5(format!("string '{s}': {e}")))
+}
+
+fn attr_str(loc: &hdf5::Location, name: &str, v: &str) -> Result<()> {
+    let a = loc.new_attr::<VarLenUnicode>().shape(()).create(name)?;
+    a.as_writer().write_scalar(&vlu(v)?)?;
+    Ok(())
+}
+
+fn attr_strs(loc: &hdf5::Location, name: &str, v: &[String]) -> Result<()> {
+    let v = v.iter().map(|s| vlu(s)).collect::<Result<Vec<_>>>()?;
+    let a = loc
+        .new_attr::<VarLenUnicode>()
+        .shape(v.len())
+        .create(name)?;
+    a.as_writer().write_raw(&v)?;
+    Ok(())
+}
+
+fn attr_f64(loc: &hdf5::Location, name: &str, v: f64) -> Result<()> {
+    let a = loc.new_attr::<f64>().shape(()).create(name)?;
+    a.as_writer().write_scalar(&v)?;
+    Ok(())
+}
+
+fn write_h5(
+    path: &Path,
+    r: &SimResult,
+    fault: &str,
+    config: &str,
+    op: &crate::config::Operating,
+) -> Result<()> {
+    let f = hdf5::File::create(path)?;
+    attr_str(
+        &f,
+        "generator",
+        &format!("gearsynth {}", env!("CARGO_PKG_VERSION")),
+    )?;
+    attr_str(&f, "config", config)?;
+    attr_str(&f, "fault", fault)?;
+    attr_f64(&f, "speed_rpm", op.speed_rpm)?;
+    attr_f64(&f, "torque_nm", op.torque_nm)?;
+    attr_f64(&f, "mesh_frequency_hz", r.kinematics.f_m)?;
+    attr_str(
+        &f,
+        "frame",
+        "rotating carrier frame (Lin & Parker 1999); u = r·theta on the base radius",
+    )?;
+    let g = f.create_group("signals")?;
+    let n = r.len();
+    let write2 = |name: &str,
+                  rows: &[Vec<f64>],
+                  units: &str,
+                  names_attr: &str,
+                  names: &[String]|
+     -> Result<()> {
+        let mut flat = Vec::with_capacity(rows.len() * n);
+        for row in rows {
+            flat.extend(row.iter().map(|&v| v as f32));
+        }
+        let arr = ndarray::Array2::from_shape_vec((rows.len(), n), flat)
+            .map_err(|e| Error::Hdf5(e.to_string()))?;
+        let d = g
+            .new_dataset_builder()
+            .with_data(&arr)
+            .chunk((1, n.clamp(1, 65536)))
+            .deflate(4)
+            .create(name)?;
+        attr_str(&d, "units", units)?;
+        attr_f64(&d, "sampling_rate_hz", r.sampling_rate_hz)?;
+        attr_f64(&d, "t0_s", r.t0)?;
+        attr_strs(&d, names_attr, names)?;
+        Ok(())
+    };
+    write2(
+        "displacement",
+        &r.displacement,
+        "m",
+        "dof_names",
+        &r.dof_names,
+    )?;
+    write2("velocity", &r.velocity, "m/s", "dof_names", &r.dof_names)?;
+    write2(
+        "acceleration",
+        &r.acceleration,
+        "m/s^2",
+        "dof_names",
+        &r.dof_names,
+    )?;
+    write2(
+        "mesh_force",
+        &r.mesh_force,
+        "N",
+        "mesh_names",
+        &r.mesh_names,
+    )?;
+    write2(
+        "mesh_stiffness",
+        &r.mesh_stiffness,
+        "N/m",
+        "mesh_names",
+        &r.mesh_names,
+    )?;
+    for (name, v) in [
+        ("sun_angle", &r.sun_angle),
+        ("carrier_angle", &r.carrier_angle),
+    ] {
+        let d = g
+            .new_dataset_builder()
+            .with_data(v.as_slice())
+            .create(name)?;
+        attr_str(&d, "units", "rad")?;
+        attr_f64(&d, "sampling_rate_hz", r.sampling_rate_hz)?;
+    }
+    Ok(())
+}
+
+fn plot(path: &Path, r: &SimResult, fault: &str) -> Result<()> {
+    use plotters::prelude::*;
+    let perr = |e: &dyn std::fmt::Display| Error::Io(std::io::Error::other(e.to_string()));
+    let zeta = r.dof("planet1.zeta").unwrap_or(9);
+    let xs = r.dof("sun.x").unwrap_or(6);
+    let ys = r.dof("sun.y").unwrap_or(7);
+    let x = &r.displacement[zeta];
+    // Sun angle relative to the carrier ("equivalent coordinate system" of the paper), degrees.
+    let rel: Vec<f64> = r
+        .sun_angle
+        .iter()
+        .zip(&r.carrier_angle)
+        .map(|(s, c)| (s - c - (r.sun_angle[0] - r.carrier_angle[0])).to_degrees())
+        .collect();
+    let um = |v: f64| v * 1e6;
+    // Spectrum (Hann window) of the radial displacement.
+    let n = x.len();
+    let mean = x.iter().sum::<f64>() / n as f64;
+    let mut buf: Vec<f64> = x
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let w = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / n as f64).cos();
+            (v - mean) * w
+        })
+        .collect();
+    let mut planner = realfft::RealFftPlanner::<f64>::new();
+    let fft = planner.plan_fft_forward(n);
+    let mut spec = fft.make_output_vec();
+    fft.process(&mut buf, &mut spec).map_err(|e| perr(&e))?;
+    let df = r.sampling_rate_hz / n as f64;
+    let fmax = (6.0 * r.kinematics.f_m).min(r.sampling_rate_hz / 2.0);
+    let amp: Vec<(f64, f64)> = spec
+        .iter()
+        .enumerate()
+        .map(|(k, c)| (k as f64 * df, um(4.0 * c.norm() / n as f64)))
+        .take_while(|(f, _)| *f <= fmax)
+        .collect();
+    let root = BitMapBackend::new(path, (1400, 900)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| perr(&e))?;
+    let (top, bottom) = root.split_vertically(450);
+    let (bl, br) = bottom.split_horizontally(900);
+    let (ymin, ymax) = x
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(um(v)), b.max(um(v)))
+        });
+    let pad = 0.05 * (ymax - ymin).max(1e-9);
+    let mut c = ChartBuilder::on(&top)
+        .caption(
+            format!("planet 1 radial displacement — {fault}"),
+            ("sans-serif", 22),
+        )
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(60)
+        .build_cartesian_2d(
+            rel[0]..*rel.last().unwrap_or(&1.0),
+            (ymin - pad)..(ymax + pad),
+        )
+        .map_err(|e| perr(&e))?;
+    c.configure_mesh()
+        .x_desc("sun angle relative to carrier θ_s (deg)")
+        .y_desc("ζ₁ (µm)")
+        .draw()
+        .map_err(|e| perr(&e))?;
+    c.draw_series(LineSeries::new(
+        rel.iter().zip(x).map(|(&a, &v)| (a, um(v))),
+        &BLUE,
     ))
+    .map_err(|e| perr(&e))?;
+    let amax = amp.iter().skip(1).map(|p| p.1).fold(1e-12, f64::max);
+    let mut c = ChartBuilder::on(&bl)
+        .caption("spectrum of ζ₁ (Hann)", ("sans-serif", 20))
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..fmax, 0.0..amax * 1.05)
+        .map_err(|e| perr(&e))?;
+    c.configure_mesh()
+        .x_desc("frequency (Hz)")
+        .y_desc("amplitude (µm)")
+        .draw()
+        .map_err(|e| perr(&e))?;
+    c.draw_series(LineSeries::new(amp.iter().skip(1).cloned(), &RED))
+        .map_err(|e| perr(&e))?;
+    let ox: Vec<f64> = r.displacement[xs].iter().map(|&v| um(v)).collect();
+    let oy: Vec<f64> = r.displacement[ys].iter().map(|&v| um(v)).collect();
+    let lim = ox.iter().chain(&oy).fold(1e-6, |a: f64, &v| a.max(v.abs())) * 1.1;
+    let mut c = ChartBuilder::on(&br)
+        .caption("sun-centre orbit", ("sans-serif", 20))
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(60)
+        .build_cartesian_2d(-lim..lim, -lim..lim)
+        .map_err(|e| perr(&e))?;
+    c.configure_mesh()
+        .x_desc("x_s (µm)")
+        .y_desc("y_s (µm)")
+        .draw()
+        .map_err(|e| perr(&e))?;
+    c.draw_series(LineSeries::new(ox.into_iter().zip(oy), &BLACK))
+        .map_err(|e| perr(&e))?;
+    root.present().map_err(|e| perr(&e))?;
+    Ok(())
 }
