@@ -36,6 +36,8 @@ pub struct MeshTable {
     mean: f64,
     min: f64,
     max: f64,
+    /// Mean of the healthy curve of the same mesh, when this table carries a fault.
+    healthy_mean: Option<f64>,
 }
 
 /// Cubic through the values at the 4 Chebyshev points of [a, b], expressed in the cell-local
@@ -163,6 +165,7 @@ impl MeshTable {
             mean: 0.0,
             min: f64::INFINITY,
             max: f64::NEG_INFINITY,
+            healthy_mean: None,
         };
         table.summarise()?;
         Ok(table)
@@ -259,6 +262,19 @@ impl MeshTable {
         self.mean
     }
 
+    /// Mean of the healthy curve of the same mesh (N/m): set by the stiffness module on faulted
+    /// tables ([`MeshTable::with_healthy_mean`]), otherwise equal to [`MeshTable::mean`]. The
+    /// modal analysis uses it so that a fault does not shift the mean-stiffness modes.
+    pub fn healthy_mean(&self) -> f64 {
+        self.healthy_mean.unwrap_or(self.mean)
+    }
+
+    /// Record the healthy mean of the same mesh on a faulted table.
+    pub fn with_healthy_mean(mut self, mean: f64) -> Self {
+        self.healthy_mean = Some(mean);
+        self
+    }
+
     /// Minimum (N/m).
     pub fn min(&self) -> f64 {
         self.min
@@ -288,6 +304,7 @@ impl MeshTable {
             }
         }
         t.mean *= factor;
+        t.healthy_mean = t.healthy_mean.map(|m| m * factor);
         t.min *= factor;
         t.max *= factor;
         t
