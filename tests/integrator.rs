@@ -764,3 +764,340 @@ fn grid_covers_both_ends_exactly_and_buffers_are_reused() {
     assert_eq!(a[0].2, 1.0);
     assert_eq!(a[30].2, end1[0]);
 }
+
+// ------------------------------------------------------------------------------------------
+// Profiles
+// ------------------------------------------------------------------------------------------
+
+use gearsynth::config::{Operating, SpeedProfileKind};
+use gearsynth::profile::{carrier_ratio, Breakpoints, MeshClock, SpeedProfile, TorqueProfile};
+use gearsynth::stiffness::MeshTable;
+
+const RPM: f64 = 2.0 * PI / 60.0;
+
+fn profiles() -> Vec<(&'static str, SpeedProfile)> {
+    vec![
+        ("constant", SpeedProfile::constant(1000.0).unwrap()),
+        ("ramp up", SpeedProfile::ramp(1000.0, 3000.0, 0.4).unwrap()),
+        (
+            "ramp down",
+            SpeedProfile::ramp(3000.0, 600.0, 0.25).unwrap(),
+        ),
+        (
+            "sinusoidal",
+            SpeedProfile::sinusoidal(1500.0, 400.0, 7.0).unwrap(),
+        ),
+    ]
+}
+
+/// ∫₀ᵗ ω dτ by composite 5-point Gauss–Legendre on m panels.
+fn quad(p: &SpeedProfile, t: f64, m: usize) -> f64 {
+    let x = [
+        0.0,
+        -0.538_469_310_105_683_1,
+        0.538_469_310_105_683_1,
+        -0.906_179_845_938_664,
+        0.906_179_845_938_664,
+    ];
+    let w = [
+        0.568_888_888_888_888_9,
+        0.478_628_670_499_366_5,
+        0.478_628_670_499_366_5,
+        0.236_926_885_056_189_1,
+        0.236_926_885_056_189_1,
+    ];
+    let hh = t / m as f64;
+    let mut s = 0.0;
+    for k in 0..m {
+        let c = (k as f64 + 0.5) * hh;
+        for j in 0..5 {
+            s += w[j] * 0.5 * hh * p.sun_speed(c + 0.5 * hh * x[j]);
+        }
+    }
+    s
+}
+
+#[test]
+fn sun_angle_matches_quadrature_of_speed() {
+    for (name, p) in profiles() {
+        let mut worst: f64 = 0.0;
+        for i in 1..=40 {
+            let t = 0.6 * i as f64 / 40.0;
+            // Panels aligned with the ramp end for the ramps (kink at T): use many panels.
+            let q = quad(&p, t, 4000);
+            let a = p.sun_angle(t);
+            worst = worst.max((a - q).abs() / q.abs());
+        }
+        println!("{name}: max |θ − ∫ω|/θ = {worst:.2e}");
+        // Gauss–Legendre with 4000 panels is exact to ~1e-13 on smooth pieces; a ramp kink
+        // inside one panel costs at most (Δω·h²)/θ ~ 1e-9.
+        assert!(worst < 1e-8, "{name}: {worst}");
+    }
+}
+
+#[test]
+fn ramp_and_sinusoid_values() {
+    let r = SpeedProfile::ramp(1000.0, 3000.0, 0.4).unwrap();
+    assert!((r.sun_speed(0.0) - 1000.0 * RPM).abs() < 1e-9);
+    assert!((r.sun_speed(0.2) - 2000.0 * RPM).abs() < 1e-9);
+    assert!((r.sun_speed(0.4) - 3000.0 * RPM).abs() < 1e-9);
+    assert!((r.sun_speed(1.0) - 3000.0 * RPM).abs() < 1e-9);
+    assert!((r.sun_acceleration(0.1) - 2000.0 * RPM / 0.4).abs() < 1e-9);
+    assert_eq!(r.sun_acceleration(0.5), 0.0);
+    // θ(T) = mean speed × T; after T linear at ω₁.
+    assert!((r.sun_angle(0.4) - 2000.0 * RPM * 0.4).abs() < 1e-9);
+    assert!((r.sun_angle(0.5) - (2000.0 * RPM * 0.4 + 3000.0 * RPM * 0.1)).abs() < 1e-9);
+    assert_eq!(r.next_kink_after(0.1), Some(0.4));
+    assert_eq!(r.next_kink_after(0.4), None);
+
+    let s = SpeedProfile::sinusoidal(1500.0, 400.0, 5.0).unwrap();
+    assert!((s.sun_speed(0.0) - 1500.0 * RPM).abs() < 1e-9);
+    assert!((s.sun_speed(0.05) - 1900.0 * RPM).abs() < 1e-9); // quarter period
+    assert!((s.sun_speed(0.15) - 1100.0 * RPM).abs() < 1e-9);
+    // Over a whole period the fluctuation integrates to zero.
+    assert!((s.sun_angle(0.2) - 1500.0 * RPM * 0.2).abs() < 1e-9);
+    // Half period: ω₀ T/2 + 2A/Ω.
+    let expect = 1500.0 * RPM * 0.1 + 2.0 * 400.0 * RPM / (2.0 * PI * 5.0);
+    assert!((s.sun_angle(0.1) - expect).abs() < 1e-9);
+    let (lo, hi) = s.speed_bounds();
+    assert!((lo - 1100.0 * RPM).abs() < 1e-9 && (hi - 1900.0 * RPM).abs() < 1e-9);
+
+    // Carrier and relative rotation for the paper's 30/70 set.
+    let c = SpeedProfile::constant(1000.0).unwrap();
+    assert!((carrier_ratio(30, 70) - 0.3).abs() < 1e-15);
+    assert!((c.carrier_speed(0.1, 30, 70) - 300.0 * RPM).abs() < 1e-9);
+    assert!((c.sun_relative_speed(0.1, 30, 70) - 700.0 * RPM).abs() < 1e-9);
+    assert!((c.sun_relative_angle(0.3, 30, 70) - 700.0 * RPM * 0.3).abs() < 1e-9);
+    assert!((c.carrier_angle(0.3, 30, 70) - 300.0 * RPM * 0.3).abs() < 1e-9);
+
+    let tq = TorqueProfile::new(300.0, 30.0, 10.0).unwrap();
+    assert!((tq.torque(0.025) - 330.0).abs() < 1e-9);
+    assert!((tq.torque(0.075) - 270.0).abs() < 1e-9);
+}
+
+#[test]
+fn angle_inversion_round_trips_and_is_monotone() {
+    for (name, p) in profiles() {
+        let mut prev = f64::NEG_INFINITY;
+        let mut worst: f64 = 0.0;
+        for i in 0..=2000 {
+            let t = -0.05 + 0.7 * i as f64 / 2000.0;
+            let th = p.sun_angle(t);
+            let back = p.time_at_sun_angle(th);
+            worst = worst.max((back - t).abs());
+            // Relative angle inversion with the paper's tooth counts.
+            let phi = p.sun_relative_angle(t, 30, 70);
+            let back2 = p.time_at_sun_relative_angle(phi, 30, 70);
+            worst = worst.max((back2 - t).abs());
+            assert!(back >= prev, "{name}: not monotone at t = {t}");
+            prev = back;
+        }
+        println!("{name}: max |t(θ(t)) − t| = {worst:.2e} s");
+        // A few ulps of t (≤ 0.65 s).
+        assert!(worst < 1e-14, "{name}: {worst}");
+    }
+}
+
+#[test]
+fn profiles_refuse_non_positive_speeds() {
+    let field = |r: gearsynth::Result<SpeedProfile>| match r {
+        Err(Error::Input(e)) => e.field,
+        other => panic!("expected input error, got {other:?}"),
+    };
+    assert_eq!(field(SpeedProfile::constant(0.0)), "operating.speed_rpm");
+    assert_eq!(field(SpeedProfile::constant(-5.0)), "operating.speed_rpm");
+    assert_eq!(
+        field(SpeedProfile::ramp(1000.0, 0.0, 1.0)),
+        "operating.speed_end_rpm"
+    );
+    assert_eq!(field(SpeedProfile::ramp(1000.0, 2000.0, 0.0)), "duration_s");
+    assert_eq!(
+        field(SpeedProfile::sinusoidal(1000.0, 1000.0, 5.0)),
+        "operating.speed_fluctuation_rpm"
+    );
+    let mut op = Operating::chen2013();
+    op.speed_profile = SpeedProfileKind::Sinusoidal;
+    op.speed_fluctuation_rpm = 1200.0;
+    op.speed_fluctuation_hz = 3.0;
+    assert_eq!(
+        field(SpeedProfile::from_operating(&op, 1.0)),
+        "operating.speed_fluctuation_rpm"
+    );
+    // The config's operating point works and is constant at 1000 rpm.
+    let p = SpeedProfile::from_operating(&Operating::chen2013(), 1.0).unwrap();
+    assert_eq!(p.kind(), SpeedProfileKind::Constant);
+    assert!((p.sun_speed(0.7) - 1000.0 * RPM).abs() < 1e-9);
+    let mut ramp = Operating::chen2013();
+    ramp.speed_profile = SpeedProfileKind::Ramp;
+    ramp.speed_end_rpm = 2000.0;
+    let p = SpeedProfile::from_operating(&ramp, 0.5).unwrap();
+    assert!((p.sun_speed(0.5) - 2000.0 * RPM).abs() < 1e-9);
+    assert!(TorqueProfile::new(300.0, -1.0, 2.0).is_err());
+}
+
+/// Contact-ratio-1.6 mesh table with a gentle variation inside each segment.
+fn test_table() -> MeshTable {
+    MeshTable::from_fn(1, 32, &[0.0, EPS_C - 1.0], |h| {
+        let f = h - h.floor();
+        let base = if f < EPS_C - 1.0 { K_HI } else { K_LO };
+        0.25 * base * (1.0 + 0.05 * (2.0 * PI * h).cos())
+    })
+    .unwrap()
+}
+
+#[test]
+fn breakpoints_are_the_mesh_transitions_in_order() {
+    let table = test_table();
+    let prof = SpeedProfile::ramp(1000.0, 3000.0, 0.05).unwrap();
+    let clock = MeshClock::new(prof, 30, 70).unwrap();
+    let mut bp = Breakpoints::new(clock);
+    for g in PHASES {
+        bp.add_table(&table, g).unwrap();
+    }
+    assert_eq!(bp.len(), 4);
+    // Walk the breakpoints over 0.06 s (past the ramp end at 0.05 s).
+    let mut t = 0.0;
+    let mut list = Vec::new();
+    while let Some(tb) = bp.next_after(t) {
+        if tb > 0.06 {
+            break;
+        }
+        assert!(tb > t);
+        list.push(tb);
+        t = tb;
+    }
+    // Count: h(0.06) cycles × 8 transitions per cycle, + the ramp end.
+    let hend = clock.mesh_cycles(0.06);
+    let expected_mesh: usize = PHASES
+        .iter()
+        .map(|g| {
+            // transitions at j and j + 0.6 in h + g, for h in (0, hend]
+            let count = |pos: f64| ((hend + g - pos).floor() - (g - pos).floor()) as usize;
+            count(0.0) + count(EPS_C - 1.0)
+        })
+        .sum();
+    assert_eq!(list.len(), expected_mesh + 1, "h_end = {hend}");
+    assert!(list.contains(&0.05), "ramp end missing");
+    // Each breakpoint is a transition of some mesh: h(t_b) + γ within 1e-11 of j or j + 0.6.
+    for &tb in &list {
+        if tb == 0.05 {
+            continue;
+        }
+        let h = clock.mesh_cycles(tb);
+        let d = PHASES
+            .iter()
+            .flat_map(|g| [0.0, EPS_C - 1.0].map(|p| h + g - p))
+            .map(|x| (x - x.round()).abs())
+            .fold(f64::INFINITY, f64::min);
+        assert!(d < 1e-11, "t_b = {tb}: {d} cycles from a transition");
+    }
+    // Between consecutive breakpoints the stiffness of each mesh is continuous: sample the
+    // midpoints of the gaps against just-inside values (no transition was skipped).
+    for w in list.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        for g in PHASES {
+            let k_lo = table.eval(clock.mesh_cycles(a + 1e-6 * (b - a)) + g);
+            let k_hi = table.eval(clock.mesh_cycles(b - 1e-6 * (b - a)) + g);
+            // Within a segment the only variation is the 5 % cosine over < 1/8 cycle.
+            assert!((k_hi / k_lo - 1.0).abs() < 0.05, "jump inside ({a}, {b})");
+        }
+    }
+}
+
+/// The 2-DOF system of `JumpSystem` with its coupling read from a `MeshTable` at the nominal
+/// mesh position of a ramp-up: the way the planetary model will use the integrator.
+struct TableSystem {
+    table: MeshTable,
+    clock: MeshClock,
+}
+
+impl OdeSystem for TableSystem {
+    fn dim(&self) -> usize {
+        4
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], d: &mut [f64]) {
+        let h = self.clock.mesh_cycles(t);
+        let k: f64 = PHASES.iter().map(|g| self.table.eval(h + g)).sum();
+        JumpSystem::f_with(k, y, d);
+    }
+}
+
+#[test]
+fn ramp_driven_table_system_lands_on_profile_breakpoints() {
+    let prof = SpeedProfile::ramp(1000.0, 3000.0, 0.05).unwrap();
+    let clock = MeshClock::new(prof, 30, 70).unwrap();
+    let table = test_table();
+    let mut bp = Breakpoints::new(clock);
+    for g in PHASES {
+        bp.add_table(&table, g).unwrap();
+    }
+    let t_end = 0.05;
+    let grid = OutputGrid {
+        t_first: 0.0,
+        dt: 5e-5,
+        n: 1001,
+    };
+    let run = |rtol: f64, land: bool| {
+        let xs = 1e-5;
+        let vs = xs * 2.0 * PI * 3600.0;
+        let opts = Dopri5Options::new(rtol, vec![rtol * xs, rtol * xs, rtol * vs, rtol * vs]);
+        let mut d = Dopri5::new(4, opts).unwrap();
+        let mut sys = TableSystem {
+            table: table.clone(),
+            clock,
+        };
+        let mut res = vec![[0.0; 4]; grid.n];
+        let st = d
+            .integrate(
+                &mut sys,
+                0.0,
+                &[0.0; 4],
+                t_end,
+                grid,
+                |t| if land { bp.next_after(t) } else { None },
+                |i, _, y| res[i].copy_from_slice(y),
+            )
+            .unwrap();
+        (res, st)
+    };
+    let nbreaks = {
+        let mut t = 0.0;
+        let mut n = 0;
+        while let Some(tb) = bp.next_after(t) {
+            if tb >= t_end {
+                break;
+            }
+            n += 1;
+            t = tb;
+        }
+        n
+    };
+    let (reference, st_ref) = run(1e-11, true);
+    let scale = reference.iter().map(|y| y[1].abs()).fold(0.0, f64::max);
+    let (land, st_land) = run(1e-6, true);
+    let (blind, st_blind) = run(1e-6, false);
+    let err = |r: &Vec<[f64; 4]>| {
+        r.iter()
+            .zip(&reference)
+            .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
+            .fold(0.0, f64::max)
+            / scale
+    };
+    println!(
+        "ramp 1000→3000 rpm, {nbreaks} breakpoints in {t_end} s:\n  reference {st_ref:?}\n  \
+         landing {st_land:?} err {:.2e}\n  blind   {st_blind:?} err {:.2e}",
+        err(&land),
+        err(&blind)
+    );
+    // Rejections after landing stay rare (< 5 % of breakpoints): the stages never read the
+    // wrong side of a jump, even though the table, the clock and the inversion round
+    // independently.
+    assert!(
+        (st_land.rejected as f64) < 0.05 * nbreaks as f64,
+        "{} rejections for {nbreaks} breakpoints",
+        st_land.rejected
+    );
+    assert!(st_blind.rejected > 10 * st_land.rejected.max(10));
+    assert!(st_blind.rhs_evals as f64 > 1.4 * st_land.rhs_evals as f64);
+    assert!(err(&land) < 1e-4, "landing error {}", err(&land));
+}
