@@ -674,6 +674,66 @@ fn frame_rotation_terms_cancel_for_a_ring_at_rest() {
     );
 }
 
+/// A ring vibrating in the fixed frame, P(t) = (A sin ωt, B cos ω₂t), seen from the rotating
+/// frame (q = R(−θ_c)P, q̇ = R(−θ_c)(Ṗ − ΩJP), q̈ = R(−θ_c)(P̈ − 2ΩJṖ − Ω²P)): a radial sensor
+/// at 0° must read P̈_x, one at 90° P̈_y, a tangential one at 0° P̈_y — this fixes the sense of
+/// the carrier-angle rotation in the projection.
+#[test]
+fn ring_body_projection_recovers_fixed_frame_vibration() {
+    let gb = gearbox();
+    let mut sim = synth(&gb, 20_000.0, 0.5, 6000.0, 0.4, 0.0); // f_c = 30 Hz
+    let w = TAU * sim.kinematics.f_c;
+    let (a, om) = (2e-6, TAU * 700.0);
+    let (b, om2) = (1e-6, TAU * 1300.0);
+    let (ix, iy) = (dof(&sim, "ring.x"), dof(&sim, "ring.y"));
+    let mut pdd = Vec::new();
+    for i in 0..sim.len() {
+        let t = i as f64 / 20_000.0;
+        let (p, pd, pa) = (
+            [a * (om * t).sin(), b * (om2 * t).cos()],
+            [a * om * (om * t).cos(), -b * om2 * (om2 * t).sin()],
+            [-a * om * om * (om * t).sin(), -b * om2 * om2 * (om2 * t).cos()],
+        );
+        pdd.push(pa);
+        let jv = |v: [f64; 2]| [-v[1], v[0]];
+        let (jp, jpd) = (jv(p), jv(pd));
+        let vel = [pd[0] - w * jp[0], pd[1] - w * jp[1]];
+        let acc = [
+            pa[0] - 2.0 * w * jpd[0] - w * w * p[0],
+            pa[1] - 2.0 * w * jpd[1] - w * w * p[1],
+        ];
+        let c = sim.carrier_angle[i];
+        let rt = |v: [f64; 2]| [c.cos() * v[0] + c.sin() * v[1], -c.sin() * v[0] + c.cos() * v[1]];
+        let (q, qd, qdd) = (rt(p), rt(vel), rt(acc));
+        sim.displacement[ix][i] = q[0];
+        sim.displacement[iy][i] = q[1];
+        sim.velocity[ix][i] = qd[0];
+        sim.velocity[iy][i] = qd[1];
+        sim.acceleration[ix][i] = qdd[0];
+        sim.acceleration[iy][i] = qdd[1];
+    }
+    let mut cfg = quiet();
+    cfg.accelerometers[0].angle_deg = 0.0;
+    cfg.accelerometers.push(gearsynth::sensor::Accelerometer {
+        name: Some("at90".into()),
+        angle_deg: 90.0,
+        ..Default::default()
+    });
+    cfg.accelerometers.push(gearsynth::sensor::Accelerometer {
+        name: Some("tan0".into()),
+        angle_deg: 0.0,
+        axis: gearsynth::sensor::Axis::Tangential,
+        ..Default::default()
+    });
+    let m = measure(&sim, &gb, &cfg, 0).unwrap();
+    let scale = a * om * om;
+    for i in 1..sim.len() - 1 {
+        assert!((m.channels[0][i] as f64 - pdd[i][0]).abs() < 1e-4 * scale, "x at {i}");
+        assert!((m.channels[1][i] as f64 - pdd[i][1]).abs() < 1e-4 * scale, "y at {i}");
+        assert!((m.channels[2][i] as f64 - pdd[i][1]).abs() < 1e-4 * scale, "t at {i}");
+    }
+}
+
 #[test]
 fn virtual_channel_is_planet1_radial() {
     let gb = gearbox();

@@ -6,6 +6,33 @@
 //! housing, band 10 Hz – 0.4 f_s, white noise at 30 dB SNR, 24-bit ADC auto-ranged with 4×
 //! headroom, no drift, one tach pulse per carrier revolution, and the paper's planet-1 radial
 //! virtual channel.
+//!
+//! Every key with its default (`lowpass_hz`, `width_deg`, `effective_mass_kg` and
+//! `full_scale_m_s2` default to "absent", resolved as documented on the field):
+//!
+//! ```toml
+//! [sensors]
+//! accelerometers = [{ name = "acc1", angle_deg = 0.0, axis = "radial", gain = 1.0 }]
+//! ring_gain = 1.0                 # ring body, fixed-frame projection (not windowed)
+//! carrier_gain = 0.0
+//! planet_acceleration_gain = 0.0  # windowed planet (ζ̈, η̈) projected on the sensor axis
+//! ring_mesh_force_gain = 1.0      # windowed (F_rn − mean)/m_eff
+//! sun_mesh_force_gain = 0.0
+//! # effective_mass_kg = 0.588     # absent: the ring mass
+//! frame_rotation_terms = true
+//! planet1_radial_virtual = true
+//! virtual_quantity = "acceleration"   # or "velocity", "displacement"
+//! virtual_impairments = true
+//! window = { kind = "hann", kappa = 4.0 }   # width_deg absent: 360/N; kind "exponential"
+//! housing = { direct_gain = 1.0, resonances = [] }
+//! #   e.g. resonances = [{ frequency_hz = 3500.0, damping_ratio = 0.02, gain = 2.0 }]
+//! band = { highpass_hz = 10.0, highpass_order = 2, lowpass_order = 4 }  # lowpass_hz: 0.4 f_s
+//! noise = { mode = "snr", snr_db = 30.0, density_m_s2_per_rthz = 1e-3, pink_fraction = 0.0 }
+//! adc = { enabled = true, bits = 24, auto_headroom = 4.0 }   # full_scale_m_s2 absent: auto
+//! drift = { kind = "none", amplitude_m_s2 = 0.01, frequency_hz = 0.5 }
+//! tach = { enabled = true, carrier_pulses_per_rev = 1, sun_pulses_per_rev = 0, jitter_s = 0.0,
+//!          duty_cycle = 0.5, high_level_v = 5.0 }
+//! ```
 
 use serde::{Deserialize, Serialize};
 
