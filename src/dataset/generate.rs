@@ -1,0 +1,166 @@
+//! Dataset generation: sample runs, produce them in parallel, write them in order.
+//!
+//! Workers (`threads` OS threads) claim runs in increasing order; a worker may start run k
+//! only while k < (runs written) + 2·threads, so at most 2·threads runs are in flight or
+//! waiting in the reorder buffer: memory is bounded by a few runs per thread whatever the
+//! dataset size. The single writer (the calling thread) writes run k as soon as runs
+//! 0..k are written. Because every run's content depends only on the master seed and its
+//! run index, the file content is the same for any thread count and any shard layout.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{mpsc, Condvar, Mutex};
+
+use crate::dataset::recipe::Recipe;
+use crate::dataset::schema::LabelSchema;
+use crate::dataset::source::SampleSource;
+use crate::dataset::splits::SplitSet;
+use crate::dataset::writer::{DatasetWriter, FileInfo, RunRecord, Shard};
+use crate::error::{Error, Result};
+
+/// Options of [`generate`].
+pub struct GenerateOptions<'a> {
+    /// Worker threads (≥ 1).
+    pub threads: usize,
+    /// Write only this shard.
+    pub shard: Option<Shard>,
+    /// Called by the writer after each run with (samples written, samples total).
+    pub progress: Option<&'a (dyn Fn(u64, u64) + Sync)>,
+}
+
+impl Default for GenerateOptions<'_> {
+    fn default() -> Self {
+        Self {
+            threads: 1,
+            shard: None,
+            progress: None,
+        }
+    }
+}
+
+/// Summary of a generated file.
+#[derive(Debug, Clone)]
+pub struct GenerateSummary {
+    /// Runs written.
+    pub runs: u64,
+    /// Samples written.
+    pub samples: u64,
+    /// Splits built.
+    pub splits: Vec<SplitSet>,
+}
+
+/// Generate the dataset (or one shard of it) into `out`, atomically.
+pub fn generate(
+    recipe: &Recipe,
+    source: &dyn SampleSource,
+    out: &Path,
+    opts: &GenerateOptions<'_>,
+) -> Result<GenerateSummary> {
+    if opts.threads == 0 || opts.threads > 1024 {
+        return Err(Error::input(
+            "--threads",
+            format!("must be in [1, 1024], got {}", opts.threads),
+        ));
+    }
+    let shard = opts.shard.unwrap_or(Shard { index: 0, count: 1 });
+    let n_local = shard.run_count(recipe.runs);
+    if n_local == 0 {
+        return Err(Error::input(
+            "--shard",
+            format!(
+                "shard {}/{} has no runs (dataset.runs = {}); use at most {} shards",
+                shard.index, shard.count, recipe.runs, recipe.runs
+            ),
+        ));
+    }
+    let mut writer = DatasetWriter::create(
+        out,
+        FileInfo {
+            recipe,
+            shard: opts.shard,
+            runs_in_file: n_local,
+            extra_attrs: vec![],
+        },
+    )?;
+    let total = writer.n_samples() as u64;
+    let schema = LabelSchema::builtin();
+    let threads = opts.threads;
+    let max_ahead = 2 * threads as u64;
+    let next = AtomicU64::new(0);
+    let cancel = AtomicBool::new(false);
+    let written = Mutex::new(0u64);
+    let cv = Condvar::new();
+    let (tx, rx) = mpsc::sync_channel::<(u64, Result<RunRecord>)>(max_ahead as usize);
+
+    let result: Result<()> = std::thread::scope(|s| {
+        for _ in 0..threads {
+            let tx = tx.clone();
+            let (next, cancel, written, cv) = (&next, &cancel, &written, &cv);
+            s.spawn(move || loop {
+                let k = next.fetch_add(1, Ordering::SeqCst);
+                if k >= n_local || cancel.load(Ordering::SeqCst) {
+                    break;
+                }
+                {
+                    let mut w = written.lock().unwrap_or_else(|p| p.into_inner());
+                    while k >= *w + max_ahead && !cancel.load(Ordering::SeqCst) {
+                        w = cv.wait(w).unwrap_or_else(|p| p.into_inner());
+                    }
+                }
+                if cancel.load(Ordering::SeqCst) {
+                    break;
+                }
+                let run = shard.index + k * shard.count;
+                let rec = recipe
+                    .sample_run(run)
+                    .and_then(|case| source.run(&case).map(|o| (case, o)))
+                    .and_then(|(case, o)| RunRecord::from_case(&case, o, schema));
+                if tx.send((k, rec)).is_err() {
+                    break;
+                }
+            });
+        }
+        drop(tx);
+        let mut pending: BTreeMap<u64, RunRecord> = BTreeMap::new();
+        let mut next_write = 0u64;
+        let res = (|| -> Result<()> {
+            for (k, rec) in rx.iter() {
+                pending.insert(k, rec?);
+                while let Some(rec) = pending.remove(&next_write) {
+                    writer.push(&rec)?;
+                    next_write += 1;
+                    *written.lock().unwrap_or_else(|p| p.into_inner()) = next_write;
+                    cv.notify_all();
+                    if let Some(p) = opts.progress {
+                        p(writer.written() as u64, total);
+                    }
+                }
+                if next_write == n_local {
+                    break;
+                }
+            }
+            if next_write != n_local {
+                return Err(Error::Numerical(format!(
+                    "generation stopped after {next_write} of {n_local} runs (a worker panicked?)"
+                )));
+            }
+            Ok(())
+        })();
+        if res.is_err() {
+            cancel.store(true, Ordering::SeqCst);
+            let _guard = written.lock().unwrap_or_else(|p| p.into_inner());
+            cv.notify_all();
+        }
+        drop(rx);
+        res
+    });
+    // On error `writer` is dropped here and removes its temporary file.
+    result?;
+    let splits = writer.finish()?;
+    Ok(GenerateSummary {
+        runs: n_local,
+        samples: total,
+        splits,
+    })
+}

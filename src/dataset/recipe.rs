@@ -1,0 +1,1049 @@
+//! Dataset recipes (TOML): what to sample, how many runs, how to cut and split them.
+//!
+//! Sections: `[gearbox]` (the nominal gearbox, [`GearboxSection`]), `[units]` (unit-to-unit
+//! spread), `[faults]`, `[operating]`, `[sensors]` (passed through to the sensor stage),
+//! `[signal]`, `[dataset]`, `[splits]`. Unknown keys are refused everywhere except inside
+//! `[sensors]`, which the sensor stage validates. Every key has a documented default except
+//! `[gearbox]` and `[dataset].runs`/`samples`.
+//!
+//! Sampling ([`Recipe::sample_run`]): run `r` draws from its own ChaCha8 stream
+//! ([`crate::sampling::run_rng`]) in this fixed order: noise seed, healthy?, location, planet,
+//! tooth, q0, wc, q2, angle, speed profile, speed, torque, ramp delta, speed fluctuation
+//! amplitude and frequency, torque fluctuation amplitude and frequency. Every draw is made even
+//! when unused (a healthy run still draws crack sizes), so changing the healthy fraction never
+//! shifts the operating conditions of a run. The gearbox unit of run `r` is `r mod units.count`
+//! (balanced), and unit `u`'s spread factors come from stream `UNIT_STREAM_BASE + u`.
+
+use std::path::Path;
+
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::config::{
+    Crack, CrackSite, Fault, Gearbox, GearboxSection, Operating, OperatingSection, Simulation,
+    SimulationSection, SpeedProfileKind,
+};
+use crate::error::{check_range, Error, InputError, Result};
+use crate::sampling::{choose_weighted, run_rng, stream_rng, Dist, UNIT_STREAM_BASE};
+
+fn one() -> f64 {
+    1.0
+}
+fn zero() -> f64 {
+    0.0
+}
+fn default_units() -> usize {
+    1
+}
+fn default_truncate() -> f64 {
+    2.0
+}
+
+/// `[units]`: physical gearbox units and their spread around the nominal `[gearbox]`.
+///
+/// Unit `u` multiplies the transmission-error amplitude, each bearing stiffness (sun, ring,
+/// planet, carrier, independently) and the damping ratio by `1 + rel_sd · z`, z ~ N(0, 1)
+/// truncated to ±`truncate_sd`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UnitsSection {
+    /// Number of units. Default 1.
+    #[serde(default = "default_units")]
+    pub count: usize,
+    /// Relative sd of the transmission-error amplitude. Default 0.
+    #[serde(default = "zero")]
+    pub transmission_error_rel_sd: f64,
+    /// Relative sd of each bearing stiffness. Default 0.
+    #[serde(default = "zero")]
+    pub bearing_stiffness_rel_sd: f64,
+    /// Relative sd of the damping ratio. Default 0.
+    #[serde(default = "zero")]
+    pub damping_ratio_rel_sd: f64,
+    /// Truncation of z in standard deviations. Default 2.
+    #[serde(default = "default_truncate")]
+    pub truncate_sd: f64,
+}
+
+impl Default for UnitsSection {
+    fn default() -> Self {
+        Self {
+            count: 1,
+            transmission_error_rel_sd: 0.0,
+            bearing_stiffness_rel_sd: 0.0,
+            damping_ratio_rel_sd: 0.0,
+            truncate_sd: 2.0,
+        }
+    }
+}
+
+/// Relative weights of the fault locations (of faulted runs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LocationWeights {
+    /// Sun tooth. Default 1.
+    #[serde(default = "one")]
+    pub sun: f64,
+    /// Planet tooth (all planets together; see `faults.planet_weights`). Default 1.
+    #[serde(default = "one")]
+    pub planet: f64,
+    /// Ring tooth. Must be 0: ring cracks are not modelled. Default 0.
+    #[serde(default = "zero")]
+    pub ring: f64,
+}
+
+impl Default for LocationWeights {
+    fn default() -> Self {
+        Self {
+            sun: 1.0,
+            planet: 1.0,
+            ring: 0.0,
+        }
+    }
+}
+
+/// Which tooth of the faulted gear is cracked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ToothRule {
+    /// Uniform over the gear's teeth (default).
+    #[default]
+    Uniform,
+    /// Always tooth 0 (the paper's single cracked tooth).
+    Zero,
+}
+
+fn default_healthy() -> f64 {
+    0.25
+}
+fn default_q0() -> Dist {
+    Dist::Uniform { min: 0.1, max: 1.5 }
+}
+fn default_wc() -> Dist {
+    Dist::Choice {
+        values: vec![0.5, 1.0],
+        weights: None,
+    }
+}
+fn default_angle() -> Dist {
+    Dist::fixed(60.0)
+}
+
+/// `[faults]`: fault prevalence, location and crack-size distributions.
+///
+/// Crack sizes follow Chen & Shao (2013) Eqs. 18–19: when a drawn `wc_ratio` is below 1, q2 is
+/// set to 0 (Eq. 18 has no q2); otherwise q2 = min(drawn q2, q0). Checks that need the tooth
+/// geometry (a crack through the tooth) are made by the stiffness stage when the run is built.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultsSection {
+    /// Fraction of healthy runs in [0, 1]. Default 0.25.
+    #[serde(default = "default_healthy")]
+    pub healthy_fraction: f64,
+    /// Location weights. Default sun 1, planet 1, ring 0.
+    #[serde(default)]
+    pub location_weights: LocationWeights,
+    /// Relative weights of the planets for planet faults, one per planet. Default equal.
+    #[serde(default)]
+    pub planet_weights: Option<Vec<f64>>,
+    /// Tooth index rule: "uniform" (default) or "zero".
+    #[serde(default)]
+    pub tooth_index: ToothRule,
+    /// Crack depth q0 (mm), every value in (0, 100]. Default uniform [0.1, 1.5].
+    #[serde(default = "default_q0")]
+    pub q0_mm: Dist,
+    /// Cracked width fraction Wc/W, every value in (0, 1]. Default choice [0.5, 1.0].
+    #[serde(default = "default_wc")]
+    pub wc_ratio: Dist,
+    /// Depth at x = 0 when Wc = W (mm), in [0, 100], clipped to q0. Default 0.
+    #[serde(default = "zero_dist")]
+    pub q2_mm: Dist,
+    /// Crack inclination (deg), in [0, 89]. Default 60 (Table 1).
+    #[serde(default = "default_angle")]
+    pub angle_deg: Dist,
+}
+
+fn zero_dist() -> Dist {
+    Dist::fixed(0.0)
+}
+
+impl Default for FaultsSection {
+    fn default() -> Self {
+        Self {
+            healthy_fraction: default_healthy(),
+            location_weights: LocationWeights::default(),
+            planet_weights: None,
+            tooth_index: ToothRule::Uniform,
+            q0_mm: default_q0(),
+            wc_ratio: default_wc(),
+            q2_mm: zero_dist(),
+            angle_deg: default_angle(),
+        }
+    }
+}
+
+/// Relative weights of the speed profiles.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProfileWeights {
+    /// Constant speed. Default 1.
+    #[serde(default = "one")]
+    pub constant: f64,
+    /// Linear ramp from speed_rpm to speed_rpm + ramp_delta_rpm. Default 0.
+    #[serde(default = "zero")]
+    pub ramp: f64,
+    /// Sinusoidal fluctuation. Default 0.
+    #[serde(default = "zero")]
+    pub sinusoidal: f64,
+}
+
+impl Default for ProfileWeights {
+    fn default() -> Self {
+        Self {
+            constant: 1.0,
+            ramp: 0.0,
+            sinusoidal: 0.0,
+        }
+    }
+}
+
+fn d1000() -> Dist {
+    Dist::fixed(1000.0)
+}
+fn d300() -> Dist {
+    Dist::fixed(300.0)
+}
+
+/// `[operating]`: distributions of the operating condition (sun input).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OperatingDists {
+    /// Sun speed (rpm), in [1, 30000]. Default 1000.
+    #[serde(default = "d1000")]
+    pub speed_rpm: Dist,
+    /// Mean sun torque (N·m), in [0, 1e6]. Default 300.
+    #[serde(default = "d300")]
+    pub torque_nm: Dist,
+    /// Weights of the speed profiles. Default constant only.
+    #[serde(default)]
+    pub speed_profile_weights: ProfileWeights,
+    /// Ramp: end speed minus start speed (rpm). Default 0.
+    #[serde(default = "zero_dist")]
+    pub ramp_delta_rpm: Dist,
+    /// Sinusoidal: fluctuation amplitude (rpm), at most half the smallest speed. Default 0.
+    #[serde(default = "zero_dist")]
+    pub speed_fluctuation_rpm: Dist,
+    /// Sinusoidal: fluctuation frequency (Hz), in [0, 1000]. Default 0.
+    #[serde(default = "zero_dist")]
+    pub speed_fluctuation_hz: Dist,
+    /// Torque fluctuation amplitude (N·m), at most the smallest torque. Default 0.
+    #[serde(default = "zero_dist")]
+    pub torque_fluctuation_nm: Dist,
+    /// Torque fluctuation frequency (Hz), in [0, 5000]. Default 0.
+    #[serde(default = "zero_dist")]
+    pub torque_fluctuation_hz: Dist,
+}
+
+impl Default for OperatingDists {
+    fn default() -> Self {
+        Self {
+            speed_rpm: d1000(),
+            torque_nm: d300(),
+            speed_profile_weights: ProfileWeights::default(),
+            ramp_delta_rpm: zero_dist(),
+            speed_fluctuation_rpm: zero_dist(),
+            speed_fluctuation_hz: zero_dist(),
+            torque_fluctuation_nm: zero_dist(),
+            torque_fluctuation_hz: zero_dist(),
+        }
+    }
+}
+
+fn default_fs() -> f64 {
+    20_000.0
+}
+fn default_len() -> usize {
+    20_000
+}
+fn default_settle() -> f64 {
+    0.1
+}
+fn default_rtol() -> f64 {
+    1e-6
+}
+
+/// `[signal]`: sampling, window cutting and integration settings.
+///
+/// One run is simulated for `((windows_per_run − 1)·hop + window_length)/sampling_rate_hz`
+/// seconds after `settle_s`, and cut into `windows_per_run` windows (the samples of the dataset).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SignalSection {
+    /// Output sampling rate (Hz), in [100, 1e6]. Default 20000.
+    #[serde(default = "default_fs")]
+    pub sampling_rate_hz: f64,
+    /// Samples per window, in [16, 10^7]. Default 20000 (1 s at 20 kHz).
+    #[serde(default = "default_len")]
+    pub window_length: usize,
+    /// Windows cut from each run, in [1, 10^5]. Default 1.
+    #[serde(default = "default_units")]
+    pub windows_per_run: usize,
+    /// Start-to-start distance of windows (samples), in [1, 10^7]. Default window_length.
+    #[serde(default)]
+    pub window_hop: Option<usize>,
+    /// Settling interval simulated and discarded (s), in [0, 60]. Default 0.1.
+    #[serde(default = "default_settle")]
+    pub settle_s: f64,
+    /// Integrator relative tolerance, in [1e-12, 1e-2]. Default 1e-6.
+    #[serde(default = "default_rtol")]
+    pub rtol: f64,
+}
+
+impl Default for SignalSection {
+    fn default() -> Self {
+        Self {
+            sampling_rate_hz: default_fs(),
+            window_length: default_len(),
+            windows_per_run: 1,
+            window_hop: None,
+            settle_s: default_settle(),
+            rtol: default_rtol(),
+        }
+    }
+}
+
+fn default_name() -> String {
+    "gearsynth-dataset".into()
+}
+fn default_license() -> String {
+    "CC-BY-4.0".into()
+}
+fn default_citation() -> String {
+    "Generated with gearsynth; model of Z. Chen and Y. Shao (2013), J. Vib. Acoust. 135(3), 031004."
+        .into()
+}
+
+/// `[dataset]`: size, seed and provenance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DatasetSection {
+    /// Dataset name. Default "gearsynth-dataset".
+    #[serde(default = "default_name")]
+    pub name: String,
+    /// Number of runs, in [1, 10^9]. Give `runs` or `samples`.
+    #[serde(default)]
+    pub runs: Option<u64>,
+    /// Number of samples (= runs × windows_per_run; must be a multiple of windows_per_run).
+    #[serde(default)]
+    pub samples: Option<u64>,
+    /// Master seed. Default 0.
+    #[serde(default)]
+    pub seed: u64,
+    /// License of the generated data (root attribute). Default "CC-BY-4.0".
+    #[serde(default = "default_license")]
+    pub license: String,
+    /// How to cite the data (root attribute).
+    #[serde(default = "default_citation")]
+    pub citation: String,
+    /// Free text stored as a root attribute. Default "".
+    #[serde(default)]
+    pub description: String,
+}
+
+/// Split strategies (design.md "Splits").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, PartialOrd, Ord)]
+#[serde(rename_all = "snake_case")]
+pub enum Strategy {
+    /// Stratified by fault_component, grouped by run.
+    Stratified,
+    /// Test = runs whose speed falls in the held-out speed bins.
+    HeldOutSpeed,
+    /// Test = runs of the held-out gearbox units.
+    HeldOutUnit,
+    /// Train on severe faults, validate on moderate, test on incipient (healthy runs shared).
+    SevereToIncipient,
+}
+
+impl Strategy {
+    /// Group name under /splits.
+    pub fn name(self) -> &'static str {
+        match self {
+            Strategy::Stratified => "stratified",
+            Strategy::HeldOutSpeed => "held_out_speed",
+            Strategy::HeldOutUnit => "held_out_unit",
+            Strategy::SevereToIncipient => "severe_to_incipient",
+        }
+    }
+
+    /// Every strategy.
+    pub const ALL: [Strategy; 4] = [
+        Strategy::Stratified,
+        Strategy::HeldOutSpeed,
+        Strategy::HeldOutUnit,
+        Strategy::SevereToIncipient,
+    ];
+}
+
+fn default_train() -> f64 {
+    0.7
+}
+fn default_val() -> f64 {
+    0.15
+}
+fn default_strategies() -> Vec<Strategy> {
+    Strategy::ALL.to_vec()
+}
+fn default_bins() -> usize {
+    4
+}
+
+/// `[splits]`: fractions and strategies.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SplitsSection {
+    /// Train fraction. Default 0.7.
+    #[serde(default = "default_train")]
+    pub train: f64,
+    /// Validation fraction. Default 0.15.
+    #[serde(default = "default_val")]
+    pub val: f64,
+    /// Test fraction. Default 0.15. train + val + test must be 1.
+    #[serde(default = "default_val")]
+    pub test: f64,
+    /// Strategies to build. Default all four.
+    #[serde(default = "default_strategies")]
+    pub strategies: Vec<Strategy>,
+    /// held_out_speed: number of equal-width speed bins over the support of operating.speed_rpm,
+    /// in [2, 100]. Default 4.
+    #[serde(default = "default_bins")]
+    pub speed_bins: usize,
+    /// held_out_speed: bins (0-based) held out for test. Default the highest bin.
+    #[serde(default)]
+    pub test_speed_bins: Option<Vec<usize>>,
+    /// held_out_unit: units held out for test. Default the last unit.
+    #[serde(default)]
+    pub test_units: Option<Vec<usize>>,
+}
+
+impl Default for SplitsSection {
+    fn default() -> Self {
+        Self {
+            train: default_train(),
+            val: default_val(),
+            test: default_val(),
+            strategies: default_strategies(),
+            speed_bins: default_bins(),
+            test_speed_bins: None,
+            test_units: None,
+        }
+    }
+}
+
+/// A recipe file as written.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecipeFile {
+    /// `[gearbox]`: the nominal gearbox (design.md key names).
+    pub gearbox: GearboxSection,
+    /// `[units]`.
+    #[serde(default)]
+    pub units: UnitsSection,
+    /// `[faults]`.
+    #[serde(default)]
+    pub faults: FaultsSection,
+    /// `[operating]`.
+    #[serde(default)]
+    pub operating: OperatingDists,
+    /// `[sensors]`: handed unchanged to the sensor stage (`SensorConfig`), which validates it.
+    #[serde(default = "empty_table")]
+    pub sensors: toml::Value,
+    /// `[signal]`.
+    #[serde(default)]
+    pub signal: SignalSection,
+    /// `[dataset]`.
+    pub dataset: DatasetSection,
+    /// `[splits]`.
+    #[serde(default)]
+    pub splits: SplitsSection,
+}
+
+fn empty_table() -> toml::Value {
+    toml::Value::Table(Default::default())
+}
+
+/// Spread factors of one gearbox unit (multiply the nominal values).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct UnitFactors {
+    /// Transmission-error amplitude factor.
+    pub transmission_error: f64,
+    /// Bearing stiffness factors: sun, ring, planet, carrier.
+    pub bearing: [f64; 4],
+    /// Damping-ratio factor.
+    pub damping_ratio: f64,
+}
+
+/// A validated recipe.
+#[derive(Debug, Clone)]
+pub struct Recipe {
+    /// Where it came from (for messages).
+    pub source_name: String,
+    /// The text exactly as given (stored in /recipe).
+    pub text: String,
+    /// SHA-256 of `text`, hex.
+    pub sha256: String,
+    /// The parsed sections.
+    pub file: RecipeFile,
+    /// The nominal gearbox, SI.
+    pub gearbox: Gearbox,
+    /// Number of runs.
+    pub runs: u64,
+    /// Window start-to-start distance (samples).
+    pub window_hop: usize,
+    /// Simulation settings of every run.
+    pub simulation: Simulation,
+    /// Unit factors, one per unit.
+    pub units: Vec<UnitFactors>,
+}
+
+/// One simulated run: a gearbox unit, a fault, an operating condition and a noise seed.
+#[derive(Debug, Clone)]
+pub struct RunCase {
+    /// Global run index.
+    pub run_id: u64,
+    /// Gearbox unit.
+    pub unit_id: usize,
+    /// That unit's spread factors.
+    pub unit: UnitFactors,
+    /// Seed for the run's measurement noise (sensor stage).
+    pub noise_seed: u64,
+    /// The unit's gearbox section (nominal × factors) — what the physics uses.
+    pub gearbox_section: GearboxSection,
+    /// The same, SI.
+    pub gearbox: Gearbox,
+    /// The fault, `None` when healthy.
+    pub fault: Option<Fault>,
+    /// Crack as sampled, edge units (mm, ratio, mm, deg); zeros when healthy.
+    pub crack_mm_deg: [f64; 4],
+    /// The operating condition as sampled.
+    pub operating_section: OperatingSection,
+    /// The same, validated.
+    pub operating: Operating,
+    /// Simulation settings (duration covers every window).
+    pub simulation: Simulation,
+    /// Samples per window.
+    pub window_length: usize,
+    /// Windows of the run.
+    pub windows_per_run: usize,
+    /// Window start-to-start distance (samples).
+    pub window_hop: usize,
+    /// The `[sensors]` table, for `SensorConfig`.
+    pub sensors: toml::Value,
+}
+
+impl RunCase {
+    /// `fault_component` label value (index into the schema's class names).
+    pub fn fault_component(&self) -> i32 {
+        match self.fault.as_ref().map(|f| f.site) {
+            None => 0,
+            Some(CrackSite::Sun { .. }) => 1,
+            Some(CrackSite::Planet { .. }) => 2,
+        }
+    }
+
+    /// 0-based planet index, −1 when the fault is not on a planet.
+    pub fn planet_index(&self) -> i32 {
+        match self.fault.as_ref().map(|f| f.site) {
+            Some(CrackSite::Planet { planet, .. }) => planet as i32,
+            _ => -1,
+        }
+    }
+
+    /// Cracked tooth, −1 when healthy.
+    pub fn tooth_index(&self) -> i32 {
+        match self.fault.as_ref().map(|f| f.site) {
+            Some(CrackSite::Planet { tooth, .. }) | Some(CrackSite::Sun { tooth }) => tooth as i32,
+            None => -1,
+        }
+    }
+}
+
+fn toml_err(e: toml::de::Error, source: &str) -> Error {
+    let msg = e.message().replace('\n', " ");
+    let field = match e.span() {
+        Some(span) => format!("recipe (byte {}..{})", span.start, span.end),
+        None => "recipe".to_string(),
+    };
+    Error::Input(InputError {
+        source_name: Some(source.to_string()),
+        field,
+        problem: msg,
+    })
+}
+
+impl Recipe {
+    /// Read, parse and validate a recipe file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let source = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            Error::Input(InputError::new(
+                "RECIPE",
+                format!("cannot read {source}: {e}"),
+            ))
+        })?;
+        Self::parse(&text, &source)
+    }
+
+    /// Parse and validate recipe text; `source` names the file in errors.
+    pub fn parse(text: &str, source: &str) -> Result<Self> {
+        let file: RecipeFile = toml::from_str(text).map_err(|e| toml_err(e, source))?;
+        Self::validate(file, text, source).map_err(|e| e.in_file(source))
+    }
+
+    fn validate(file: RecipeFile, text: &str, source: &str) -> Result<Self> {
+        let gearbox = Gearbox::from_section(&file.gearbox)?;
+        // [units]
+        let u = &file.units;
+        if !(1..=100_000).contains(&u.count) {
+            return Err(Error::input(
+                "units.count",
+                format!("must be an integer in [1, 100000], got {}", u.count),
+            ));
+        }
+        check_range("units.truncate_sd", u.truncate_sd, 0.0, 6.0, "")?;
+        for (name, sd) in [
+            ("transmission_error_rel_sd", u.transmission_error_rel_sd),
+            ("bearing_stiffness_rel_sd", u.bearing_stiffness_rel_sd),
+            ("damping_ratio_rel_sd", u.damping_ratio_rel_sd),
+        ] {
+            let hi = 0.9 / u.truncate_sd.max(1e-9);
+            check_range(
+                &format!("units.{name}"),
+                sd,
+                0.0,
+                hi.min(1.0),
+                "(rel_sd · truncate_sd must stay below 0.9 so factors stay positive)",
+            )?;
+        }
+        // [faults]
+        let f = &file.faults;
+        check_range("faults.healthy_fraction", f.healthy_fraction, 0.0, 1.0, "")?;
+        let w = &f.location_weights;
+        for (name, v) in [("sun", w.sun), ("planet", w.planet), ("ring", w.ring)] {
+            check_range(&format!("faults.location_weights.{name}"), v, 0.0, 1e9, "")?;
+        }
+        if w.ring > 0.0 {
+            return Err(Error::input(
+                "faults.location_weights.ring",
+                format!(
+                    "must be 0: ring-tooth cracks are not modelled (Chen & Shao 2013 crack sun and planet teeth), got {}",
+                    w.ring
+                ),
+            ));
+        }
+        if f.healthy_fraction < 1.0 && w.sun + w.planet <= 0.0 {
+            return Err(Error::input(
+                "faults.location_weights",
+                "sun + planet must be > 0 when healthy_fraction < 1",
+            ));
+        }
+        if let Some(pw) = &f.planet_weights {
+            if pw.len() != gearbox.planets {
+                return Err(Error::input(
+                    "faults.planet_weights",
+                    format!(
+                        "must list one weight per planet (gearbox.planets = {}), got {}",
+                        gearbox.planets,
+                        pw.len()
+                    ),
+                ));
+            }
+            if pw.iter().any(|x| !(x.is_finite() && *x >= 0.0)) || pw.iter().sum::<f64>() <= 0.0 {
+                return Err(Error::input(
+                    "faults.planet_weights",
+                    "weights must be >= 0 with a positive sum",
+                ));
+            }
+        }
+        f.q0_mm.validate("faults.q0_mm", 0.0, 100.0, "mm")?;
+        if f.q0_mm.support().0 <= 0.0 {
+            return Err(Error::input(
+                "faults.q0_mm",
+                "every value must be > 0 mm (a zero-depth crack is a healthy tooth: use faults.healthy_fraction)",
+            ));
+        }
+        f.wc_ratio.validate("faults.wc_ratio", 0.0, 1.0, "")?;
+        if f.wc_ratio.support().0 <= 0.0 {
+            return Err(Error::input(
+                "faults.wc_ratio",
+                "every value must be in (0, 1] (wc_ratio = 0 is a healthy tooth)",
+            ));
+        }
+        f.q2_mm.validate("faults.q2_mm", 0.0, 100.0, "mm")?;
+        f.angle_deg.validate("faults.angle_deg", 0.0, 89.0, "deg")?;
+        // [operating]
+        let o = &file.operating;
+        o.speed_rpm
+            .validate("operating.speed_rpm", 1.0, 30_000.0, "rpm")?;
+        o.torque_nm
+            .validate("operating.torque_nm", 0.0, 1e6, "N·m")?;
+        let pw = &o.speed_profile_weights;
+        for (name, v) in [
+            ("constant", pw.constant),
+            ("ramp", pw.ramp),
+            ("sinusoidal", pw.sinusoidal),
+        ] {
+            check_range(
+                &format!("operating.speed_profile_weights.{name}"),
+                v,
+                0.0,
+                1e9,
+                "",
+            )?;
+        }
+        if pw.constant + pw.ramp + pw.sinusoidal <= 0.0 {
+            return Err(Error::input(
+                "operating.speed_profile_weights",
+                "need a positive sum",
+            ));
+        }
+        let (smin, smax) = o.speed_rpm.support();
+        o.ramp_delta_rpm.validate(
+            "operating.ramp_delta_rpm",
+            1.0 - smin,
+            30_000.0 - smax,
+            "rpm (end speed must stay in [1, 30000] rpm)",
+        )?;
+        o.speed_fluctuation_rpm.validate(
+            "operating.speed_fluctuation_rpm",
+            0.0,
+            0.5 * smin,
+            "rpm (at most half the smallest speed_rpm)",
+        )?;
+        o.speed_fluctuation_hz
+            .validate("operating.speed_fluctuation_hz", 0.0, 1000.0, "Hz")?;
+        if pw.sinusoidal > 0.0
+            && (o.speed_fluctuation_rpm.support().0 <= 0.0
+                || o.speed_fluctuation_hz.support().0 <= 0.0)
+        {
+            return Err(Error::input(
+                "operating.speed_fluctuation_rpm",
+                "sinusoidal profiles (speed_profile_weights.sinusoidal > 0) need speed_fluctuation_rpm and speed_fluctuation_hz > 0 for every draw",
+            ));
+        }
+        o.torque_fluctuation_nm.validate(
+            "operating.torque_fluctuation_nm",
+            0.0,
+            o.torque_nm.support().0,
+            "N·m (at most the smallest torque_nm)",
+        )?;
+        o.torque_fluctuation_hz
+            .validate("operating.torque_fluctuation_hz", 0.0, 5000.0, "Hz")?;
+        // [signal]
+        let s = &file.signal;
+        let int_range = |field: &str, v: usize, lo: usize, hi: usize| -> Result<()> {
+            if v < lo || v > hi {
+                Err(Error::input(
+                    field,
+                    format!("must be an integer in [{lo}, {hi}], got {v}"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        int_range("signal.window_length", s.window_length, 16, 10_000_000)?;
+        int_range("signal.windows_per_run", s.windows_per_run, 1, 100_000)?;
+        let hop = s.window_hop.unwrap_or(s.window_length);
+        int_range("signal.window_hop", hop, 1, 10_000_000)?;
+        let total = (s.windows_per_run - 1) as f64 * hop as f64 + s.window_length as f64;
+        check_range(
+            "signal.sampling_rate_hz",
+            s.sampling_rate_hz,
+            100.0,
+            1e6,
+            "Hz",
+        )?;
+        let simulation = Simulation::from_section(&SimulationSection {
+            sampling_rate_hz: s.sampling_rate_hz,
+            duration_s: total / s.sampling_rate_hz,
+            settle_s: s.settle_s,
+            rtol: s.rtol,
+        })
+        .map_err(|e| match e {
+            Error::Input(mut ie) => {
+                ie.field = ie.field.replace("simulation.", "signal.");
+                if ie.field == "signal.duration_s" {
+                    ie.field = "signal.window_length".into();
+                    ie.problem = format!(
+                        "a run ((windows_per_run − 1)·window_hop + window_length samples) must last [0.001, 3600] s, got {} s",
+                        total / s.sampling_rate_hz
+                    );
+                }
+                Error::Input(ie)
+            }
+            other => other,
+        })?;
+        // [dataset]
+        let d = &file.dataset;
+        let runs = match (d.runs, d.samples) {
+            (Some(r), None) => r,
+            (None, Some(n)) => {
+                if n % s.windows_per_run as u64 != 0 {
+                    return Err(Error::input(
+                        "dataset.samples",
+                        format!(
+                            "must be a multiple of signal.windows_per_run = {}, got {n}",
+                            s.windows_per_run
+                        ),
+                    ));
+                }
+                n / s.windows_per_run as u64
+            }
+            (Some(_), Some(_)) => {
+                return Err(Error::input(
+                    "dataset.samples",
+                    "give either dataset.runs or dataset.samples, not both",
+                ))
+            }
+            (None, None) => {
+                return Err(Error::input(
+                    "dataset.runs",
+                    "is required (or dataset.samples): number of runs in [1, 1000000000]",
+                ))
+            }
+        };
+        if !(1..=1_000_000_000).contains(&runs) {
+            return Err(Error::input(
+                "dataset.runs",
+                format!("must be in [1, 1000000000], got {runs}"),
+            ));
+        }
+        // [splits]
+        let sp = &file.splits;
+        for (name, v) in [("train", sp.train), ("val", sp.val), ("test", sp.test)] {
+            check_range(&format!("splits.{name}"), v, 0.0, 1.0, "")?;
+        }
+        if (sp.train + sp.val + sp.test - 1.0).abs() > 1e-9 {
+            return Err(Error::input(
+                "splits.test",
+                format!(
+                    "train + val + test must be 1, got {} + {} + {} = {}",
+                    sp.train,
+                    sp.val,
+                    sp.test,
+                    sp.train + sp.val + sp.test
+                ),
+            ));
+        }
+        int_range("splits.speed_bins", sp.speed_bins, 2, 100)?;
+        if let Some(b) = &sp.test_speed_bins {
+            if let Some(&x) = b.iter().find(|&&x| x >= sp.speed_bins) {
+                return Err(Error::input(
+                    "splits.test_speed_bins",
+                    format!("bins must be in [0, {}], got {x}", sp.speed_bins - 1),
+                ));
+            }
+        }
+        if let Some(t) = &sp.test_units {
+            if let Some(&x) = t.iter().find(|&&x| x >= u.count) {
+                return Err(Error::input(
+                    "splits.test_units",
+                    format!("units must be in [0, {}], got {x}", u.count - 1),
+                ));
+            }
+        }
+        let units = (0..u.count as u64)
+            .map(|k| {
+                let mut rng = stream_rng(d.seed, UNIT_STREAM_BASE + k);
+                let mut z = |sd: f64| 1.0 + sd * truncated_std_normal(&mut rng, u.truncate_sd);
+                UnitFactors {
+                    transmission_error: z(u.transmission_error_rel_sd),
+                    bearing: [
+                        z(u.bearing_stiffness_rel_sd),
+                        z(u.bearing_stiffness_rel_sd),
+                        z(u.bearing_stiffness_rel_sd),
+                        z(u.bearing_stiffness_rel_sd),
+                    ],
+                    damping_ratio: z(u.damping_ratio_rel_sd),
+                }
+            })
+            .collect::<Vec<_>>();
+        let mut hasher = Sha256::new();
+        hasher.update(text.as_bytes());
+        let sha256 = hasher
+            .finalize()
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect();
+        let recipe = Recipe {
+            source_name: source.to_string(),
+            text: text.to_string(),
+            sha256,
+            gearbox,
+            runs,
+            window_hop: hop,
+            simulation,
+            units,
+            file,
+        };
+        // Every unit gearbox must itself be valid (e.g. damping × factor ≤ 0.5).
+        for k in 0..recipe.units.len() {
+            recipe.unit_gearbox(k).map_err(|e| match e {
+                Error::Input(mut ie) => {
+                    ie.problem =
+                        format!("{} (gearbox unit {k} after the [units] spread)", ie.problem);
+                    Error::Input(ie)
+                }
+                other => other,
+            })?;
+        }
+        Ok(recipe)
+    }
+
+    /// The gearbox section of unit `k` (nominal × spread factors) and its SI form.
+    pub fn unit_gearbox(&self, k: usize) -> Result<(GearboxSection, Gearbox)> {
+        let f = self.units[k];
+        let mut g = self.file.gearbox.clone();
+        g.transmission_error_um *= f.transmission_error;
+        g.sun.bearing_n_per_m *= f.bearing[0];
+        g.ring.bearing_n_per_m *= f.bearing[1];
+        g.planet.bearing_n_per_m *= f.bearing[2];
+        g.carrier.bearing_n_per_m *= f.bearing[3];
+        g.damping_ratio *= f.damping_ratio;
+        let si = Gearbox::from_section(&g)?;
+        Ok((g, si))
+    }
+
+    /// Samples per run.
+    pub fn windows_per_run(&self) -> usize {
+        self.file.signal.windows_per_run
+    }
+
+    /// Draw run `run` (deterministic in the master seed and `run` only).
+    pub fn sample_run(&self, run: u64) -> Result<RunCase> {
+        let mut rng = run_rng(self.file.dataset.seed, run);
+        let f = &self.file.faults;
+        let o = &self.file.operating;
+        let noise_seed: u64 = rng.gen();
+        let healthy = rng.gen::<f64>() < f.healthy_fraction;
+        let lw = &f.location_weights;
+        let location_w = if lw.sun + lw.planet > 0.0 {
+            [lw.sun, lw.planet]
+        } else {
+            [1.0, 1.0] // every run is healthy; the draw is made but unused
+        };
+        let location = choose_weighted(&mut rng, &location_w);
+        let planets = self.gearbox.planets;
+        let planet = choose_weighted(
+            &mut rng,
+            f.planet_weights.as_deref().unwrap_or(&vec![1.0; planets]),
+        );
+        let teeth = if location == 0 {
+            self.gearbox.sun.teeth
+        } else {
+            self.gearbox.planet.teeth
+        };
+        let tooth_draw = rng.gen_range(0..teeth);
+        let tooth = match f.tooth_index {
+            ToothRule::Uniform => tooth_draw,
+            ToothRule::Zero => 0,
+        };
+        let q0 = f.q0_mm.sample(&mut rng);
+        let wc = f.wc_ratio.sample(&mut rng);
+        let q2_draw = f.q2_mm.sample(&mut rng);
+        let q2 = if wc < 1.0 { 0.0 } else { q2_draw.min(q0) };
+        let angle = f.angle_deg.sample(&mut rng);
+        let pw = &o.speed_profile_weights;
+        let profile = [
+            SpeedProfileKind::Constant,
+            SpeedProfileKind::Ramp,
+            SpeedProfileKind::Sinusoidal,
+        ][choose_weighted(&mut rng, &[pw.constant, pw.ramp, pw.sinusoidal])];
+        let speed = o.speed_rpm.sample(&mut rng);
+        let torque = o.torque_nm.sample(&mut rng);
+        let ramp = o.ramp_delta_rpm.sample(&mut rng);
+        let sfa = o.speed_fluctuation_rpm.sample(&mut rng);
+        let sff = o.speed_fluctuation_hz.sample(&mut rng);
+        let tfa = o.torque_fluctuation_nm.sample(&mut rng);
+        let tff = o.torque_fluctuation_hz.sample(&mut rng);
+
+        let ctx = |e: Error| match e {
+            Error::Input(mut ie) => {
+                ie.problem = format!("{} (sampled in run {run})", ie.problem);
+                Error::Input(ie.in_file(&self.source_name))
+            }
+            other => other,
+        };
+        let fault = if healthy {
+            None
+        } else {
+            let site = if location == 0 {
+                CrackSite::Sun { tooth }
+            } else {
+                CrackSite::Planet { planet, tooth }
+            };
+            let crack = Crack::from_mm_deg("faults", q0, wc, q2, angle).map_err(ctx)?;
+            Some(Fault {
+                site,
+                crack,
+                name: None,
+            })
+        };
+        let operating_section = OperatingSection {
+            speed_rpm: speed,
+            torque_nm: torque,
+            speed_profile: profile,
+            speed_end_rpm: (profile == SpeedProfileKind::Ramp).then_some(speed + ramp),
+            speed_fluctuation_rpm: if profile == SpeedProfileKind::Sinusoidal {
+                sfa
+            } else {
+                0.0
+            },
+            speed_fluctuation_hz: if profile == SpeedProfileKind::Sinusoidal {
+                sff
+            } else {
+                0.0
+            },
+            torque_fluctuation_nm: tfa,
+            torque_fluctuation_hz: tff,
+        };
+        let operating = Operating::from_section(&operating_section).map_err(ctx)?;
+        let unit_id = (run % self.units.len() as u64) as usize;
+        let (gearbox_section, gearbox) = self.unit_gearbox(unit_id).map_err(ctx)?;
+        let s = &self.file.signal;
+        Ok(RunCase {
+            run_id: run,
+            unit_id,
+            unit: self.units[unit_id],
+            noise_seed,
+            gearbox_section,
+            gearbox,
+            crack_mm_deg: if healthy {
+                [0.0; 4]
+            } else {
+                [q0, wc, q2, angle]
+            },
+            fault,
+            operating_section,
+            operating,
+            simulation: self.simulation,
+            window_length: s.window_length,
+            windows_per_run: s.windows_per_run,
+            window_hop: self.window_hop,
+            sensors: self.file.sensors.clone(),
+        })
+    }
+}
+
+/// z ~ N(0, 1) truncated to [−t, t] (t = 0 gives 0).
+fn truncated_std_normal<R: Rng + ?Sized>(rng: &mut R, t: f64) -> f64 {
+    if t <= 0.0 {
+        return 0.0;
+    }
+    Dist::Normal {
+        mean: 0.0,
+        sd: 1.0,
+        min: -t,
+        max: t,
+    }
+    .sample(rng)
+}

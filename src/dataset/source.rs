@@ -1,0 +1,82 @@
+//! The boundary between the dataset machinery and the physics: a [`SampleSource`] turns one
+//! [`RunCase`] into its windows (signals, tach, features and the physics-derived labels).
+//!
+//! The writer, splits, merge, inspect and the CLI only see this trait. The physics source
+//! (stiffness → simulate → sensor → features) is wired in [`physics_source`].
+
+use crate::dataset::recipe::{Recipe, RunCase};
+use crate::error::{Error, Result};
+
+/// One feature group of one window: the row of `/features/<name>` for that sample.
+///
+/// Mirrors the features stage's `FeatureGroup` (name, names, units, formulas, references,
+/// values = one row).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FeatureRow {
+    /// Group name (dataset under /features).
+    pub name: String,
+    /// Feature names (columns).
+    pub names: Vec<String>,
+    /// Units, one per feature.
+    pub units: Vec<String>,
+    /// Formulas, one per feature.
+    pub formulas: Vec<String>,
+    /// References, one per feature.
+    pub references: Vec<String>,
+    /// Values of this window, one per feature.
+    pub values: Vec<f32>,
+}
+
+/// One window (one dataset sample) of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Window {
+    /// Signals, channel-major: `channels[c * length + k]`, `n_channels × length` values.
+    pub vibration: Vec<f32>,
+    /// Optional tach channel (`length` values).
+    pub tach: Option<Vec<f32>>,
+    /// Feature rows (same groups, in the same order, for every window of every run).
+    pub features: Vec<FeatureRow>,
+    /// Extra per-window metadata (name, value), stored in /meta/<name> (same names every run).
+    pub meta: Vec<(String, f64)>,
+}
+
+/// The windows of one run and what the physics learned about it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOutput {
+    /// Channel names.
+    pub channel_names: Vec<String>,
+    /// Channel units (e.g. "m/s^2").
+    pub channel_units: Vec<String>,
+    /// Unit of the tach channel (when present).
+    pub tach_unit: Option<String>,
+    /// Sampling rate of the signals (Hz).
+    pub sampling_rate_hz: f64,
+    /// Severity of the run's fault in [0, 1]: 1 − K_min,cracked / K_min,healthy of the faulted
+    /// mesh (0 when healthy).
+    pub severity: f64,
+    /// Per-run metadata (name, value) for /meta, e.g. SNR per channel, f_m (same names every run).
+    pub meta: Vec<(String, f64)>,
+    /// `windows_per_run` windows of `window_length` samples each.
+    pub windows: Vec<Window>,
+}
+
+/// Produces the windows of a run. Must be deterministic in the case (its seeds included) so
+/// that a dataset is identical for any thread count and shard layout.
+pub trait SampleSource: Sync {
+    /// Simulate and measure one run.
+    fn run(&self, case: &RunCase) -> Result<RunOutput>;
+}
+
+/// The physics pipeline as a [`SampleSource`] — the integration point for the lead.
+///
+/// INTEGRATION POINT: replace the body with a source that, per run, builds
+/// `stiffness::fault_tables(&case.gearbox, case.fault.as_ref())`, runs
+/// `simulate::simulate(&case.gearbox, &tables, &case.operating, &case.simulation)`, measures with
+/// `sensor::measure(&sim, &case.gearbox, &SensorConfig::deserialize(case.sensors.clone())?,
+/// case.noise_seed)`, cuts `case.windows_per_run` windows of `case.window_length` samples every
+/// `case.window_hop` samples, computes the features per window, and reports the severity
+/// 1 − K_min,cracked/K_min,healthy of the faulted mesh. `SensorConfig` errors must become
+/// `Error::Input` with fields prefixed `sensors.` so recipe validation names them.
+pub fn physics_source(_recipe: &Recipe) -> Result<Box<dyn SampleSource>> {
+    Err(Error::Numerical("physics pipeline not wired".into()))
+}
