@@ -1,20 +1,38 @@
-//! `gearsynth merge` (under construction).
+//! `gearsynth merge shard*.h5 --out F.h5 [--virtual]`: concatenate shards in global run order
+//! ([`crate::dataset::merge::merge`]).
 
 use std::path::PathBuf;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 
 /// Arguments of `gearsynth merge`.
 #[derive(Debug, clap::Args)]
 pub struct MergeArgs {
-    /// Input shards.
+    /// Input shards (every shard of one recipe, any order).
+    #[arg(required = true)]
     pub inputs: Vec<PathBuf>,
     /// Output HDF5 file.
     #[arg(long)]
     pub out: PathBuf,
+    /// Store the signals as HDF5 virtual datasets over the shards (no copy; the shards must
+    /// stay in place). Labels, metadata, features and splits are copied.
+    #[arg(long = "virtual")]
+    pub virtual_signals: bool,
 }
 
 /// Run `gearsynth merge`.
-pub fn run(_args: &MergeArgs) -> Result<()> {
-    Err(Error::Numerical("gearsynth merge is not built yet".into()))
+pub fn run(args: &MergeArgs) -> Result<()> {
+    let s = crate::dataset::merge::merge(&args.inputs, &args.out, args.virtual_signals)?;
+    eprintln!(
+        "gearsynth: wrote {} ({} samples from {} runs{})",
+        args.out.display(),
+        s.samples,
+        s.runs,
+        if s.virtual_signals {
+            ", virtual signals"
+        } else {
+            ""
+        }
+    );
+    Ok(())
 }

@@ -537,8 +537,20 @@ pub fn utc_now() -> String {
     )
 }
 
+/// Signals stored as HDF5 virtual datasets over shard files (see [`crate::dataset::merge`]).
+#[derive(Debug, Clone)]
+pub struct VirtualSignals {
+    /// Shard files (absolute paths) in shard order, with their run counts.
+    pub shards: Vec<(PathBuf, u64)>,
+    /// Windows per run.
+    pub windows_per_run: usize,
+    /// Map /signals/tach too.
+    pub tach: bool,
+}
+
 /// Streaming writer of one dataset file.
 pub struct DatasetWriter {
+    virtual_signals: Option<VirtualSignals>,
     out: PathBuf,
     tmp: TempPath,
     file: Option<hdf5::File>,
@@ -618,6 +630,7 @@ impl DatasetWriter {
             .checked_mul(recipe.windows_per_run())
             .ok_or_else(|| Error::input("dataset.runs", "too many samples"))?;
         Ok(Self {
+            virtual_signals: None,
             out: out.to_path_buf(),
             tmp,
             file: Some(file),
@@ -631,6 +644,12 @@ impl DatasetWriter {
             labels: Vec::new(),
             meta: Vec::new(),
         })
+    }
+
+    /// Store the signals as virtual datasets over shard files instead of writing them; the
+    /// records pushed then carry no signal values. Call before the first push.
+    pub fn set_virtual_signals(&mut self, v: VirtualSignals) {
+        self.virtual_signals = Some(v);
     }
 
     /// Samples written so far.
@@ -653,26 +672,100 @@ impl DatasetWriter {
         let nch = rec.channel_names.len();
         let len = rec.length;
         let sig = file.create_group("signals")?;
-        let vib = sig
-            .new_dataset::<f32>()
-            .shape((n, nch, len))
-            .chunk((1, nch, len))
-            .shuffle()
-            .deflate(4)
-            .create("vibration")?;
+        let (vib, tach) = match &self.virtual_signals {
+            None => {
+                let vib = sig
+                    .new_dataset::<f32>()
+                    .shape((n, nch, len))
+                    .chunk((1, nch, len))
+                    .shuffle()
+                    .deflate(4)
+                    .create("vibration")?;
+                let tach = if rec.tach.is_some() {
+                    Some(
+                        sig.new_dataset::<f32>()
+                            .shape((n, len))
+                            .chunk((1, len))
+                            .shuffle()
+                            .deflate(4)
+                            .create("tach")?,
+                    )
+                } else {
+                    None
+                };
+                (vib, tach)
+            }
+            Some(v) => {
+                use hdf5::{Hyperslab, Selection, SliceOrIndex};
+                let w = v.windows_per_run;
+                let count = v.shards.len();
+                let full = |c: usize| SliceOrIndex::SliceCount {
+                    start: 0,
+                    step: 1,
+                    count: c,
+                    block: 1,
+                };
+                let runs_sel = |i: usize, runs: u64| SliceOrIndex::SliceCount {
+                    start: i * w,
+                    step: count * w,
+                    count: runs as usize,
+                    block: w,
+                };
+                let mut b = sig.new_dataset::<f32>().shape((n, nch, len));
+                for (i, (path, runs)) in v.shards.iter().enumerate() {
+                    let ns = *runs as usize * w;
+                    b = b.virtual_map(
+                        path.display().to_string(),
+                        "signals/vibration",
+                        (ns, nch, len),
+                        Selection::All,
+                        (n, nch, len),
+                        Selection::Hyperslab(Hyperslab::from(vec![
+                            runs_sel(i, *runs),
+                            full(nch),
+                            full(len),
+                        ])),
+                    );
+                }
+                let vib = b.create("vibration")?;
+                let tach = if v.tach {
+                    let mut b = sig.new_dataset::<f32>().shape((n, len));
+                    for (i, (path, runs)) in v.shards.iter().enumerate() {
+                        let ns = *runs as usize * w;
+                        b = b.virtual_map(
+                            path.display().to_string(),
+                            "signals/tach",
+                            (ns, len),
+                            Selection::All,
+                            (n, len),
+                            Selection::Hyperslab(Hyperslab::from(vec![
+                                runs_sel(i, *runs),
+                                full(len),
+                            ])),
+                        );
+                    }
+                    Some(b.create("tach")?)
+                } else {
+                    None
+                };
+                attr_str(
+                    &vib,
+                    "virtual_sources",
+                    &v.shards
+                        .iter()
+                        .map(|(p, _)| p.display().to_string())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                )?;
+                (vib, tach)
+            }
+        };
         attr_strs(&vib, "channels", &rec.channel_names)?;
         attr_strs(&vib, "units", &rec.channel_units)?;
         attr_num(&vib, "sampling_rate_hz", rec.sampling_rate_hz)?;
         attr_strs(&vib, "dims", &["sample", "channel", "time"])?;
         self.vibration = Some(vib);
-        if rec.tach.is_some() {
-            let t = sig
-                .new_dataset::<f32>()
-                .shape((n, len))
-                .chunk((1, len))
-                .shuffle()
-                .deflate(4)
-                .create("tach")?;
+        if let Some(t) = tach {
             attr_str(&t, "units", rec.tach_unit.as_deref().unwrap_or(""))?;
             attr_num(&t, "sampling_rate_hz", rec.sampling_rate_hz)?;
             self.tach = Some(t);
@@ -746,16 +839,22 @@ impl DatasetWriter {
         }
         let nch = rec.channel_names.len();
         let len = rec.length;
-        let view = ndarray::ArrayView3::from_shape((rec.n_windows, nch, len), &rec.vibration)
-            .map_err(|e| Error::Numerical(format!("run {}: vibration shape: {e}", rec.run_id)))?;
-        self.vibration
-            .as_ref()
-            .expect("created")
-            .write_slice(view, (a..b, .., ..))?;
-        if let (Some(ds), Some(t)) = (&self.tach, &rec.tach) {
-            let view = ndarray::ArrayView2::from_shape((rec.n_windows, len), t)
-                .map_err(|e| Error::Numerical(format!("run {}: tach shape: {e}", rec.run_id)))?;
-            ds.write_slice(view, (a..b, ..))?;
+        if self.virtual_signals.is_none() {
+            let view = ndarray::ArrayView3::from_shape((rec.n_windows, nch, len), &rec.vibration)
+                .map_err(|e| {
+                Error::Numerical(format!("run {}: vibration shape: {e}", rec.run_id))
+            })?;
+            self.vibration
+                .as_ref()
+                .expect("created")
+                .write_slice(view, (a..b, .., ..))?;
+            if let (Some(ds), Some(t)) = (&self.tach, &rec.tach) {
+                let view =
+                    ndarray::ArrayView2::from_shape((rec.n_windows, len), t).map_err(|e| {
+                        Error::Numerical(format!("run {}: tach shape: {e}", rec.run_id))
+                    })?;
+                ds.write_slice(view, (a..b, ..))?;
+            }
         }
         if rec.features.len() != self.features.len() {
             return bad("set of feature groups");
