@@ -1,0 +1,58 @@
+//! Users read the files with h5py: generate a small file with the synthetic source and run
+//! tests/python/read_dataset.py on it (three-line load, shapes, labels, run-disjoint splits,
+//! features recomputed in numpy).
+//!
+//! When python3, h5py or numpy is missing the test prints a loud SKIPPED and passes — unless
+//! the environment variable CI is set, in which case it fails.
+
+mod dataset_support;
+
+use std::process::Command;
+
+use dataset_support::*;
+use gearsynth::dataset::{generate, GenerateOptions};
+
+fn python_ready() -> Result<(), String> {
+    let out = Command::new("python3")
+        .args(["-c", "import h5py, numpy"])
+        .output()
+        .map_err(|e| format!("python3 not runnable: {e}"))?;
+    if out.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "python3 lacks h5py/numpy: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        ))
+    }
+}
+
+#[test]
+fn h5py_reads_the_dataset() {
+    if let Err(why) = python_ready() {
+        if std::env::var_os("CI").is_some() {
+            panic!("h5py reading test cannot run in CI: {why}");
+        }
+        eprintln!("\n**************** SKIPPED: h5py reading test: {why} ****************\n");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("py.h5");
+    generate(
+        &recipe(),
+        &SyntheticSource::default(),
+        &out,
+        &GenerateOptions {
+            threads: 2,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/read_dataset.py");
+    let res = Command::new("python3").arg(script).arg(&out).output().unwrap();
+    let stdout = String::from_utf8_lossy(&res.stdout);
+    let stderr = String::from_utf8_lossy(&res.stderr);
+    assert!(res.status.success(), "read_dataset.py failed:\n{stdout}\n{stderr}");
+    assert!(stdout.contains("OK: 72 samples x 3 channels x 256"), "{stdout}");
+    println!("{stdout}");
+}
