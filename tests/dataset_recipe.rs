@@ -1,0 +1,263 @@
+//! Recipe validation (one-line errors naming file, field and range) and run sampling.
+
+mod dataset_support;
+
+use dataset_support::*;
+use gearsynth::config::{CrackSite, SpeedProfileKind};
+use gearsynth::dataset::Recipe;
+
+fn err(text: &str) -> String {
+    let e = Recipe::parse(text, "bad.toml").unwrap_err();
+    assert!(e.is_input(), "not an input error: {e}");
+    let s = e.to_string();
+    assert!(!s.contains('\n'), "multi-line error: {s}");
+    assert!(s.starts_with("bad.toml: "), "file not named: {s}");
+    s
+}
+
+#[test]
+fn unknown_keys_are_refused_everywhere_but_sensors() {
+    for (from, to, key) in [
+        ("[units]\n", "[units]\ncolour = 1\n", "colour"),
+        ("[faults]\n", "[faults]\nhealthy = 0.1\n", "healthy"),
+        ("[signal]\n", "[signal]\nfs = 1\n", "fs"),
+        ("[dataset]\n", "[dataset]\nsize = 1\n", "size"),
+        ("[splits]\n", "[splits]\nkfold = 5\n", "kfold"),
+        ("[operating]\n", "[operating]\nrpm = 5\n", "rpm"),
+        ("planets = 4\n", "planets = 4\nsatellites = 4\n", "satellites"),
+    ] {
+        let e = err(&recipe_with(from, to));
+        assert!(e.contains(key), "{e}");
+    }
+    let e = err(&recipe_with("[splits]\n", "[nonsense]\nx = 1\n[splits]\n"));
+    assert!(e.contains("nonsense"), "{e}");
+    // Keys inside distributions too.
+    let e = err(&recipe_with(
+        "q0_mm = { type = \"uniform\", min = 0.1, max = 1.5 }",
+        "q0_mm = { type = \"uniform\", min = 0.1, max = 1.5, sd = 1 }",
+    ));
+    assert!(e.contains("sd"), "{e}");
+    // [sensors] is opaque here: anything goes, the sensor stage validates it.
+    let r = recipe();
+    assert_eq!(
+        r.file.sensors.get("anything").and_then(|v| v.as_str()),
+        Some("passed through")
+    );
+    assert_eq!(r.sample_run(0).unwrap().sensors, r.file.sensors);
+}
+
+#[test]
+fn out_of_range_distributions_name_field_and_range() {
+    let cases = [
+        (
+            "wc_ratio = { type = \"choice\", values = [0.5, 1.0] }",
+            "wc_ratio = { type = \"uniform\", min = 0.5, max = 1.2 }",
+            "faults.wc_ratio",
+            "[0, 1]",
+        ),
+        (
+            "wc_ratio = { type = \"choice\", values = [0.5, 1.0] }",
+            "wc_ratio = { type = \"uniform\", min = 0.0, max = 1.0 }",
+            "faults.wc_ratio",
+            "(0, 1]",
+        ),
+        (
+            "q0_mm = { type = \"uniform\", min = 0.1, max = 1.5 }",
+            "q0_mm = { type = \"uniform\", min = 0.0, max = 1.5 }",
+            "faults.q0_mm",
+            "> 0",
+        ),
+        (
+            "angle_deg = { type = \"normal\", mean = 50.0, sd = 10.0, min = 20.0, max = 70.0 }",
+            "angle_deg = 95",
+            "faults.angle_deg",
+            "[0, 89]",
+        ),
+        (
+            "speed_rpm = { type = \"uniform\", min = 600.0, max = 1800.0 }",
+            "speed_rpm = { type = \"uniform\", min = 600.0, max = 40000.0 }",
+            "operating.speed_rpm",
+            "30000",
+        ),
+        (
+            "torque_nm = { type = \"log_uniform\", min = 100.0, max = 400.0 }",
+            "torque_nm = { type = \"log_uniform\", min = 0.0, max = 400.0 }",
+            "operating.torque_nm",
+            "min > 0",
+        ),
+        (
+            "speed_fluctuation_rpm = { type = \"uniform\", min = 5.0, max = 20.0 }",
+            "speed_fluctuation_rpm = { type = \"uniform\", min = 5.0, max = 400.0 }",
+            "operating.speed_fluctuation_rpm",
+            "half",
+        ),
+        (
+            "speed_fluctuation_rpm = { type = \"uniform\", min = 5.0, max = 20.0 }",
+            "speed_fluctuation_rpm = 0",
+            "operating.speed_fluctuation_rpm",
+            "sinusoidal",
+        ),
+        (
+            "ramp_delta_rpm = { type = \"uniform\", min = -100.0, max = 100.0 }",
+            "ramp_delta_rpm = { type = \"uniform\", min = -1000.0, max = 100.0 }",
+            "operating.ramp_delta_rpm",
+            "end speed",
+        ),
+        ("healthy_fraction = 0.3", "healthy_fraction = 1.5", "faults.healthy_fraction", "[0, 1]"),
+        ("window_length = 256", "window_length = 8", "signal.window_length", "[16, 10000000]"),
+        ("windows_per_run = 3", "windows_per_run = 0", "signal.windows_per_run", "[1, 100000]"),
+        ("sampling_rate_hz = 20000.0", "sampling_rate_hz = 10.0", "signal.sampling_rate_hz", "[100, 1000000]"),
+        ("runs = 24", "runs = 0", "dataset.runs", "[1, 1000000000]"),
+        ("count = 3", "count = 0", "units.count", "[1, 100000]"),
+        ("transmission_error_rel_sd = 0.1", "transmission_error_rel_sd = 0.8", "units.transmission_error_rel_sd", "0.9"),
+        ("test = 0.2", "test = 0.3", "splits.test", "must be 1"),
+    ];
+    for (from, to, field, range) in cases {
+        let e = err(&recipe_with(from, to));
+        assert!(e.contains(field) && e.contains(range), "{to}: {e}");
+    }
+}
+
+#[test]
+fn ring_faults_planet_weights_and_planet_counts() {
+    let e = err(&recipe_with(
+        "location_weights = { sun = 1.0, planet = 1.0 }",
+        "location_weights = { sun = 1.0, planet = 1.0, ring = 0.5 }",
+    ));
+    assert!(e.contains("faults.location_weights.ring") && e.contains("not modelled"), "{e}");
+    let e = err(&recipe_with(
+        "location_weights = { sun = 1.0, planet = 1.0 }",
+        "location_weights = { sun = 1.0, planet = 1.0 }\nplanet_weights = [1.0, 1.0, 1.0]",
+    ));
+    assert!(e.contains("faults.planet_weights") && e.contains("gearbox.planets = 4"), "{e}");
+    // 7 planets cannot be equally spaced with Z_s + Z_r = 100.
+    let e = err(&recipe_with("planets = 4\n", "planets = 7\n"));
+    assert!(e.contains("gearbox.planets") && e.contains("allowed planet counts"), "{e}");
+    let e = err(&recipe_with("planets = 4\n", "planets = 40\n"));
+    assert!(e.contains("gearbox.planets") && e.contains("[1, 12]"), "{e}");
+    let e = err(&recipe_with("[splits]\n", "[splits]\ntest_units = [3]\n"));
+    assert!(e.contains("splits.test_units") && e.contains("[0, 2]"), "{e}");
+    let e = err(&recipe_with("runs = 24", "runs = 24\nsamples = 72"));
+    assert!(e.contains("dataset.samples"), "{e}");
+    let e = err(&recipe_with("runs = 24", "samples = 70"));
+    assert!(e.contains("multiple of signal.windows_per_run = 3"), "{e}");
+    let r = Recipe::parse(&recipe_with("runs = 24", "samples = 72"), "x.toml").unwrap();
+    assert_eq!(r.runs, 24);
+    // Unit spread that pushes the damping ratio out of its range names the unit.
+    let e = err(&recipe_with(
+        "damping_ratio_rel_sd = 0.1",
+        "damping_ratio_rel_sd = 0.4\n",
+    )
+    .replace("carrier = {", "damping_ratio = 0.45\ncarrier = {"));
+    assert!(e.contains("gearbox.damping_ratio") && e.contains("unit"), "{e}");
+}
+
+#[test]
+fn minimal_recipe_uses_documented_defaults() {
+    let gearbox = RECIPE
+        .split("[units]")
+        .next()
+        .unwrap()
+        .to_string();
+    let r = Recipe::parse(&format!("{gearbox}\n[dataset]\nruns = 5\n"), "min.toml").unwrap();
+    assert_eq!(r.file.faults.healthy_fraction, 0.25);
+    assert_eq!(r.file.signal.window_length, 20_000);
+    assert_eq!(r.file.signal.sampling_rate_hz, 20_000.0);
+    assert_eq!(r.file.dataset.seed, 0);
+    assert_eq!(r.units.len(), 1);
+    assert_eq!(r.file.splits.strategies.len(), 4);
+    assert!((r.simulation.duration_s - 1.0).abs() < 1e-12);
+    let e = err(&format!("{gearbox}\n[dataset]\nseed = 1\n"));
+    assert!(e.contains("dataset.runs") && e.contains("required"), "{e}");
+    let e = Recipe::parse(&gearbox, "nogearbox.toml").unwrap_err().to_string();
+    assert!(e.contains("dataset"), "{e}");
+}
+
+#[test]
+fn sampling_is_deterministic_recorded_and_follows_the_recipe() {
+    let r = recipe();
+    let text = recipe_with("runs = 24", "runs = 2000");
+    let big = Recipe::parse(&text, "big.toml").unwrap();
+    // Same run → same case, whatever else was sampled and whatever the run count.
+    let a = r.sample_run(7).unwrap();
+    let b = big.sample_run(7).unwrap();
+    assert_eq!(a.noise_seed, b.noise_seed);
+    assert_eq!(a.crack_mm_deg, b.crack_mm_deg);
+    assert_eq!(a.operating, b.operating);
+    assert_eq!(a.fault, b.fault);
+    let mut healthy = 0;
+    let (mut sun, mut planet) = (0, 0);
+    let mut profiles = [0; 3];
+    let mut seeds = std::collections::HashSet::new();
+    for run in 0..2000 {
+        let c = big.sample_run(run).unwrap();
+        assert!(seeds.insert(c.noise_seed));
+        assert_eq!(c.unit_id, (run % 3) as usize);
+        let s = c.operating.speed_rpm;
+        assert!((600.0..=1800.0).contains(&s));
+        assert!((100.0..=400.0).contains(&c.operating.torque_nm));
+        profiles[match c.operating.speed_profile {
+            SpeedProfileKind::Constant => 0,
+            SpeedProfileKind::Ramp => 1,
+            SpeedProfileKind::Sinusoidal => 2,
+        }] += 1;
+        if c.operating.speed_profile == SpeedProfileKind::Ramp {
+            assert!((c.operating.speed_end_rpm - s).abs() <= 100.0);
+        }
+        match &c.fault {
+            None => {
+                healthy += 1;
+                assert_eq!(c.crack_mm_deg, [0.0; 4]);
+                assert_eq!((c.fault_component(), c.planet_index(), c.tooth_index()), (0, -1, -1));
+            }
+            Some(f) => {
+                let [q0, wc, q2, ang] = c.crack_mm_deg;
+                assert!((0.1..=1.5).contains(&q0));
+                assert!(wc == 0.5 || wc == 1.0);
+                if wc < 1.0 {
+                    assert_eq!(q2, 0.0);
+                } else {
+                    assert!(q2 <= q0);
+                }
+                assert!((20.0..=70.0).contains(&ang));
+                assert!((f.crack.q0 - q0 * 1e-3).abs() < 1e-15);
+                match f.site {
+                    CrackSite::Sun { tooth } => {
+                        sun += 1;
+                        assert!(tooth < 30);
+                        assert_eq!(c.fault_component(), 1);
+                    }
+                    CrackSite::Planet { planet: p, tooth } => {
+                        planet += 1;
+                        assert!(p < 4 && tooth < 20);
+                        assert_eq!(c.planet_index(), p as i32);
+                    }
+                }
+            }
+        }
+    }
+    // Binomial(2000, 0.3): sd ≈ 20.5; 5 sd band.
+    assert!((healthy as f64 - 600.0).abs() < 103.0, "healthy {healthy}");
+    assert!((sun as f64 - planet as f64).abs() < 200.0, "sun {sun} planet {planet}");
+    // Weights 2:1:1.
+    assert!((profiles[0] as f64 - 1000.0).abs() < 120.0, "{profiles:?}");
+    // Unit spread: units differ, factors stay within ±2 sd.
+    assert_eq!(r.units.len(), 3);
+    assert_ne!(r.units[0], r.units[1]);
+    for u in &r.units {
+        assert!((u.transmission_error - 1.0).abs() <= 0.2 + 1e-12);
+        assert!((u.damping_ratio - 1.0).abs() <= 0.2 + 1e-12);
+        for b in u.bearing {
+            assert!((b - 1.0).abs() <= 0.1 + 1e-12);
+        }
+    }
+    let c = r.sample_run(4).unwrap();
+    let u = r.units[c.unit_id];
+    assert!((c.gearbox_section.transmission_error_um - 10.0 * u.transmission_error).abs() < 1e-12);
+    assert!((c.gearbox.damping_ratio - 0.05 * u.damping_ratio).abs() < 1e-15);
+    // Another seed gives other runs.
+    let other = Recipe::parse(&recipe_with("seed = 42", "seed = 1"), "o.toml").unwrap();
+    assert_ne!(other.sample_run(7).unwrap().noise_seed, a.noise_seed);
+    // The simulated duration covers every window.
+    assert!((c.simulation.duration_s - 3.0 * 256.0 / 20000.0).abs() < 1e-12);
+}
