@@ -1,0 +1,172 @@
+//! The generate / merge / inspect command lines: exit statuses, one-line errors, no output
+//! file on failure.
+
+mod dataset_support;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use dataset_support::*;
+use gearsynth::dataset::{generate, GenerateOptions, Shard};
+
+fn gearsynth(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_gearsynth"))
+        .args(args)
+        .output()
+        .expect("run gearsynth")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+fn only_entries(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn generate_bad_input_exits_2_with_one_line_and_no_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let write = |name: &str, text: &str| {
+        let p = d.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    };
+    let good = write("good.toml", RECIPE);
+    let out = d.join("out.h5").display().to_string();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec![write("unknown.toml", &recipe_with("[units]\n", "[units]\ncolour = 2\n")), "--out".into(), out.clone()],
+            "colour",
+        ),
+        (
+            vec![
+                write("wc.toml", &recipe_with("wc_ratio = { type = \"choice\", values = [0.5, 1.0] }", "wc_ratio = 1.5")),
+                "--out".into(),
+                out.clone(),
+            ],
+            "faults.wc_ratio",
+        ),
+        (
+            vec![write("planets.toml", &recipe_with("planets = 4\n", "planets = 7\n")), "--out".into(), out.clone()],
+            "gearbox.planets",
+        ),
+        (vec![good.clone(), "--out".into(), out.clone(), "--shard".into(), "2/2".into()], "--shard"),
+        (vec![good.clone(), "--out".into(), out.clone(), "--shard".into(), "30/40".into()], "--shard"),
+        (vec![good.clone(), "--out".into(), out.clone(), "--threads".into(), "0".into()], "--threads"),
+        (
+            vec![good.clone(), "--out".into(), d.join("missing/dir/x.h5").display().to_string()],
+            "--out",
+        ),
+        (vec![d.join("nope.toml").display().to_string(), "--out".into(), out.clone()], "cannot read"),
+    ];
+    for (args, needle) in cases {
+        let mut a = vec!["generate"];
+        a.extend(args.iter().map(|s| s.as_str()));
+        let o = gearsynth(&a);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{a:?}: {e}");
+        assert_eq!(e.trim_end().lines().count(), 1, "{a:?}: not one line: {e}");
+        assert!(e.contains(needle), "{a:?}: {e}");
+        assert!(!Path::new(&out).exists());
+    }
+    // The recipe error names the file.
+    let o = gearsynth(&["generate", &d.join("wc.toml").display().to_string(), "--out", &out]);
+    assert!(stderr(&o).contains("wc.toml"), "{}", stderr(&o));
+    let entries = only_entries(d);
+    assert!(entries.iter().all(|n| n.ends_with(".toml")), "{entries:?}");
+}
+
+#[test]
+fn generate_without_physics_fails_cleanly() {
+    // Until the lead wires the physics source, a valid recipe stops before writing anything.
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = dir.path().join("r.toml");
+    std::fs::write(&recipe, RECIPE).unwrap();
+    let out = dir.path().join("out.h5");
+    let o = gearsynth(&["generate", recipe.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let e = stderr(&o);
+    if o.status.code() == Some(1) && e.contains("physics pipeline not wired") {
+        assert!(!out.exists());
+        assert_eq!(only_entries(dir.path()), ["r.toml"]);
+    } else {
+        // Physics wired: the file must then be complete and pass the audit.
+        assert_eq!(o.status.code(), Some(0), "{e}");
+        let i = gearsynth(&["inspect", out.to_str().unwrap()]);
+        assert_eq!(i.status.code(), Some(0), "{}", stderr(&i));
+    }
+}
+
+#[test]
+fn inspect_and_merge_command_lines() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut shards = Vec::new();
+    for i in 0..2 {
+        let p = d.join(format!("shard-{i}.h5"));
+        generate(
+            &recipe(),
+            &SyntheticSource::default(),
+            &p,
+            &GenerateOptions {
+                threads: 1,
+                shard: Some(Shard { index: i, count: 2 }),
+                progress: None,
+            },
+        )
+        .unwrap();
+        shards.push(p.display().to_string());
+    }
+    let full = d.join("full.h5").display().to_string();
+    let o = gearsynth(&["merge", &shards[0], &shards[1], "--out", &full]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = gearsynth(&["inspect", &full]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    for needle in ["samples         72 (24 runs)", "256 samples at 20000 Hz", "split stratified", "audit           OK"] {
+        assert!(text.contains(needle), "missing '{needle}' in\n{text}");
+    }
+    let o = gearsynth(&["inspect", &full, "--json"]);
+    assert_eq!(o.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("valid JSON");
+    assert_eq!(v["samples"], 72);
+    assert_eq!(v["audit_ok"], true);
+    assert_eq!(v["channels"].as_array().unwrap().len(), 3);
+    assert_eq!(v["splits"].as_array().unwrap().len(), 4);
+    let o = gearsynth(&["inspect", &shards[0], "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["shard"], "0/2");
+    // Virtual merge through the CLI.
+    let virt = d.join("virt.h5").display().to_string();
+    let o = gearsynth(&["merge", &shards[0], &shards[1], "--out", &virt, "--virtual"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(read_vibration(Path::new(&virt)), read_vibration(Path::new(&full)));
+    // Missing shard → exit 2, no file.
+    let bad = d.join("bad.h5").display().to_string();
+    let o = gearsynth(&["merge", &shards[0], "--out", &bad]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(!Path::new(&bad).exists());
+    // Not an HDF5 file.
+    let junk = d.join("junk.h5");
+    std::fs::write(&junk, b"not hdf5").unwrap();
+    let o = gearsynth(&["inspect", junk.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    // A tampered file fails the audit with a nonzero exit.
+    {
+        let f = hdf5::File::open_rw(&full).unwrap();
+        let g = f.group("splits/held_out_unit").unwrap();
+        let train: Vec<u64> = g.dataset("train").unwrap().read_raw().unwrap();
+        g.unlink("val").unwrap();
+        g.new_dataset_builder().with_data(&train[..3]).create("val").unwrap();
+    }
+    let o = gearsynth(&["inspect", &full]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("audit FAILED"));
+    assert!(stderr(&o).contains("held_out_unit"), "{}", stderr(&o));
+}
