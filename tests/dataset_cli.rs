@@ -42,29 +42,87 @@ fn generate_bad_input_exits_2_with_one_line_and_no_file() {
     let out = d.join("out.h5").display().to_string();
     let cases: Vec<(Vec<String>, &str)> = vec![
         (
-            vec![write("unknown.toml", &recipe_with("[units]\n", "[units]\ncolour = 2\n")), "--out".into(), out.clone()],
+            vec![
+                write(
+                    "unknown.toml",
+                    &recipe_with("[units]\n", "[units]\ncolour = 2\n"),
+                ),
+                "--out".into(),
+                out.clone(),
+            ],
             "colour",
         ),
         (
             vec![
-                write("wc.toml", &recipe_with("wc_ratio = { type = \"choice\", values = [0.5, 1.0] }", "wc_ratio = 1.5")),
+                write(
+                    "wc.toml",
+                    &recipe_with(
+                        "wc_ratio = { type = \"choice\", values = [0.5, 1.0] }",
+                        "wc_ratio = 1.5",
+                    ),
+                ),
                 "--out".into(),
                 out.clone(),
             ],
             "faults.wc_ratio",
         ),
         (
-            vec![write("planets.toml", &recipe_with("planets = 4\n", "planets = 7\n")), "--out".into(), out.clone()],
+            vec![
+                write(
+                    "planets.toml",
+                    &recipe_with("planets = 4\n", "planets = 7\n"),
+                ),
+                "--out".into(),
+                out.clone(),
+            ],
             "gearbox.planets",
         ),
-        (vec![good.clone(), "--out".into(), out.clone(), "--shard".into(), "2/2".into()], "--shard"),
-        (vec![good.clone(), "--out".into(), out.clone(), "--shard".into(), "30/40".into()], "--shard"),
-        (vec![good.clone(), "--out".into(), out.clone(), "--threads".into(), "0".into()], "--threads"),
         (
-            vec![good.clone(), "--out".into(), d.join("missing/dir/x.h5").display().to_string()],
+            vec![
+                good.clone(),
+                "--out".into(),
+                out.clone(),
+                "--shard".into(),
+                "2/2".into(),
+            ],
+            "--shard",
+        ),
+        (
+            vec![
+                good.clone(),
+                "--out".into(),
+                out.clone(),
+                "--shard".into(),
+                "30/40".into(),
+            ],
+            "--shard",
+        ),
+        (
+            vec![
+                good.clone(),
+                "--out".into(),
+                out.clone(),
+                "--threads".into(),
+                "0".into(),
+            ],
+            "--threads",
+        ),
+        (
+            vec![
+                good.clone(),
+                "--out".into(),
+                d.join("missing/dir/x.h5").display().to_string(),
+            ],
             "--out",
         ),
-        (vec![d.join("nope.toml").display().to_string(), "--out".into(), out.clone()], "cannot read"),
+        (
+            vec![
+                d.join("nope.toml").display().to_string(),
+                "--out".into(),
+                out.clone(),
+            ],
+            "cannot read",
+        ),
     ];
     for (args, needle) in cases {
         let mut a = vec!["generate"];
@@ -77,7 +135,12 @@ fn generate_bad_input_exits_2_with_one_line_and_no_file() {
         assert!(!Path::new(&out).exists());
     }
     // The recipe error names the file.
-    let o = gearsynth(&["generate", &d.join("wc.toml").display().to_string(), "--out", &out]);
+    let o = gearsynth(&[
+        "generate",
+        &d.join("wc.toml").display().to_string(),
+        "--out",
+        &out,
+    ]);
     assert!(stderr(&o).contains("wc.toml"), "{}", stderr(&o));
     let entries = only_entries(d);
     assert!(entries.iter().all(|n| n.ends_with(".toml")), "{entries:?}");
@@ -90,7 +153,12 @@ fn generate_without_physics_fails_cleanly() {
     let recipe = dir.path().join("r.toml");
     std::fs::write(&recipe, RECIPE).unwrap();
     let out = dir.path().join("out.h5");
-    let o = gearsynth(&["generate", recipe.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = gearsynth(&[
+        "generate",
+        recipe.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let e = stderr(&o);
     if o.status.code() == Some(1) && e.contains("physics pipeline not wired") {
         assert!(!out.exists());
@@ -129,7 +197,12 @@ fn inspect_and_merge_command_lines() {
     let o = gearsynth(&["inspect", &full]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout);
-    for needle in ["samples         72 (24 runs)", "256 samples at 20000 Hz", "split stratified", "audit           OK"] {
+    for needle in [
+        "samples         72 (24 runs)",
+        "256 samples at 20000 Hz",
+        "split stratified",
+        "audit           OK",
+    ] {
         assert!(text.contains(needle), "missing '{needle}' in\n{text}");
     }
     let o = gearsynth(&["inspect", &full, "--json"]);
@@ -146,7 +219,10 @@ fn inspect_and_merge_command_lines() {
     let virt = d.join("virt.h5").display().to_string();
     let o = gearsynth(&["merge", &shards[0], &shards[1], "--out", &virt, "--virtual"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    assert_eq!(read_vibration(Path::new(&virt)), read_vibration(Path::new(&full)));
+    assert_eq!(
+        read_vibration(Path::new(&virt)),
+        read_vibration(Path::new(&full))
+    );
     // Missing shard → exit 2, no file.
     let bad = d.join("bad.h5").display().to_string();
     let o = gearsynth(&["merge", &shards[0], "--out", &bad]);
@@ -163,7 +239,10 @@ fn inspect_and_merge_command_lines() {
         let g = f.group("splits/held_out_unit").unwrap();
         let train: Vec<u64> = g.dataset("train").unwrap().read_raw().unwrap();
         g.unlink("val").unwrap();
-        g.new_dataset_builder().with_data(&train[..3]).create("val").unwrap();
+        g.new_dataset_builder()
+            .with_data(&train[..3])
+            .create("val")
+            .unwrap();
     }
     let o = gearsynth(&["inspect", &full]);
     assert_eq!(o.status.code(), Some(1));

@@ -24,7 +24,11 @@ fn unknown_keys_are_refused_everywhere_but_sensors() {
         ("[dataset]\n", "[dataset]\nsize = 1\n", "size"),
         ("[splits]\n", "[splits]\nkfold = 5\n", "kfold"),
         ("[operating]\n", "[operating]\nrpm = 5\n", "rpm"),
-        ("planets = 4\n", "planets = 4\nsatellites = 4\n", "satellites"),
+        (
+            "planets = 4\n",
+            "planets = 4\nsatellites = 4\n",
+            "satellites",
+        ),
     ] {
         let e = err(&recipe_with(from, to));
         assert!(e.contains(key), "{e}");
@@ -103,13 +107,38 @@ fn out_of_range_distributions_name_field_and_range() {
             "operating.ramp_delta_rpm",
             "end speed",
         ),
-        ("healthy_fraction = 0.3", "healthy_fraction = 1.5", "faults.healthy_fraction", "[0, 1]"),
-        ("window_length = 256", "window_length = 8", "signal.window_length", "[16, 10000000]"),
-        ("windows_per_run = 3", "windows_per_run = 0", "signal.windows_per_run", "[1, 100000]"),
-        ("sampling_rate_hz = 20000.0", "sampling_rate_hz = 10.0", "signal.sampling_rate_hz", "[100, 1000000]"),
+        (
+            "healthy_fraction = 0.3",
+            "healthy_fraction = 1.5",
+            "faults.healthy_fraction",
+            "[0, 1]",
+        ),
+        (
+            "window_length = 256",
+            "window_length = 8",
+            "signal.window_length",
+            "[16, 10000000]",
+        ),
+        (
+            "windows_per_run = 3",
+            "windows_per_run = 0",
+            "signal.windows_per_run",
+            "[1, 100000]",
+        ),
+        (
+            "sampling_rate_hz = 20000.0",
+            "sampling_rate_hz = 10.0",
+            "signal.sampling_rate_hz",
+            "[100, 1000000]",
+        ),
         ("runs = 24", "runs = 0", "dataset.runs", "[1, 1000000000]"),
         ("count = 3", "count = 0", "units.count", "[1, 100000]"),
-        ("transmission_error_rel_sd = 0.1", "transmission_error_rel_sd = 0.8", "units.transmission_error_rel_sd", "0.9"),
+        (
+            "transmission_error_rel_sd = 0.1",
+            "transmission_error_rel_sd = 0.8",
+            "units.transmission_error_rel_sd",
+            "0.9",
+        ),
         ("test = 0.2", "test = 0.3", "splits.test", "must be 1"),
     ];
     for (from, to, field, range) in cases {
@@ -124,19 +153,34 @@ fn ring_faults_planet_weights_and_planet_counts() {
         "location_weights = { sun = 1.0, planet = 1.0 }",
         "location_weights = { sun = 1.0, planet = 1.0, ring = 0.5 }",
     ));
-    assert!(e.contains("faults.location_weights.ring") && e.contains("not modelled"), "{e}");
+    assert!(
+        e.contains("faults.location_weights.ring") && e.contains("not modelled"),
+        "{e}"
+    );
     let e = err(&recipe_with(
         "location_weights = { sun = 1.0, planet = 1.0 }",
         "location_weights = { sun = 1.0, planet = 1.0 }\nplanet_weights = [1.0, 1.0, 1.0]",
     ));
-    assert!(e.contains("faults.planet_weights") && e.contains("gearbox.planets = 4"), "{e}");
+    assert!(
+        e.contains("faults.planet_weights") && e.contains("gearbox.planets = 4"),
+        "{e}"
+    );
     // 7 planets cannot be equally spaced with Z_s + Z_r = 100.
     let e = err(&recipe_with("planets = 4\n", "planets = 7\n"));
-    assert!(e.contains("gearbox.planets") && e.contains("allowed planet counts"), "{e}");
+    assert!(
+        e.contains("gearbox.planets") && e.contains("allowed planet counts"),
+        "{e}"
+    );
     let e = err(&recipe_with("planets = 4\n", "planets = 40\n"));
-    assert!(e.contains("gearbox.planets") && e.contains("[1, 12]"), "{e}");
+    assert!(
+        e.contains("gearbox.planets") && e.contains("[1, 12]"),
+        "{e}"
+    );
     let e = err(&recipe_with("[splits]\n", "[splits]\ntest_units = [3]\n"));
-    assert!(e.contains("splits.test_units") && e.contains("[0, 2]"), "{e}");
+    assert!(
+        e.contains("splits.test_units") && e.contains("[0, 2]"),
+        "{e}"
+    );
     let e = err(&recipe_with("runs = 24", "runs = 24\nsamples = 72"));
     assert!(e.contains("dataset.samples"), "{e}");
     let e = err(&recipe_with("runs = 24", "samples = 70"));
@@ -144,21 +188,19 @@ fn ring_faults_planet_weights_and_planet_counts() {
     let r = Recipe::parse(&recipe_with("runs = 24", "samples = 72"), "x.toml").unwrap();
     assert_eq!(r.runs, 24);
     // Unit spread that pushes the damping ratio out of its range names the unit.
-    let e = err(&recipe_with(
-        "damping_ratio_rel_sd = 0.1",
-        "damping_ratio_rel_sd = 0.4\n",
-    )
-    .replace("carrier = {", "damping_ratio = 0.45\ncarrier = {"));
-    assert!(e.contains("gearbox.damping_ratio") && e.contains("unit"), "{e}");
+    let e = err(
+        &recipe_with("damping_ratio_rel_sd = 0.1", "damping_ratio_rel_sd = 0.4\n")
+            .replace("carrier = {", "damping_ratio = 0.45\ncarrier = {"),
+    );
+    assert!(
+        e.contains("gearbox.damping_ratio") && e.contains("unit"),
+        "{e}"
+    );
 }
 
 #[test]
 fn minimal_recipe_uses_documented_defaults() {
-    let gearbox = RECIPE
-        .split("[units]")
-        .next()
-        .unwrap()
-        .to_string();
+    let gearbox = RECIPE.split("[units]").next().unwrap().to_string();
     let r = Recipe::parse(&format!("{gearbox}\n[dataset]\nruns = 5\n"), "min.toml").unwrap();
     assert_eq!(r.file.faults.healthy_fraction, 0.25);
     assert_eq!(r.file.signal.window_length, 20_000);
@@ -169,7 +211,9 @@ fn minimal_recipe_uses_documented_defaults() {
     assert!((r.simulation.duration_s - 1.0).abs() < 1e-12);
     let e = err(&format!("{gearbox}\n[dataset]\nseed = 1\n"));
     assert!(e.contains("dataset.runs") && e.contains("required"), "{e}");
-    let e = Recipe::parse(&gearbox, "nogearbox.toml").unwrap_err().to_string();
+    let e = Recipe::parse(&gearbox, "nogearbox.toml")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("dataset"), "{e}");
 }
 
@@ -208,7 +252,10 @@ fn sampling_is_deterministic_recorded_and_follows_the_recipe() {
             None => {
                 healthy += 1;
                 assert_eq!(c.crack_mm_deg, [0.0; 4]);
-                assert_eq!((c.fault_component(), c.planet_index(), c.tooth_index()), (0, -1, -1));
+                assert_eq!(
+                    (c.fault_component(), c.planet_index(), c.tooth_index()),
+                    (0, -1, -1)
+                );
             }
             Some(f) => {
                 let [q0, wc, q2, ang] = c.crack_mm_deg;
@@ -238,7 +285,10 @@ fn sampling_is_deterministic_recorded_and_follows_the_recipe() {
     }
     // Binomial(2000, 0.3): sd ≈ 20.5; 5 sd band.
     assert!((healthy as f64 - 600.0).abs() < 103.0, "healthy {healthy}");
-    assert!((sun as f64 - planet as f64).abs() < 200.0, "sun {sun} planet {planet}");
+    assert!(
+        (sun as f64 - planet as f64).abs() < 200.0,
+        "sun {sun} planet {planet}"
+    );
     // Weights 2:1:1.
     assert!((profiles[0] as f64 - 1000.0).abs() < 120.0, "{profiles:?}");
     // Unit spread: units differ, factors stay within ±2 sd.

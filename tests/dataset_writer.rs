@@ -50,14 +50,22 @@ fn round_trip_layout_attrs_labels_features_splits() {
     let f = hdf5::File::open(&out).unwrap();
     // Root attributes.
     let schema = LabelSchema::builtin();
-    assert_eq!(read_attr_str(&f, "schema_version").unwrap(), schema.schema_version);
-    assert!(read_attr_str(&f, "generator").unwrap().starts_with("gearsynth "));
+    assert_eq!(
+        read_attr_str(&f, "schema_version").unwrap(),
+        schema.schema_version
+    );
+    assert!(read_attr_str(&f, "generator")
+        .unwrap()
+        .starts_with("gearsynth "));
     assert_eq!(read_attr_str(&f, "recipe_sha256").unwrap(), r.sha256);
     assert_eq!(r.sha256.len(), 64);
     assert_eq!(read_attr_num::<u64>(&f, "seed").unwrap(), 42);
     assert_eq!(read_attr_num::<u8>(&f, "complete").unwrap(), 1);
     let created = read_attr_str(&f, "created_utc").unwrap();
-    assert!(created.len() == 20 && created.ends_with('Z') && created.starts_with("20"), "{created}");
+    assert!(
+        created.len() == 20 && created.ends_with('Z') && created.starts_with("20"),
+        "{created}"
+    );
     assert_eq!(read_attr_str(&f, "license").unwrap(), "CC-BY-4.0");
     assert!(read_attr_str(&f, "citation").unwrap().contains("Chen"));
     assert_eq!(read_str_dataset(&f, "recipe").unwrap(), RECIPE);
@@ -70,9 +78,18 @@ fn round_trip_layout_attrs_labels_features_splits() {
     assert_eq!(vib.shape(), vec![n, 3, 256]);
     assert_eq!(vib.chunk(), Some(vec![1, 3, 256]));
     let filters = format!("{:?}", vib.filters());
-    assert!(filters.contains("Shuffle") && filters.contains("Deflate"), "{filters}");
-    assert_eq!(read_attr_strs(&vib, "channels").unwrap(), ["accel0", "accel1", "accel2"]);
-    assert_eq!(read_attr_num::<f64>(&vib, "sampling_rate_hz").unwrap(), 20000.0);
+    assert!(
+        filters.contains("Shuffle") && filters.contains("Deflate"),
+        "{filters}"
+    );
+    assert_eq!(
+        read_attr_strs(&vib, "channels").unwrap(),
+        ["accel0", "accel1", "accel2"]
+    );
+    assert_eq!(
+        read_attr_num::<f64>(&vib, "sampling_rate_hz").unwrap(),
+        20000.0
+    );
     assert_eq!(f.dataset("signals/tach").unwrap().shape(), vec![n, 256]);
     // Labels: every schema field, right length, class names.
     let lg = f.group("labels").unwrap();
@@ -80,7 +97,10 @@ fn round_trip_layout_attrs_labels_features_splits() {
         let ds = lg.dataset(&field.name).unwrap();
         assert_eq!(ds.shape(), vec![n], "{}", field.name);
         if !field.class_names.is_empty() {
-            assert_eq!(read_attr_strs(&ds, "class_names").unwrap(), field.class_names);
+            assert_eq!(
+                read_attr_strs(&ds, "class_names").unwrap(),
+                field.class_names
+            );
         }
     }
     // Labels agree with the sampled cases, window by window.
@@ -105,13 +125,28 @@ fn round_trip_layout_attrs_labels_features_splits() {
         assert_eq!(sc[i], bins.classify(case.fault.is_some(), sev[i]) as i32);
         assert!((0.0..=1.0).contains(&sev[i]));
     }
-    assert!(fc.contains(&0) && fc.contains(&1) && fc.contains(&2), "{fc:?}");
+    assert!(
+        fc.contains(&0) && fc.contains(&1) && fc.contains(&2),
+        "{fc:?}"
+    );
     // Meta: recorded parameters.
     let mg = f.group("meta").unwrap();
-    for name in ["noise_seed", "window_start_sample", "speed_end_rpm", "unit_transmission_error_um", "f_mesh_hz", "snr_db", "synthetic_window"] {
+    for name in [
+        "noise_seed",
+        "window_start_sample",
+        "speed_end_rpm",
+        "unit_transmission_error_um",
+        "f_mesh_hz",
+        "snr_db",
+        "synthetic_window",
+    ] {
         assert_eq!(mg.dataset(name).unwrap().shape(), vec![n], "{name}");
     }
-    let starts: Vec<u64> = mg.dataset("window_start_sample").unwrap().read_raw().unwrap();
+    let starts: Vec<u64> = mg
+        .dataset("window_start_sample")
+        .unwrap()
+        .read_raw()
+        .unwrap();
     assert_eq!(&starts[..3], &[0, 256, 512]);
     // Features agree with the signals.
     let feat = f.dataset("features/time").unwrap();
@@ -132,7 +167,15 @@ fn round_trip_layout_attrs_labels_features_splits() {
     let sg = f.group("splits").unwrap();
     let mut names = sg.member_names().unwrap();
     names.sort();
-    assert_eq!(names, ["held_out_speed", "held_out_unit", "severe_to_incipient", "stratified"]);
+    assert_eq!(
+        names,
+        [
+            "held_out_speed",
+            "held_out_unit",
+            "severe_to_incipient",
+            "stratified"
+        ]
+    );
     for s in &names {
         let g = sg.group(s).unwrap();
         assert!(!read_attr_str(&g, "rule").unwrap().is_empty());
@@ -141,7 +184,10 @@ fn round_trip_layout_attrs_labels_features_splits() {
         for part in ["train", "val", "test"] {
             let idx: Vec<u64> = g.dataset(part).unwrap().read_raw().unwrap();
             total += idx.len();
-            assert!(idx.windows(2).all(|w| w[0] < w[1]), "{s}/{part} not increasing");
+            assert!(
+                idx.windows(2).all(|w| w[0] < w[1]),
+                "{s}/{part} not increasing"
+            );
             for &i in &idx {
                 let r = run_id[i as usize];
                 if let Some(o) = owner.insert(r, part) {
@@ -154,10 +200,22 @@ fn round_trip_layout_attrs_labels_features_splits() {
         }
     }
     // held_out_unit: test = unit 2 only.
-    let test: Vec<u64> = sg.group("held_out_unit").unwrap().dataset("test").unwrap().read_raw().unwrap();
+    let test: Vec<u64> = sg
+        .group("held_out_unit")
+        .unwrap()
+        .dataset("test")
+        .unwrap()
+        .read_raw()
+        .unwrap();
     assert!(!test.is_empty() && test.iter().all(|&i| unit[i as usize] == 2));
     // held_out_speed: test = highest of 4 bins over [600, 1800] → speed ≥ 1500.
-    let test: Vec<u64> = sg.group("held_out_speed").unwrap().dataset("test").unwrap().read_raw().unwrap();
+    let test: Vec<u64> = sg
+        .group("held_out_speed")
+        .unwrap()
+        .dataset("test")
+        .unwrap()
+        .read_raw()
+        .unwrap();
     assert!(test.iter().all(|&i| speed[i as usize] >= 1500.0));
     let n_fast = speed.iter().filter(|&&s| s >= 1500.0).count();
     assert_eq!(test.len(), n_fast);
@@ -165,8 +223,12 @@ fn round_trip_layout_attrs_labels_features_splits() {
     let g = sg.group("severe_to_incipient").unwrap();
     let tr: Vec<u64> = g.dataset("train").unwrap().read_raw().unwrap();
     let te: Vec<u64> = g.dataset("test").unwrap().read_raw().unwrap();
-    assert!(tr.iter().all(|&i| sc[i as usize] == 0 || sc[i as usize] == 3));
-    assert!(te.iter().all(|&i| sc[i as usize] == 0 || sc[i as usize] == 1));
+    assert!(tr
+        .iter()
+        .all(|&i| sc[i as usize] == 0 || sc[i as usize] == 3));
+    assert!(te
+        .iter()
+        .all(|&i| sc[i as usize] == 0 || sc[i as usize] == 1));
     // And inspect agrees.
     let rep = inspect(&out).unwrap();
     assert!(rep.audit_ok(), "{:?}", rep.problems);
@@ -221,7 +283,12 @@ fn identical_signals_for_any_thread_count_and_shard_layout() {
     let a: Vec<f32> = fa.dataset("signals/tach").unwrap().read_raw().unwrap();
     let b: Vec<f32> = fb.dataset("signals/tach").unwrap().read_raw().unwrap();
     assert_eq!(a, b);
-    for s in ["stratified", "held_out_speed", "held_out_unit", "severe_to_incipient"] {
+    for s in [
+        "stratified",
+        "held_out_speed",
+        "held_out_unit",
+        "severe_to_incipient",
+    ] {
         for part in ["train", "val", "test"] {
             let p = format!("splits/{s}/{part}");
             let a: Vec<u64> = fa.dataset(&p).unwrap().read_raw().unwrap();
@@ -309,7 +376,10 @@ fn error_mid_run_leaves_no_file() {
         no_leftovers(dir.path());
         // Bounded look-ahead: workers stop soon after the failure.
         let produced = src.produced.load(std::sync::atomic::Ordering::SeqCst);
-        assert!(produced <= 13 + 2 * threads as u64, "produced {produced} runs");
+        assert!(
+            produced <= 13 + 2 * threads as u64,
+            "produced {produced} runs"
+        );
     }
     // An existing file at the output path is kept untouched by a failing run.
     let out = dir.path().join("keep.h5");
@@ -339,7 +409,10 @@ fn bad_output_path_and_shard_are_input_errors() {
         &dir.path().join("x.h5"),
         &GenerateOptions {
             threads: 1,
-            shard: Some(Shard { index: 30, count: 40 }),
+            shard: Some(Shard {
+                index: 30,
+                count: 40,
+            }),
             progress: None,
         },
     )
@@ -365,11 +438,18 @@ fn inspect_detects_overlap_and_incomplete_files() {
         let mut test: Vec<u64> = g.dataset("test").unwrap().read_raw().unwrap();
         test.push(train[0]);
         g.unlink("test").unwrap();
-        g.new_dataset_builder().with_data(test.as_slice()).create("test").unwrap();
+        g.new_dataset_builder()
+            .with_data(test.as_slice())
+            .create("test")
+            .unwrap();
     }
     let rep = inspect(&out).unwrap();
     assert!(!rep.audit_ok());
-    let s = rep.splits.iter().find(|s| s.strategy == "stratified").unwrap();
+    let s = rep
+        .splits
+        .iter()
+        .find(|s| s.strategy == "stratified")
+        .unwrap();
     assert_eq!(s.runs_on_two_sides, 1);
     assert_eq!(s.samples_on_two_sides, 1);
     assert!(rep.text().contains("audit FAILED"));
@@ -377,7 +457,11 @@ fn inspect_detects_overlap_and_incomplete_files() {
     let out2 = gen(dir.path(), "b.h5", 1, None);
     {
         let f = hdf5::File::open_rw(&out2).unwrap();
-        f.attr("complete").unwrap().as_writer().write_scalar(&0u8).unwrap();
+        f.attr("complete")
+            .unwrap()
+            .as_writer()
+            .write_scalar(&0u8)
+            .unwrap();
     }
     let rep = inspect(&out2).unwrap();
     assert!(rep.problems.iter().any(|p| p.contains("complete")));

@@ -49,10 +49,20 @@ fn h5py_reads_the_dataset() {
     )
     .unwrap();
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/read_dataset.py");
-    let res = Command::new("python3").arg(script).arg(&out).output().unwrap();
+    let res = Command::new("python3")
+        .arg(script)
+        .arg(&out)
+        .output()
+        .unwrap();
     let stdout = String::from_utf8_lossy(&res.stdout);
     let stderr = String::from_utf8_lossy(&res.stderr);
-    assert!(res.status.success(), "read_dataset.py failed:\n{stdout}\n{stderr}");
-    assert!(stdout.contains("OK: 72 samples x 3 channels x 256"), "{stdout}");
+    assert!(
+        res.status.success(),
+        "read_dataset.py failed:\n{stdout}\n{stderr}"
+    );
+    assert!(
+        stdout.contains("OK: 72 samples x 3 channels x 256"),
+        "{stdout}"
+    );
     println!("{stdout}");
 }

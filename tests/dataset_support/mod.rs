@@ -156,8 +156,7 @@ impl SampleSource for SyntheticSource {
                 (0..total)
                     .map(|i| {
                         let t = i as f64 / fs;
-                        let tone = amp
-                            * (2.0 * std::f64::consts::PI * k.f_m * t + c as f64).sin();
+                        let tone = amp * (2.0 * std::f64::consts::PI * k.f_m * t + c as f64).sin();
                         let imp = if f_fault > 0.0 {
                             let ph = (t * f_fault).fract();
                             severity * 5.0 * (-ph * 200.0).exp()
@@ -228,7 +227,10 @@ impl SampleSource for SyntheticSource {
 /// Read /signals/vibration as raw f32 values.
 pub fn read_vibration(path: &std::path::Path) -> Vec<f32> {
     let f = hdf5::File::open(path).unwrap();
-    f.dataset("signals/vibration").unwrap().read_raw::<f32>().unwrap()
+    f.dataset("signals/vibration")
+        .unwrap()
+        .read_raw::<f32>()
+        .unwrap()
 }
 
 /// Read a label/meta column as f64.
