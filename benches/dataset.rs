@@ -4,7 +4,6 @@
 //! before timing, so only the writer is measured.
 
 #[path = "../tests/dataset_support/mod.rs"]
-#[allow(dead_code)]
 mod dataset_support;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
