@@ -1,0 +1,881 @@
+//! Features that classifiers train on: time statistics, spectra and sidebands, envelope spectra
+//! and angle-domain condition indicators, each carried as data with its name, unit, formula and
+//! reference ([`FeatureGroup`]), so the dataset writer can store them as HDF5 attributes.
+//!
+//! Pure computation, no I/O. One [`FeatureEngine`] holds the FFT plans and work buffers and is
+//! reused over the samples of a dataset (one engine per thread); [`compute_parts`] is the
+//! one-shot convenience.
+//!
+//! Groups, in this order (per channel `ch`, names `ch.feature`):
+//!
+//! | group | features | module |
+//! |---|---|---|
+//! | `time` | mean, RMS, peak, peak-to-peak, crest, kurtosis, skewness, shape, impulse, clearance | [`time`] |
+//! | `severity` | Eq. 25 relative severity (X − X0)/X0 of 8 time statistics (NaN without baseline) | [`time`] |
+//! | `spectrum` | A(k f_m), k = 1..K, and the nearest surviving planet-pass orders around k Z_r | [`spectrum`], [`sideband`] |
+//! | `sidebands` | A(k f_m ± n f) for f ∈ {f_e, f_dp, f_c}, SLF, sideband index, SER | [`sideband`] |
+//! | `envelope` | envelope spectrum (band f_m(1 ± b)) at f_ds, f_dp, f_e, f_c and their 2× | [`spectrum`] |
+//! | `angle` | TSA grid per domain; FM0, FM4, M6A, M8A, NA4, NB4, ER per channel and domain | [`tsa`], [`indicators`] |
+//!
+//! Frequencies: the characteristic frequencies are those of the record's **mean** sun speed,
+//! measured from the model angles (f_s = Δθ_s / 2πT), so ramps and fluctuations use their average;
+//! the angle-domain features are exact for any speed profile.
+//!
+//! Adapter from a sensor `Measurement` (the sensor module owns that type):
+//! `compute_parts(m.sampling_rate_hz, &m.channel_names, &m.units, &m.channels, sim, gb, baseline)`.
+
+pub mod indicators;
+pub mod sideband;
+pub mod spectrum;
+pub mod time;
+pub mod tsa;
+
+use std::sync::Arc;
+
+use realfft::num_complex::Complex;
+use realfft::{RealFftPlanner, RealToComplex};
+use rustfft::{Fft, FftPlanner};
+use serde::{Deserialize, Serialize};
+
+use crate::config::Gearbox;
+use crate::error::{check_range, Error, Result};
+use crate::kinematics::Kinematics;
+use crate::signals::SimResult;
+
+use indicators::{AngleIndicators, IndicatorEngine, INDICATOR_FORMULAS, INDICATOR_NAMES};
+use sideband::{
+    carrier_order_amplitude, mesh_harmonic, sideband_energy_ratio, sideband_index,
+    sideband_level_factor, sideband_pair, surviving_orders_around,
+};
+use spectrum::{envelope_band, envelope_grid_len, hann_amplitude_from_fft, AmplitudeSpectrum};
+use time::{
+    relative_severity, time_stats, SEVERITY_STATS, TIME_STAT_FORMULAS, TIME_STAT_NAMES,
+    TIME_STAT_REFERENCE,
+};
+use tsa::{order_sets, AngleResampler, Domain};
+
+/// One group of features of one sample: parallel vectors of metadata and one row of values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FeatureGroup {
+    /// Group name (HDF5 dataset `/features/<name>`).
+    pub name: String,
+    /// Feature names, `channel.feature` or `domain.feature`.
+    pub names: Vec<String>,
+    /// Units per feature ("1" for dimensionless).
+    pub units: Vec<String>,
+    /// Formula per feature, with its convention.
+    pub formulas: Vec<String>,
+    /// Reference per feature.
+    pub references: Vec<String>,
+    /// One row of values (this sample), same length as `names`.
+    pub values: Vec<f32>,
+}
+
+impl FeatureGroup {
+    fn empty(name: &str) -> Self {
+        Self {
+            name: name.to_string(),
+            names: Vec::new(),
+            units: Vec::new(),
+            formulas: Vec::new(),
+            references: Vec::new(),
+            values: Vec::new(),
+        }
+    }
+
+    /// Value of a feature by name.
+    pub fn get(&self, name: &str) -> Option<f32> {
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| self.values[i])
+    }
+}
+
+/// Find a group by name.
+pub fn group<'a>(groups: &'a [FeatureGroup], name: &str) -> Option<&'a FeatureGroup> {
+    groups.iter().find(|g| g.name == name)
+}
+
+/// Settings of the feature computation (serde; every field has a default).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FeatureConfig {
+    /// Mesh harmonics K for A(k f_m), k = 1..K, and the SER sums. Default 5; [1, 40].
+    pub mesh_harmonics: usize,
+    /// Harmonics around which individual sidebands are reported. Default 3; [1, 40].
+    pub sideband_harmonics: usize,
+    /// Sideband orders n = 1..n_max reported individually. Default 3; [1, 10].
+    pub sideband_orders: usize,
+    /// Sideband orders summed by the SER. Default 6 (Hanson et al. 2007); [1, 20].
+    pub ser_orders: usize,
+    /// Envelope band half-width b as a fraction of f_m: band f_m (1 ± b). Default 0.5; [0.05, 0.95].
+    pub envelope_half_band: f64,
+    /// TSA points per revolution P; None = smallest 2^a 3^b ≥ samples per revolution.
+    pub tsa_points_per_rev: Option<usize>,
+}
+
+impl Default for FeatureConfig {
+    fn default() -> Self {
+        Self {
+            mesh_harmonics: 5,
+            sideband_harmonics: 3,
+            sideband_orders: 3,
+            ser_orders: 6,
+            envelope_half_band: 0.5,
+            tsa_points_per_rev: None,
+        }
+    }
+}
+
+impl FeatureConfig {
+    /// Check every field against its allowed range.
+    pub fn validate(&self) -> Result<()> {
+        let int = |field: &str, v: usize, lo: usize, hi: usize| {
+            if (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(Error::input(
+                    format!("features.{field}"),
+                    format!("must be an integer in [{lo}, {hi}], got {v}"),
+                ))
+            }
+        };
+        int("mesh_harmonics", self.mesh_harmonics, 1, 40)?;
+        int("sideband_harmonics", self.sideband_harmonics, 1, 40)?;
+        int("sideband_orders", self.sideband_orders, 1, 10)?;
+        int("ser_orders", self.ser_orders, 1, 20)?;
+        check_range(
+            "features.envelope_half_band",
+            self.envelope_half_band,
+            0.05,
+            0.95,
+            "",
+        )?;
+        if let Some(p) = self.tsa_points_per_rev {
+            int("tsa_points_per_rev", p, 16, 1 << 16)?;
+        }
+        Ok(())
+    }
+}
+
+/// Everything the features need from one sample, on plain slices.
+#[derive(Debug, Clone, Copy)]
+pub struct FeatureInput<'a> {
+    /// Sampling rate of the channels (Hz).
+    pub sampling_rate_hz: f64,
+    /// Channel names (feature-name prefixes).
+    pub channel_names: &'a [String],
+    /// Channel units (e.g. `m/s^2`).
+    pub units: &'a [String],
+    /// Channels `[ch][sample]`, all of the same length n.
+    pub channels: &'a [Vec<f32>],
+    /// Carrier angle θ_c (rad, fixed frame) at each of the n samples.
+    pub carrier_angle: &'a [f64],
+    /// Sun angle θ_s (rad, fixed frame) at each of the n samples.
+    pub sun_angle: &'a [f64],
+    /// Number of planets N (equally spaced).
+    pub planets: usize,
+    /// Sun teeth Z_s.
+    pub sun_teeth: u32,
+    /// Ring teeth Z_r.
+    pub ring_teeth: u32,
+    /// Planet teeth Z_p.
+    pub planet_teeth: u32,
+}
+
+impl FeatureInput<'_> {
+    /// Number of samples per channel.
+    pub fn len(&self) -> usize {
+        self.channels.first().map_or(0, |c| c.len())
+    }
+
+    /// True when there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Characteristic frequencies of the mean sun speed f_s = |θ_s(end) − θ_s(0)| / (2π T).
+    pub fn kinematics(&self) -> Kinematics {
+        let n = self.sun_angle.len();
+        let t = (n.saturating_sub(1)) as f64 / self.sampling_rate_hz;
+        let f_s = if n >= 2 {
+            (self.sun_angle[n - 1] - self.sun_angle[0]).abs() / (2.0 * std::f64::consts::PI * t)
+        } else {
+            f64::NAN
+        };
+        Kinematics::new(
+            self.sun_teeth,
+            self.ring_teeth,
+            self.planet_teeth,
+            self.planets,
+            f_s,
+        )
+    }
+
+    /// Validate shapes and values (`Error::Input` naming the field).
+    pub fn validate(&self) -> Result<()> {
+        check_range(
+            "sampling_rate_hz",
+            self.sampling_rate_hz,
+            1.0,
+            1e7,
+            "Hz",
+        )?;
+        let nch = self.channels.len();
+        if nch == 0 {
+            return Err(Error::input("channels", "must hold at least one channel"));
+        }
+        if self.channel_names.len() != nch || self.units.len() != nch {
+            return Err(Error::input(
+                "channel_names",
+                format!(
+                    "need one name and one unit per channel ({nch}), got {} names and {} units",
+                    self.channel_names.len(),
+                    self.units.len()
+                ),
+            ));
+        }
+        let n = self.len();
+        if n < 64 {
+            return Err(Error::input(
+                "channels",
+                format!("need at least 64 samples per channel, got {n}"),
+            ));
+        }
+        if let Some((i, c)) = self.channels.iter().enumerate().find(|(_, c)| c.len() != n) {
+            return Err(Error::input(
+                format!("channels[{i}]"),
+                format!("all channels must have {n} samples, got {}", c.len()),
+            ));
+        }
+        if self.carrier_angle.len() != n || self.sun_angle.len() != n {
+            return Err(Error::input(
+                "carrier_angle",
+                format!(
+                    "angles must have one value per sample ({n}), got {} (carrier) and {} (sun)",
+                    self.carrier_angle.len(),
+                    self.sun_angle.len()
+                ),
+            ));
+        }
+        if self.planets == 0 || self.sun_teeth == 0 || self.ring_teeth == 0 || self.planet_teeth == 0
+        {
+            return Err(Error::input(
+                "planets",
+                "planets and tooth counts must be positive",
+            ));
+        }
+        if self
+            .carrier_angle
+            .iter()
+            .chain(self.sun_angle)
+            .any(|v| !v.is_finite())
+        {
+            return Err(Error::input("carrier_angle", "angles must be finite"));
+        }
+        Ok(())
+    }
+}
+
+/// The healthy reference of Eq. 25 and of NA4/NB4: the features of the healthy run of the same
+/// unit, operating condition and noise seed, computed without a baseline by the same engine
+/// configuration and channel set.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Baseline {
+    time: FeatureGroup,
+    angle: FeatureGroup,
+}
+
+impl Baseline {
+    /// Keep the `time` and `angle` groups of the healthy run's features.
+    pub fn new(groups: &[FeatureGroup]) -> Result<Self> {
+        let get = |name: &str| {
+            group(groups, name).cloned().ok_or_else(|| {
+                Error::input(
+                    "baseline",
+                    format!("the healthy features must contain the group '{name}'"),
+                )
+            })
+        };
+        Ok(Self {
+            time: get("time")?,
+            angle: get("angle")?,
+        })
+    }
+
+    /// The healthy `time` group.
+    pub fn time(&self) -> &FeatureGroup {
+        &self.time
+    }
+
+    /// The healthy `angle` group.
+    pub fn angle(&self) -> &FeatureGroup {
+        &self.angle
+    }
+}
+
+const REF_SPECTRUM: &str = "Hann amplitude spectrum, picking rule of gearsynth::features::spectrum (Grandke 1983); Chen & Shao 2013 Sec. 4.2";
+const REF_PLANET_PASS: &str = "McFadden & Smith 1985, J. Sound Vib. 101(1); physics.md §7";
+const REF_SIDEBAND: &str =
+    "Lebold et al. 2000 (SLF, sideband index); Hanson et al. 2007 (SER); Chen & Shao 2013 Sec. 4.2";
+const REF_ENVELOPE: &str = "Envelope (Hilbert via FFT, band f_m(1±b)); McFadden & Smith 1984; Randall 2011 Ch. 5";
+const REF_SEVERITY: &str = "Chen & Shao 2013, J. Vib. Acoust. 135:031004, Eq. 25";
+
+struct Meta {
+    name: String,
+    unit: String,
+    formula: String,
+    reference: &'static str,
+}
+
+fn meta(name: String, unit: &str, formula: String, reference: &'static str) -> Meta {
+    Meta {
+        name,
+        unit: unit.to_string(),
+        formula,
+        reference,
+    }
+}
+
+/// Output rows; when `naming`, the metadata closures run and fill names/units/formulas/refs.
+struct Out {
+    naming: bool,
+    groups: Vec<FeatureGroup>,
+}
+
+impl Out {
+    #[inline]
+    fn push(&mut self, g: usize, v: f64, m: impl FnOnce() -> Meta) {
+        let grp = &mut self.groups[g];
+        grp.values.push(v as f32);
+        if self.naming {
+            let m = m();
+            grp.names.push(m.name);
+            grp.units.push(m.unit);
+            grp.formulas.push(m.formula);
+            grp.references.push(m.reference.to_string());
+        }
+    }
+}
+
+const G_TIME: usize = 0;
+const G_SEV: usize = 1;
+const G_SPEC: usize = 2;
+const G_SB: usize = 3;
+const G_ENV: usize = 4;
+const G_ANGLE: usize = 5;
+const GROUP_NAMES: [&str; 6] = ["time", "severity", "spectrum", "sidebands", "envelope", "angle"];
+
+#[derive(Debug, Clone, PartialEq)]
+struct TemplateKey {
+    names: Vec<String>,
+    units: Vec<String>,
+    teeth: (u32, u32, u32),
+    planets: usize,
+}
+
+/// Reusable feature computer: FFT plans, windows and work buffers made once and reused, so a
+/// call allocates only its output (after the first call at a given record length).
+pub struct FeatureEngine {
+    config: FeatureConfig,
+    real: RealFftPlanner<f64>,
+    cplx: FftPlanner<f64>,
+    rbuf: Vec<f64>,
+    spec: Vec<Complex<f64>>,
+    scratch: Vec<Complex<f64>>,
+    amp: AmplitudeSpectrum,
+    env: Vec<Complex<f64>>,
+    envr: Vec<f64>,
+    env_spec: Vec<Complex<f64>>,
+    env_amp: AmplitudeSpectrum,
+    resamplers: [AngleResampler; 3],
+    tsa_buf: Vec<f64>,
+    indicators: IndicatorEngine,
+    template: Option<(TemplateKey, Vec<FeatureGroup>)>,
+}
+
+impl FeatureEngine {
+    /// A new engine with a validated configuration.
+    pub fn new(config: FeatureConfig) -> Result<Self> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            real: RealFftPlanner::new(),
+            cplx: FftPlanner::new(),
+            rbuf: Vec::new(),
+            spec: Vec::new(),
+            scratch: Vec::new(),
+            amp: AmplitudeSpectrum::default(),
+            env: Vec::new(),
+            envr: Vec::new(),
+            env_spec: Vec::new(),
+            env_amp: AmplitudeSpectrum::default(),
+            resamplers: Default::default(),
+            tsa_buf: Vec::new(),
+            indicators: IndicatorEngine::new(),
+            template: None,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &FeatureConfig {
+        &self.config
+    }
+
+    /// Hann amplitude spectrum of one channel (mean removed), left in `self.amp`; the raw FFT of
+    /// the mean-removed record is left in `self.spec`.
+    fn channel_spectrum(&mut self, x: &[f32], mean: f64, fs: f64) {
+        let n = x.len();
+        let fwd: Arc<dyn RealToComplex<f64>> = self.real.plan_fft_forward(n);
+        self.rbuf.clear();
+        self.rbuf.extend(x.iter().map(|&v| v as f64 - mean));
+        self.spec.resize(n / 2 + 1, Complex::new(0.0, 0.0));
+        self.scratch
+            .resize(fwd.get_scratch_len(), Complex::new(0.0, 0.0));
+        fwd.process_with_scratch(&mut self.rbuf, &mut self.spec, &mut self.scratch)
+            .expect("FFT sizes match");
+        self.amp.df = fs / n as f64;
+        self.amp.amp.resize(n / 2 + 1, 0.0);
+        hann_amplitude_from_fft(&self.spec, n, &mut self.amp.amp);
+    }
+
+    /// Envelope amplitude spectrum of the band (f_lo, f_hi) around f_m, from `self.spec`, left in
+    /// `self.env_amp` (Δf = 1/T). The band is shifted to base band and synthesised on a grid of
+    /// M ≪ n points (the envelope |z| does not depend on the shift).
+    fn envelope_spectrum_from_spec(&mut self, n: usize, fs: f64, f_m: f64, max_freq: f64) {
+        let df = fs / n as f64;
+        let (f_lo, f_hi) = envelope_band(f_m, self.config.envelope_half_band, fs);
+        let k_lo = (f_lo / df).floor() as usize + 1;
+        let k_hi = ((f_hi / df).ceil() as usize).saturating_sub(1).min(n / 2);
+        let band = (k_hi + 1).saturating_sub(k_lo);
+        let m = envelope_grid_len(n, band.max(1), (max_freq / df).ceil() as usize + 2);
+        self.env.clear();
+        self.env.resize(m, Complex::new(0.0, 0.0));
+        let k0 = (f_m / df).round() as isize;
+        let scale = 2.0 / n as f64;
+        if band > 0 && band < m {
+            for k in k_lo..=k_hi {
+                let j = (k as isize - k0).rem_euclid(m as isize) as usize;
+                self.env[j] = self.spec[k] * scale;
+            }
+        }
+        let ifft: Arc<dyn Fft<f64>> = self.cplx.plan_fft_inverse(m);
+        self.scratch
+            .resize(ifft.get_inplace_scratch_len(), Complex::new(0.0, 0.0));
+        ifft.process_with_scratch(&mut self.env, &mut self.scratch);
+        self.envr.clear();
+        self.envr.extend(self.env.iter().map(|c| c.norm()));
+        let mean = self.envr.iter().sum::<f64>() / m as f64;
+        self.envr.iter_mut().for_each(|v| *v -= mean);
+        let fwd: Arc<dyn RealToComplex<f64>> = self.real.plan_fft_forward(m);
+        self.env_spec.resize(m / 2 + 1, Complex::new(0.0, 0.0));
+        self.scratch
+            .resize(fwd.get_scratch_len(), Complex::new(0.0, 0.0));
+        fwd.process_with_scratch(&mut self.envr, &mut self.env_spec, &mut self.scratch)
+            .expect("FFT sizes match");
+        self.env_amp.df = df;
+        self.env_amp.amp.resize(m / 2 + 1, 0.0);
+        hann_amplitude_from_fft(&self.env_spec, m, &mut self.env_amp.amp);
+    }
+
+    /// Envelope amplitude spectrum (Δf = fs/n) of `x` in the band f_m (1 ± b): a standalone entry
+    /// point for tests and plots; returns a copy.
+    pub fn envelope_spectrum(&mut self, x: &[f32], fs: f64, f_m: f64) -> AmplitudeSpectrum {
+        let mean = x.iter().map(|&v| v as f64).sum::<f64>() / x.len() as f64;
+        self.channel_spectrum(x, mean, fs);
+        self.envelope_spectrum_from_spec(x.len(), fs, f_m, 0.25 * fs);
+        self.env_amp.clone()
+    }
+
+    /// Hann amplitude spectrum of `x` (mean removed); returns a copy.
+    pub fn amplitude_spectrum(&mut self, x: &[f32], fs: f64) -> AmplitudeSpectrum {
+        let mean = x.iter().map(|&v| v as f64).sum::<f64>() / x.len() as f64;
+        self.channel_spectrum(x, mean, fs);
+        self.amp.clone()
+    }
+
+    /// All feature groups of one sample. `baseline` (the healthy run's features, see
+    /// [`Baseline`]) enables Eq. 25 and the baseline-normalised NA4/NB4.
+    pub fn compute(
+        &mut self,
+        input: &FeatureInput,
+        baseline: Option<&Baseline>,
+    ) -> Result<Vec<FeatureGroup>> {
+        input.validate()?;
+        let n = input.len();
+        let fs = input.sampling_rate_hz;
+        let kin = input.kinematics();
+        if !(kin.f_s.is_finite() && kin.f_s > 0.0) {
+            return Err(Error::input(
+                "sun_angle",
+                "the sun must turn during the record (mean speed > 0)",
+            ));
+        }
+        let (zs, zr, zp, np) = (
+            input.sun_teeth,
+            input.ring_teeth,
+            input.planet_teeth,
+            input.planets,
+        );
+        let key = TemplateKey {
+            names: input.channel_names.to_vec(),
+            units: input.units.to_vec(),
+            teeth: (zs, zr, zp),
+            planets: np,
+        };
+        let mut out = match &self.template {
+            Some((k, groups)) if *k == key => Out {
+                naming: false,
+                groups: groups.clone(),
+            },
+            _ => Out {
+                naming: true,
+                groups: GROUP_NAMES.iter().map(|g| FeatureGroup::empty(g)).collect(),
+            },
+        };
+        for g in &mut out.groups {
+            g.values.reserve(g.names.len());
+        }
+
+        // Angle-domain plans, shared by every channel.
+        let ratio_p = zs as f64 / zp as f64;
+        let (ca, sa) = (input.carrier_angle, input.sun_angle);
+        let ppr = self.config.tsa_points_per_rev;
+        self.resamplers[0].build(n, |i| sa[i] - ca[i], ppr);
+        self.resamplers[1].build(n, |i| ratio_p * (sa[i] - ca[i]), ppr);
+        self.resamplers[2].build(n, |i| ca[i], ppr);
+        for (d, dom) in Domain::ALL.iter().enumerate() {
+            let r = &self.resamplers[d];
+            let dn = dom.name();
+            out.push(G_ANGLE, r.points_per_rev() as f64, || {
+                meta(
+                    format!("{dn}.points_per_rev"),
+                    "1",
+                    "P = smallest 2^a 3^b ≥ samples per revolution (or as configured)".into(),
+                    "gearsynth::features::tsa",
+                )
+            });
+            out.push(G_ANGLE, r.revolutions() as f64, || {
+                meta(
+                    format!("{dn}.revolutions"),
+                    "1",
+                    "R = whole revolutions averaged".into(),
+                    "gearsynth::features::tsa",
+                )
+            });
+        }
+        let sets: Vec<_> = Domain::ALL
+            .iter()
+            .zip(&self.resamplers)
+            .map(|(&d, r)| order_sets(d, zs, zr, zp, np, (r.points_per_rev() / 2).saturating_sub(1)))
+            .collect();
+
+        let baseline_idx = match baseline {
+            Some(b) => Some(self.check_baseline(b, &out, input)?),
+            None => None,
+        };
+
+        let cfg = self.config.clone();
+        let f_m = kin.f_m;
+        let families = [("fe", kin.f_e, "f_e"), ("fdp", kin.f_dp, "f_dp"), ("fc", kin.f_c, "f_c")];
+        let env_targets = [
+            ("f_ds", kin.f_ds),
+            ("2f_ds", 2.0 * kin.f_ds),
+            ("f_dp", kin.f_dp),
+            ("2f_dp", 2.0 * kin.f_dp),
+            ("f_e", kin.f_e),
+            ("2f_e", 2.0 * kin.f_e),
+            ("f_c", kin.f_c),
+            ("2f_c", 2.0 * kin.f_c),
+        ];
+        let env_max = env_targets.iter().map(|t| t.1).fold(0.0, f64::max);
+
+        for (c, x) in input.channels.iter().enumerate() {
+            let ch = input.channel_names[c].as_str();
+            let unit = input.units[c].as_str();
+            // --- time statistics (Eqs. 22–24)
+            let ts = time_stats(x);
+            if !ts.mean.is_finite() || !ts.peak_to_peak.is_finite() {
+                return Err(Error::input(
+                    format!("channels[{c}]"),
+                    "samples must be finite",
+                ));
+            }
+            let tv = ts.to_array();
+            for (s, &v) in tv.iter().enumerate() {
+                let dimensional = s <= 3;
+                out.push(G_TIME, v, || {
+                    meta(
+                        format!("{ch}.{}", TIME_STAT_NAMES[s]),
+                        if dimensional { unit } else { "1" },
+                        TIME_STAT_FORMULAS[s].into(),
+                        TIME_STAT_REFERENCE,
+                    )
+                });
+            }
+            // --- Eq. 25
+            for &s in &SEVERITY_STATS {
+                let r = match (&baseline_idx, baseline) {
+                    (Some(_), Some(b)) => {
+                        relative_severity(tv[s], b.time.values[c * TIME_STAT_NAMES.len() + s] as f64)
+                    }
+                    _ => f64::NAN,
+                };
+                out.push(G_SEV, r, || {
+                    meta(
+                        format!("{ch}.{}.relative_severity", TIME_STAT_NAMES[s]),
+                        "1",
+                        format!(
+                            "R = (X − X0)/X0, X = {} of this sample, X0 = same of the healthy baseline (Eq. 25 as a fraction; ×100 for %); NaN without baseline",
+                            TIME_STAT_NAMES[s]
+                        ),
+                        REF_SEVERITY,
+                    )
+                });
+            }
+
+            // --- spectrum
+            self.channel_spectrum(x, ts.mean, fs);
+            let spec = &self.amp;
+            for k in 1..=cfg.mesh_harmonics {
+                out.push(G_SPEC, mesh_harmonic(spec, f_m, k), || {
+                    meta(
+                        format!("{ch}.mesh_h{k}"),
+                        unit,
+                        format!("A({k} f_m), Hann amplitude spectrum, NaN above Nyquist"),
+                        REF_SPECTRUM,
+                    )
+                });
+            }
+            for k in 1..=cfg.mesh_harmonics {
+                let (lo, hi) = surviving_orders_around(k, zr, np);
+                let a_lo = carrier_order_amplitude(spec, lo as f64, kin.f_c);
+                let a_hi = carrier_order_amplitude(spec, hi as f64, kin.f_c);
+                out.push(G_SPEC, a_lo, || {
+                    meta(
+                        format!("{ch}.planet_pass_lo_h{k}"),
+                        unit,
+                        format!("A({lo} f_c): largest carrier order o ≤ {k}·Z_r with o ≡ 0 (mod N={np})"),
+                        REF_PLANET_PASS,
+                    )
+                });
+                out.push(G_SPEC, a_hi, || {
+                    meta(
+                        format!("{ch}.planet_pass_hi_h{k}"),
+                        unit,
+                        format!("A({hi} f_c): smallest carrier order o ≥ {k}·Z_r with o ≡ 0 (mod N={np})"),
+                        REF_PLANET_PASS,
+                    )
+                });
+            }
+            // --- sidebands
+            for &(fam, f, fname) in &families {
+                for k in 1..=cfg.sideband_harmonics {
+                    for nn in 1..=cfg.sideband_orders {
+                        let (lo, hi) = sideband_pair(spec, f_m, k, f, nn);
+                        out.push(G_SB, lo, || {
+                            meta(
+                                format!("{ch}.h{k}.{fam}.lower{nn}"),
+                                unit,
+                                format!("A({k} f_m − {nn} {fname})"),
+                                REF_SIDEBAND,
+                            )
+                        });
+                        out.push(G_SB, hi, || {
+                            meta(
+                                format!("{ch}.h{k}.{fam}.upper{nn}"),
+                                unit,
+                                format!("A({k} f_m + {nn} {fname})"),
+                                REF_SIDEBAND,
+                            )
+                        });
+                    }
+                }
+                out.push(G_SB, sideband_level_factor(spec, f_m, f, ts.rms), || {
+                    meta(
+                        format!("{ch}.{fam}.slf"),
+                        "1",
+                        format!("SLF = (A(f_m − {fname}) + A(f_m + {fname})) / σ_x"),
+                        REF_SIDEBAND,
+                    )
+                });
+                out.push(G_SB, sideband_index(spec, f_m, f), || {
+                    meta(
+                        format!("{ch}.{fam}.sideband_index"),
+                        unit,
+                        format!("SI = (A(f_m − {fname}) + A(f_m + {fname})) / 2"),
+                        REF_SIDEBAND,
+                    )
+                });
+                let ser = sideband_energy_ratio(spec, f_m, cfg.mesh_harmonics, f, cfg.ser_orders);
+                let (kh, ns) = (cfg.mesh_harmonics, cfg.ser_orders);
+                out.push(G_SB, ser, || {
+                    meta(
+                        format!("{ch}.{fam}.ser"),
+                        "1",
+                        format!("SER = Σ_{{k≤{kh}}} Σ_{{n≤{ns}}} [A²(k f_m − n {fname}) + A²(k f_m + n {fname})] / Σ_{{k≤{kh}}} A²(k f_m)"),
+                        REF_SIDEBAND,
+                    )
+                });
+            }
+
+            // --- envelope
+            self.envelope_spectrum_from_spec(n, fs, f_m, env_max);
+            let b = cfg.envelope_half_band;
+            for &(tname, f) in &env_targets {
+                out.push(G_ENV, self.env_amp.amplitude_at(f), || {
+                    meta(
+                        format!("{ch}.env.{tname}"),
+                        unit,
+                        format!("A_env({tname}): Hann amplitude spectrum of |x_a|, x_a = analytic signal of x band-passed to f_m(1 ± {b})"),
+                        REF_ENVELOPE,
+                    )
+                });
+            }
+
+            // --- angle domain
+            for (d, dom) in Domain::ALL.iter().enumerate() {
+                let p = self.resamplers[d].points_per_rev();
+                self.tsa_buf.resize(p, 0.0);
+                let ind = if self.resamplers[d].average(x, &mut self.tsa_buf) {
+                    let reference = baseline_idx.as_ref().map(|idx| idx[c * 3 + d]);
+                    self.indicators.analyze(
+                        &self.tsa_buf,
+                        dom.mesh_order(zs, zr, zp),
+                        &sets[d],
+                        reference,
+                    )
+                } else {
+                    AngleIndicators::NAN
+                };
+                let dn = dom.name();
+                for (i, &v) in ind.to_array().iter().enumerate() {
+                    let u = if i >= 7 {
+                        format!("({unit})^2")
+                    } else {
+                        "1".to_string()
+                    };
+                    out.push(G_ANGLE, v, || Meta {
+                        name: format!("{ch}.{dn}.{}", INDICATOR_NAMES[i]),
+                        unit: u,
+                        formula: format!("{} [TSA over the {dn} angle]", INDICATOR_FORMULAS[i]),
+                        reference: indicators::INDICATOR_REFERENCE,
+                    });
+                }
+            }
+        }
+
+        if out.naming {
+            let template: Vec<FeatureGroup> = out
+                .groups
+                .iter()
+                .map(|g| FeatureGroup {
+                    values: Vec::new(),
+                    ..g.clone()
+                })
+                .collect();
+            self.template = Some((key, template));
+        }
+        debug_assert!(out.groups.iter().all(|g| g.values.len() == g.names.len()));
+        Ok(out.groups)
+    }
+
+    /// Check that a baseline matches this sample's layout; return (m2_0(r), m2_0(e)) per
+    /// channel × domain.
+    fn check_baseline(
+        &mut self,
+        b: &Baseline,
+        out: &Out,
+        input: &FeatureInput,
+    ) -> Result<Vec<(f64, f64)>> {
+        let nch = input.channels.len();
+        let time_ok = b.time.values.len() == nch * TIME_STAT_NAMES.len()
+            && (0..nch).all(|c| {
+                b.time.names[c * TIME_STAT_NAMES.len()]
+                    == format!("{}.{}", input.channel_names[c], TIME_STAT_NAMES[0])
+            });
+        if !time_ok {
+            return Err(Error::input(
+                "baseline",
+                "the healthy features were computed for a different channel set",
+            ));
+        }
+        let _ = out;
+        let mut idx = Vec::with_capacity(nch * 3);
+        for ch in input.channel_names {
+            for dom in Domain::ALL {
+                let dn = dom.name();
+                let r = b.angle.get(&format!("{ch}.{dn}.residual_variance"));
+                let e = b.angle.get(&format!("{ch}.{dn}.envelope_variance"));
+                match (r, e) {
+                    (Some(r), Some(e)) => idx.push((r as f64, e as f64)),
+                    _ => {
+                        return Err(Error::input(
+                            "baseline",
+                            format!("the healthy features lack {ch}.{dn} residual/envelope variances"),
+                        ))
+                    }
+                }
+            }
+        }
+        Ok(idx)
+    }
+}
+
+/// Angles of a simulation on the channel time grid (sample i at t = i / fs from the start of
+/// the simulation output), by linear interpolation; borrowed when the grids coincide.
+fn aligned_angles(sim: &SimResult, fs: f64, n: usize) -> Result<(Vec<f64>, Vec<f64>)> {
+    let m = sim.len();
+    if (fs - sim.sampling_rate_hz).abs() <= 1e-9 * fs && n <= m {
+        return Ok((sim.carrier_angle[..n].to_vec(), sim.sun_angle[..n].to_vec()));
+    }
+    let ratio = sim.sampling_rate_hz / fs;
+    let last = (n.saturating_sub(1)) as f64 * ratio;
+    if m < 2 || last > (m - 1) as f64 + 1e-9 {
+        return Err(Error::input(
+            "channels",
+            format!(
+                "{n} samples at {fs} Hz outlast the simulation ({m} samples at {} Hz)",
+                sim.sampling_rate_hz
+            ),
+        ));
+    }
+    let interp = |a: &[f64], t: f64| {
+        let i = (t.floor() as usize).min(m - 2);
+        let f = t - i as f64;
+        a[i] + f * (a[i + 1] - a[i])
+    };
+    let ca = (0..n).map(|i| interp(&sim.carrier_angle, i as f64 * ratio)).collect();
+    let sa = (0..n).map(|i| interp(&sim.sun_angle, i as f64 * ratio)).collect();
+    Ok((ca, sa))
+}
+
+/// One-shot feature computation from sensor channels plus the simulation that produced them
+/// (angles, teeth, planets). Builds a fresh [`FeatureEngine`] with the default configuration;
+/// datasets should keep one engine per thread instead.
+pub fn compute_parts(
+    sampling_rate_hz: f64,
+    channel_names: &[String],
+    units: &[String],
+    channels: &[Vec<f32>],
+    sim: &SimResult,
+    gb: &Gearbox,
+    baseline: Option<&Baseline>,
+) -> Result<Vec<FeatureGroup>> {
+    let n = channels.first().map_or(0, |c| c.len());
+    let (ca, sa) = aligned_angles(sim, sampling_rate_hz, n)?;
+    let input = FeatureInput {
+        sampling_rate_hz,
+        channel_names,
+        units,
+        channels,
+        carrier_angle: &ca,
+        sun_angle: &sa,
+        planets: gb.planets,
+        sun_teeth: gb.sun.teeth,
+        ring_teeth: gb.ring.teeth,
+        planet_teeth: gb.planet.teeth,
+    };
+    FeatureEngine::new(FeatureConfig::default())?.compute(&input, baseline)
+}

@@ -1,0 +1,314 @@
+//! Time-synchronous averaging (TSA) on the model's exact angles.
+//!
+//! The simulation knows the sun and carrier angles θ_s(t), θ_c(t) at every sample, so no
+//! tachometer or order tracking is needed: each channel is resampled onto a uniform grid of the
+//! relevant angle φ and averaged over whole revolutions (Braun 1975; McFadden 1987):
+//!
+//! x̄(φ_j) = (1/R) Σ_{r=0}^{R−1} x(t(φ_0 + 2π r + 2π j/P)),  j = 0..P−1.
+//!
+//! Angles ([`Domain`]): sun relative to the carrier φ = θ_s − θ_c (sun faults; mesh order Z_s),
+//! planet spin relative to the carrier φ = (Z_s/Z_p)(θ_s − θ_c) (planet faults; mesh order Z_p,
+//! the sense of rotation is dropped), and the carrier φ = θ_c (planet-pass; mesh order Z_r).
+//!
+//! Grid: P points per revolution, by default the smallest 2^a·3^b ≥ max(64, samples per
+//! revolution), so the angle grid is at least as fine as the time grid (no aliasing of the
+//! band-limited record into the orders); R = ⌊(φ(t_{n−2}) − φ(t_1)) / 2π⌋ whole revolutions,
+//! starting at φ_0 = φ(t_1). The time t(φ) is found by inverting the Catmull-Rom (Keys a = −½)
+//! cubic through the angle samples with two Newton steps, and the channel is read at t(φ) with
+//! the same cubic. The resampling positions and weights are built once per domain and record and
+//! reused for every channel.
+
+use std::f64::consts::PI;
+
+/// The angle a TSA is synchronous with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Domain {
+    /// θ_s − θ_c: sun relative to the carrier (sun faults, mesh order Z_s).
+    SunRelative,
+    /// (Z_s/Z_p)(θ_s − θ_c): planet spin relative to the carrier (planet faults, mesh order Z_p).
+    PlanetSpin,
+    /// θ_c: the carrier (planet-pass modulation, mesh order Z_r).
+    Carrier,
+}
+
+impl Domain {
+    /// All domains, in feature order.
+    pub const ALL: [Domain; 3] = [Domain::SunRelative, Domain::PlanetSpin, Domain::Carrier];
+
+    /// Short name used in feature names.
+    pub fn name(self) -> &'static str {
+        match self {
+            Domain::SunRelative => "sun",
+            Domain::PlanetSpin => "planet",
+            Domain::Carrier => "carrier",
+        }
+    }
+
+    /// Mesh order (teeth per revolution of this angle).
+    pub fn mesh_order(self, z_s: u32, z_r: u32, z_p: u32) -> usize {
+        match self {
+            Domain::SunRelative => z_s as usize,
+            Domain::PlanetSpin => z_p as usize,
+            Domain::Carrier => z_r as usize,
+        }
+    }
+}
+
+/// Smallest 2^a·3^b ≥ max(64, n).
+pub fn smooth_size_at_least(n: f64) -> usize {
+    let target = n.max(64.0).ceil() as usize;
+    let mut best = usize::MAX;
+    let mut p3 = 1usize;
+    while p3 < 2 * target {
+        let mut v = p3;
+        while v < target {
+            v *= 2;
+        }
+        best = best.min(v);
+        p3 *= 3;
+    }
+    best
+}
+
+/// Resampling plan of one record onto a uniform angle grid (positions and cubic weights).
+#[derive(Debug, Clone, Default)]
+pub struct AngleResampler {
+    points_per_rev: usize,
+    revolutions: usize,
+    idx: Vec<u32>,
+    w: Vec<[f64; 4]>,
+}
+
+#[inline]
+fn keys(t: f64) -> [f64; 4] {
+    let t2 = t * t;
+    let t3 = t2 * t;
+    [
+        0.5 * (-t3 + 2.0 * t2 - t),
+        0.5 * (3.0 * t3 - 5.0 * t2 + 2.0),
+        0.5 * (-3.0 * t3 + 4.0 * t2 + t),
+        0.5 * (t3 - t2),
+    ]
+}
+
+#[inline]
+fn keys_deriv(t: f64) -> [f64; 4] {
+    let t2 = t * t;
+    [
+        0.5 * (-3.0 * t2 + 4.0 * t - 1.0),
+        0.5 * (9.0 * t2 - 10.0 * t),
+        0.5 * (-9.0 * t2 + 8.0 * t + 1.0),
+        0.5 * (3.0 * t2 - 2.0 * t),
+    ]
+}
+
+impl AngleResampler {
+    /// An empty plan (no allocation until [`build`](Self::build)).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Points per revolution P of the current plan.
+    pub fn points_per_rev(&self) -> usize {
+        self.points_per_rev
+    }
+
+    /// Whole revolutions R of the current plan (0 when the record is shorter than one).
+    pub fn revolutions(&self) -> usize {
+        self.revolutions
+    }
+
+    /// Build the plan for `n` samples of the angle `angle(i)` (rad; monotonic, either sense).
+    /// `points_per_rev = None` picks the default grid (module doc). Reuses its buffers.
+    pub fn build(&mut self, n: usize, angle: impl Fn(usize) -> f64, points_per_rev: Option<usize>) {
+        self.idx.clear();
+        self.w.clear();
+        self.revolutions = 0;
+        self.points_per_rev = points_per_rev.unwrap_or(64);
+        if n < 5 {
+            return;
+        }
+        let s = if angle(n - 1) >= angle(0) { 1.0 } else { -1.0 };
+        let a = |i: usize| s * angle(i);
+        let phi0 = a(1);
+        let span = a(n - 2) - phi0;
+        if !(span.is_finite() && span > 0.0) {
+            return;
+        }
+        let revs = (span / (2.0 * PI) + 1e-9).floor() as usize;
+        let ppr = points_per_rev
+            .unwrap_or_else(|| smooth_size_at_least((n - 3) as f64 * 2.0 * PI / span));
+        self.points_per_rev = ppr;
+        self.revolutions = revs;
+        if revs == 0 {
+            return;
+        }
+        let total = revs * ppr;
+        self.idx.reserve(total);
+        self.w.reserve(total);
+        let dphi = 2.0 * PI / ppr as f64;
+        let mut i = 1usize;
+        for j in 0..total {
+            let phi = phi0 + dphi * j as f64;
+            while i < n - 3 && a(i + 1) <= phi {
+                i += 1;
+            }
+            let p = [a(i - 1), a(i), a(i + 1), a(i + 2)];
+            let step = p[2] - p[1];
+            let mut t = if step > 0.0 {
+                ((phi - p[1]) / step).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            for _ in 0..2 {
+                let w = keys(t);
+                let dw = keys_deriv(t);
+                let f: f64 = (0..4).map(|k| w[k] * p[k]).sum::<f64>() - phi;
+                let df: f64 = (0..4).map(|k| dw[k] * p[k]).sum();
+                if df > 0.0 {
+                    t = (t - f / df).clamp(0.0, 1.0);
+                }
+            }
+            self.idx.push((i - 1) as u32);
+            self.w.push(keys(t));
+        }
+    }
+
+    /// Average `x` (same length as the angle record) into `out` (length P). Returns false and
+    /// fills NaN when the plan holds no whole revolution.
+    pub fn average(&self, x: &[f32], out: &mut [f64]) -> bool {
+        let p = self.points_per_rev;
+        assert_eq!(out.len(), p, "TSA output length must be P");
+        if self.revolutions == 0 {
+            out.iter_mut().for_each(|v| *v = f64::NAN);
+            return false;
+        }
+        out.iter_mut().for_each(|v| *v = 0.0);
+        for r in 0..self.revolutions {
+            let idx = &self.idx[r * p..(r + 1) * p];
+            let w = &self.w[r * p..(r + 1) * p];
+            for ((o, &i0), w) in out.iter_mut().zip(idx).zip(w) {
+                let s = &x[i0 as usize..i0 as usize + 4];
+                *o += w[0] * s[0] as f64
+                    + w[1] * s[1] as f64
+                    + w[2] * s[2] as f64
+                    + w[3] * s[3] as f64;
+            }
+        }
+        let inv = 1.0 / self.revolutions as f64;
+        out.iter_mut().for_each(|v| *v *= inv);
+        true
+    }
+}
+
+/// Convenience: TSA of `x` on `angle` (same length), returning (average, revolutions).
+/// Allocates; the feature engine uses [`AngleResampler`] directly.
+pub fn tsa(x: &[f32], angle: &[f64], points_per_rev: Option<usize>) -> (Vec<f64>, usize) {
+    let mut r = AngleResampler::new();
+    r.build(angle.len(), |i| angle[i], points_per_rev);
+    let mut out = vec![0.0; r.points_per_rev()];
+    r.average(x, &mut out);
+    (out, r.revolutions())
+}
+
+/// Orders of a TSA spectrum that make up the mesh part and the regular part of the signal.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct OrderSets {
+    /// Mesh orders (removed to form the residual r).
+    pub mesh: Vec<usize>,
+    /// Regular orders (removed to form the difference signal d = x − y).
+    pub regular: Vec<usize>,
+}
+
+/// Mesh and regular order sets of a domain, up to `max_order` (inclusive), harmonics m = 1, 2, …
+///
+/// - Sun-relative and planet-spin domains (Stewart 1977; Zakrajsek et al. 1994): mesh orders
+///   m Z, regular orders m Z and m Z ± 1 (the first sidebands).
+/// - Carrier domain, N equally spaced planets (physics.md §7, McFadden & Smith 1985): a fixed
+///   sensor sees the mesh only at the surviving carrier orders o ≡ 0 (mod N) around m Z_r (for
+///   Z_r = 70, N = 4: 68 and 72, not 70). Mesh orders: m Z_r and the surviving o with
+///   |o − m Z_r| ≤ N/2; regular: those, m Z_r ± 1, and the surviving o with |o − m Z_r| ≤ N. With
+///   N = 1 this reduces to the fixed-axis definition.
+pub fn order_sets(
+    domain: Domain,
+    z_s: u32,
+    z_r: u32,
+    z_p: u32,
+    planets: usize,
+    max_order: usize,
+) -> OrderSets {
+    let z = domain.mesh_order(z_s, z_r, z_p);
+    let mut sets = OrderSets::default();
+    if z == 0 {
+        return sets;
+    }
+    let n = if domain == Domain::Carrier {
+        planets.max(1)
+    } else {
+        1
+    };
+    let mut m = 1;
+    while m * z <= max_order {
+        let c = m * z;
+        let lo = c.saturating_sub(n);
+        for o in lo..=(c + n).min(max_order) {
+            let d = o.abs_diff(c);
+            let surviving = o % n == 0;
+            let is_mesh = o == c || (surviving && 2 * d <= n);
+            let is_regular = is_mesh || d == 1 || (surviving && d <= n);
+            if o == 0 {
+                continue;
+            }
+            if is_mesh {
+                sets.mesh.push(o);
+            }
+            if is_regular {
+                sets.regular.push(o);
+            }
+        }
+        m += 1;
+    }
+    sets.mesh.dedup();
+    sets.regular.dedup();
+    sets
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn smooth_sizes() {
+        assert_eq!(smooth_size_at_least(10.0), 64);
+        assert_eq!(smooth_size_at_least(1714.3), 1728);
+        assert_eq!(smooth_size_at_least(4000.0), 4096);
+        assert_eq!(smooth_size_at_least(1143.0), 1152);
+    }
+
+    #[test]
+    fn carrier_sets_paper() {
+        let s = order_sets(Domain::Carrier, 30, 70, 20, 4, 100);
+        assert_eq!(s.mesh, vec![68, 70, 72]);
+        assert_eq!(s.regular, vec![68, 69, 70, 71, 72]);
+        let s = order_sets(Domain::SunRelative, 30, 70, 20, 4, 70);
+        assert_eq!(s.mesh, vec![30, 60]);
+        assert_eq!(s.regular, vec![29, 30, 31, 59, 60, 61]);
+        let s = order_sets(Domain::Carrier, 30, 72, 21, 3, 80);
+        assert_eq!(s.mesh, vec![72]);
+        assert_eq!(s.regular, vec![69, 71, 72, 73, 75]);
+    }
+
+    #[test]
+    fn tsa_constant_speed_exact() {
+        // 10 revolutions at 1000 samples per revolution of a 3rd-order cosine.
+        let n = 10_003;
+        let ang: Vec<f64> = (0..n).map(|i| 2.0 * PI * i as f64 / 1000.0).collect();
+        let x: Vec<f32> = ang.iter().map(|a| (3.0 * a).cos() as f32).collect();
+        let (avg, revs) = tsa(&x, &ang, Some(250));
+        assert_eq!(revs, 10);
+        for (j, v) in avg.iter().enumerate() {
+            let phi = ang[1] + 2.0 * PI * j as f64 / 250.0;
+            assert!((v - (3.0 * phi).cos()).abs() < 1e-5);
+        }
+    }
+}
