@@ -395,6 +395,14 @@ pub struct FeatureEngine {
     template: Option<(TemplateKey, Vec<FeatureGroup>)>,
 }
 
+impl std::fmt::Debug for FeatureEngine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FeatureEngine")
+            .field("config", &self.config)
+            .finish_non_exhaustive()
+    }
+}
+
 impl FeatureEngine {
     /// A new engine with a validated configuration.
     pub fn new(config: FeatureConfig) -> Result<Self> {
