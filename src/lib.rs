@@ -24,6 +24,7 @@ pub mod geometry;
 pub mod integrate;
 pub mod kinematics;
 pub mod model;
+pub mod pipeline;
 pub mod profile;
 pub mod sampling;
 pub mod sensor;

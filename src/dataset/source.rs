@@ -5,7 +5,7 @@
 //! (stiffness → simulate → sensor → features) is wired in [`physics_source`].
 
 use crate::dataset::recipe::{Recipe, RunCase};
-use crate::error::{Error, Result};
+use crate::error::Result;
 
 /// One feature group of one window: the row of `/features/<name>` for that sample.
 ///
@@ -67,16 +67,8 @@ pub trait SampleSource: Sync {
     fn run(&self, case: &RunCase) -> Result<RunOutput>;
 }
 
-/// The physics pipeline as a [`SampleSource`] — the integration point for the lead.
-///
-/// INTEGRATION POINT: replace the body with a source that, per run, builds
-/// `stiffness::fault_tables(&case.gearbox, case.fault.as_ref())`, runs
-/// `simulate::simulate(&case.gearbox, &tables, &case.operating, &case.simulation)`, measures with
-/// `sensor::measure(&sim, &case.gearbox, &SensorConfig::deserialize(case.sensors.clone())?,
-/// case.noise_seed)`, cuts `case.windows_per_run` windows of `case.window_length` samples every
-/// `case.window_hop` samples, computes the features per window, and reports the severity
-/// 1 − K_min,cracked/K_min,healthy of the faulted mesh. `SensorConfig` errors must become
-/// `Error::Input` with fields prefixed `sensors.` so recipe validation names them.
-pub fn physics_source(_recipe: &Recipe) -> Result<Box<dyn SampleSource>> {
-    Err(Error::Numerical("physics pipeline not wired".into()))
+/// The physics pipeline (stiffness → simulate → sensor → features) as a [`SampleSource`]; see
+/// [`crate::pipeline`].
+pub fn physics_source(recipe: &Recipe) -> Result<Box<dyn SampleSource>> {
+    Ok(Box::new(crate::pipeline::PhysicsSource::new(recipe)?))
 }

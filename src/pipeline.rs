@@ -1,0 +1,223 @@
+//! The physics sample source: per run, stiffness → simulate → sensor → features.
+//!
+//! This is what `gearsynth generate` runs for every [`RunCase`] of a recipe. It is pure
+//! computation (no I/O): the dataset writer consumes the [`RunOutput`]s.
+//!
+//! Per run:
+//! 1. mesh-stiffness tables of the unit's gearbox for its fault ([`stiffness::fault_tables`],
+//!    cached per gearbox × crack), and the healthy ones for the severity label;
+//! 2. one simulation covering every window ([`simulate::simulate_with_tables`]);
+//! 3. the sensor model with the run's noise seed ([`sensor::measure`]);
+//! 4. for a faulted run, the paired healthy run of the same unit, operating condition and
+//!    noise seed (physics.md §9, Chen & Shao 2013 Eq. 25), which is the baseline of the
+//!    relative-severity and NA4/NB4 features; a healthy run is its own baseline;
+//! 5. the windows and their features, with one [`FeatureEngine`] per thread.
+//!
+//! Severity label: 1 − K_min,cracked / K_min,healthy of the faulted mesh (0 when healthy), the
+//! loss of minimum mesh stiffness, in [0, 1].
+
+use std::cell::RefCell;
+
+use serde::Deserialize;
+
+use crate::config::{CrackSite, Fault};
+use crate::dataset::recipe::{Recipe, RunCase};
+use crate::dataset::source::{FeatureRow, RunOutput, SampleSource, Window};
+use crate::error::{Error, Result};
+use crate::features::{Baseline, FeatureConfig, FeatureEngine, FeatureGroup, FeatureInput};
+use crate::sensor::{self, Measurement, SensorConfig};
+use crate::signals::SimResult;
+use crate::simulate;
+use crate::stiffness::{self, FaultTables};
+
+thread_local! {
+    static ENGINE: RefCell<Option<FeatureEngine>> = const { RefCell::new(None) };
+}
+
+/// The physics pipeline as a [`SampleSource`].
+#[derive(Debug, Clone)]
+pub struct PhysicsSource {
+    sensors: SensorConfig,
+    features: FeatureConfig,
+}
+
+/// Parse and validate a recipe's `[sensors]` table; errors name `sensors.<field>`.
+pub fn sensor_config(value: &toml::Value) -> Result<SensorConfig> {
+    let cfg = SensorConfig::deserialize(value.clone()).map_err(|e| {
+        Error::input(
+            "sensors",
+            e.to_string().replace('\n', " ").trim().to_string(),
+        )
+    })?;
+    cfg.validate().map_err(|e| match e {
+        Error::Input(mut ie) => {
+            if !ie.field.starts_with("sensors") {
+                ie.field = format!("sensors.{}", ie.field);
+            }
+            Error::Input(ie)
+        }
+        other => other,
+    })?;
+    Ok(cfg)
+}
+
+impl PhysicsSource {
+    /// Build the source for a recipe: validates the sensor table once.
+    pub fn new(recipe: &Recipe) -> Result<Self> {
+        let sensors = sensor_config(&recipe.file.sensors)
+            .map_err(|e| e.in_file(recipe.source_name.clone()))?;
+        let features = FeatureConfig::default();
+        features.validate()?;
+        Ok(Self { sensors, features })
+    }
+
+    fn measure(&self, case: &RunCase, tables: &FaultTables) -> Result<(SimResult, Measurement)> {
+        let sim = simulate::simulate_with_tables(
+            &case.gearbox,
+            &tables.sun_planet,
+            &tables.ring_planet,
+            &case.operating,
+            &case.simulation,
+        )
+        .map_err(|e| match e {
+            Error::Numerical(m) => Error::Numerical(format!("run {}: {m}", case.run_id)),
+            other => other,
+        })?;
+        let meas = sensor::measure(&sim, &case.gearbox, &self.sensors, case.noise_seed)?;
+        Ok((sim, meas))
+    }
+
+    fn window_features(
+        &self,
+        case: &RunCase,
+        sim: &SimResult,
+        meas: &Measurement,
+        baselines: Option<&[Baseline]>,
+    ) -> Result<Vec<(Vec<FeatureGroup>, usize)>> {
+        let len = case.window_length;
+        let mut out = Vec::with_capacity(case.windows_per_run);
+        ENGINE.with(|cell| -> Result<()> {
+            let mut slot = cell.borrow_mut();
+            if slot.as_ref().map(|e| e.config() != &self.features).unwrap_or(true) {
+                *slot = Some(FeatureEngine::new(self.features.clone())?);
+            }
+            let engine = slot.as_mut().expect("engine just built");
+            let mut chans: Vec<Vec<f32>> = vec![Vec::with_capacity(len); meas.channels.len()];
+            for w in 0..case.windows_per_run {
+                let start = w * case.window_hop;
+                let end = start + len;
+                if end > meas.channels[0].len() || end > sim.len() {
+                    return Err(Error::Numerical(format!(
+                        "run {}: window {w} ends at sample {end} beyond the simulated {}",
+                        case.run_id,
+                        sim.len()
+                    )));
+                }
+                for (dst, src) in chans.iter_mut().zip(&meas.channels) {
+                    dst.clear();
+                    dst.extend_from_slice(&src[start..end]);
+                }
+                let input = FeatureInput {
+                    sampling_rate_hz: meas.sampling_rate_hz,
+                    channel_names: &meas.channel_names,
+                    units: &meas.units,
+                    channels: &chans,
+                    carrier_angle: &sim.carrier_angle[start..end],
+                    sun_angle: &sim.sun_angle[start..end],
+                    planets: case.gearbox.planets,
+                    sun_teeth: case.gearbox.sun.teeth,
+                    ring_teeth: case.gearbox.ring.teeth,
+                    planet_teeth: case.gearbox.planet.teeth,
+                };
+                let groups = engine.compute(&input, baselines.map(|b| &b[w]))?;
+                out.push((groups, start));
+            }
+            Ok(())
+        })?;
+        Ok(out)
+    }
+}
+
+/// Loss of minimum mesh stiffness of the faulted mesh, 1 − K_min,cracked/K_min,healthy ∈ [0, 1].
+pub fn severity(healthy: &FaultTables, faulted: &FaultTables, fault: Option<&Fault>) -> f64 {
+    let Some(f) = fault else { return 0.0 };
+    let n = match f.site {
+        CrackSite::Sun { .. } => 0,
+        CrackSite::Planet { planet, .. } => planet,
+    };
+    let k0 = healthy.sun_planet[n].min();
+    let k1 = faulted.sun_planet[n].min();
+    (1.0 - k1 / k0).clamp(0.0, 1.0)
+}
+
+impl SampleSource for PhysicsSource {
+    fn run(&self, case: &RunCase) -> Result<RunOutput> {
+        let healthy = stiffness::fault_tables(&case.gearbox, None)?;
+        let tables = stiffness::fault_tables(&case.gearbox, case.fault.as_ref())?;
+        let severity = severity(&healthy, &tables, case.fault.as_ref());
+        let (sim, meas) = self.measure(case, &tables)?;
+        // The healthy twin (same unit, condition and noise seed) is the Eq. 25 baseline.
+        let baselines: Vec<Baseline> = if case.fault.is_some() {
+            let (hsim, hmeas) = self.measure(case, &healthy)?;
+            self.window_features(case, &hsim, &hmeas, None)?
+                .iter()
+                .map(|(g, _)| Baseline::new(g))
+                .collect::<Result<_>>()?
+        } else {
+            self.window_features(case, &sim, &meas, None)?
+                .iter()
+                .map(|(g, _)| Baseline::new(g))
+                .collect::<Result<_>>()?
+        };
+        let feats = self.window_features(case, &sim, &meas, Some(&baselines))?;
+        let len = case.window_length;
+        let windows = feats
+            .into_iter()
+            .map(|(groups, start)| {
+                let mut vibration = Vec::with_capacity(meas.channels.len() * len);
+                for ch in &meas.channels {
+                    vibration.extend_from_slice(&ch[start..start + len]);
+                }
+                Window {
+                    vibration,
+                    tach: meas.tach.as_ref().map(|t| t[start..start + len].to_vec()),
+                    features: groups
+                        .into_iter()
+                        .map(|g| FeatureRow {
+                            name: g.name,
+                            names: g.names,
+                            units: g.units,
+                            formulas: g.formulas,
+                            references: g.references,
+                            values: g.values,
+                        })
+                        .collect(),
+                    meta: vec![],
+                }
+            })
+            .collect();
+        let k = sim.kinematics;
+        let mut meta = vec![
+            ("f_s_hz".to_string(), k.f_s),
+            ("f_c_hz".to_string(), k.f_c),
+            ("f_m_hz".to_string(), k.f_m),
+            ("f_e_hz".to_string(), k.f_e),
+            ("f_ds_hz".to_string(), k.f_ds),
+            ("f_dp_hz".to_string(), k.f_dp),
+            ("integrator_steps".to_string(), sim.stats.steps as f64),
+            ("integrator_rhs_evals".to_string(), sim.stats.rhs_evals as f64),
+        ];
+        for (name, snr) in meas.channel_names.iter().zip(&meas.snr_db) {
+            meta.push((format!("snr_db_{name}"), *snr));
+        }
+        Ok(RunOutput {
+            channel_names: meas.channel_names.clone(),
+            channel_units: meas.units.clone(),
+            tach_unit: meas.tach.as_ref().map(|_| "V".to_string()),
+            sampling_rate_hz: meas.sampling_rate_hz,
+            severity,
+            meta,
+            windows,
+        })
+    }
+}
