@@ -593,51 +593,51 @@ impl Dopri5 {
     /// One Dormand–Prince step of size h from (t, y, k1 = f(t, y)); fills k2..k7 and y1.
     /// `t_hi` is the sample time of the stages with c = 1 (t + h, or just left of a break).
     fn step<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, t: f64, h: f64, t_hi: f64) -> Trial {
-        let y = &self.y;
-        let ys = &mut self.ys;
-        let (k1, k2, k3, k4, k5, k6, k7) = (
-            &self.k1,
-            &mut self.k2,
-            &mut self.k3,
-            &mut self.k4,
-            &mut self.k5,
-            &mut self.k6,
-            &mut self.k7,
-        );
+        let n = self.dim;
+        // Re-slicing every buffer to exactly n lets the compiler drop the bounds checks.
+        let y = &self.y[..n];
+        let k1 = &self.k1[..n];
+        let ys = &mut self.ys[..n];
 
-        for i in 0..ys.len() {
+        for i in 0..n {
             ys[i] = y[i] + h * A21 * k1[i];
         }
-        sys.rhs(t + C2 * h, ys, k2);
-        for i in 0..ys.len() {
+        sys.rhs(t + C2 * h, ys, &mut self.k2[..n]);
+        let k2 = &self.k2[..n];
+        for i in 0..n {
             ys[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i]);
         }
-        sys.rhs(t + C3 * h, ys, k3);
-        for i in 0..ys.len() {
+        sys.rhs(t + C3 * h, ys, &mut self.k3[..n]);
+        let k3 = &self.k3[..n];
+        for i in 0..n {
             ys[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
         }
-        sys.rhs(t + C4 * h, ys, k4);
-        for i in 0..ys.len() {
+        sys.rhs(t + C4 * h, ys, &mut self.k4[..n]);
+        let k4 = &self.k4[..n];
+        for i in 0..n {
             ys[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
         }
-        sys.rhs(t + C5 * h, ys, k5);
-        for i in 0..ys.len() {
+        sys.rhs(t + C5 * h, ys, &mut self.k5[..n]);
+        let k5 = &self.k5[..n];
+        for i in 0..n {
             ys[i] =
                 y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
         }
-        sys.rhs(t_hi, ys, k6);
-        let y1 = &mut self.y1;
-        for i in 0..y1.len() {
+        sys.rhs(t_hi, ys, &mut self.k6[..n]);
+        let k6 = &self.k6[..n];
+        let y1 = &mut self.y1[..n];
+        for i in 0..n {
             y1[i] =
                 y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
         }
-        sys.rhs(t_hi, y1, k7);
+        sys.rhs(t_hi, y1, &mut self.k7[..n]);
+        let k7 = &self.k7[..n];
 
         let rtol = self.opts.rtol;
-        let atol = &self.opts.atol;
+        let atol = &self.opts.atol[..n];
         let mut sum = 0.0;
         let mut bad = 0.0; // NaN/∞ propagate into this sum
-        for i in 0..y1.len() {
+        for i in 0..n {
             let e =
                 h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
             let sc = atol[i] + rtol * y[i].abs().max(y1[i].abs());
@@ -645,7 +645,7 @@ impl Dopri5 {
             sum += r * r;
             bad += 0.0 * (y1[i] + k7[i]);
         }
-        let err = (sum / y1.len() as f64).sqrt();
+        let err = (sum / n as f64).sqrt();
         Trial {
             err,
             finite: err.is_finite() && bad == 0.0,
