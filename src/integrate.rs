@@ -219,6 +219,9 @@ const D7: f64 = 69997945.0 / 29380423.0;
 const SAFE: f64 = 0.9;
 const FAC_MIN_INV: f64 = 5.0; // 1/fac1, fac1 = 0.2: h may shrink at most 5×
 const FAC_MAX_INV: f64 = 0.1; // 1/fac2, fac2 = 10: h may grow at most 10×
+/// PI exponent β. HNW's default 0.04 is kept: on `benches/integrator.rs` β = 0.08 removes most
+/// stability-limited rejections of the smooth 42-state system (RHS evaluations −11 %) but costs
+/// +21 % on the same system with jumping mesh springs and breakpoint landing.
 const BETA: f64 = 0.04;
 const EXPO1: f64 = 0.2 - BETA * 0.75;
 /// Step-size factor applied when restarting after a breakpoint. A jump can make the new smooth

@@ -488,6 +488,12 @@ impl TransitionSet {
 /// Breakpoint generator for the integrator: the union, over all meshes, of the times at which
 /// a mesh-stiffness transition is crossed under the nominal rotation, plus the kinks of the
 /// speed profile. Use as `next_break = |t| bp.next_after(t)`; queries do not allocate.
+///
+/// The times are exact for a stiffness lookup at the nominal mesh position h(t) + γ. A model
+/// that adds the vibratory rotation (u_s/r_s − u_c/r_c) Z_s/2π to the lookup position moves
+/// each jump by that many cycles (≈ 1.6·10⁻³ cycle, ~5 µs at 350 Hz, for the paper's static
+/// deflection of ~8 µm at 300 N·m), so steps would land next to the jumps rather than on them.
+/// The static part is a constant shift that can be folded into the offsets γ.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Breakpoints {
     clock: MeshClock,
