@@ -1101,3 +1101,92 @@ fn ramp_driven_table_system_lands_on_profile_breakpoints() {
     assert!(st_blind.rhs_evals as f64 > 1.4 * st_land.rhs_evals as f64);
     assert!(err(&land) < 1e-4, "landing error {}", err(&land));
 }
+
+#[test]
+fn single_mesh_helper_agrees_with_breakpoints_under_fluctuating_speed() {
+    let table = test_table();
+    let prof = SpeedProfile::sinusoidal(1000.0, 300.0, 20.0).unwrap();
+    let clock = MeshClock::new(prof, 30, 70).unwrap();
+    let g = 0.37;
+    let mut bp = Breakpoints::new(clock);
+    bp.add_table(&table, g).unwrap();
+    let mut t = 0.0;
+    let mut n = 0;
+    while let Some(tb) = bp.next_after(t) {
+        if tb > 0.1 {
+            break;
+        }
+        let tb2 = clock
+            .next_break_with(t, g, |h| table.next_transition_after(h))
+            .unwrap();
+        assert_eq!(tb, tb2, "after t = {t}");
+        // The mesh really sits on a transition there (1e-11 cycles).
+        let x = clock.mesh_cycles(tb) + g;
+        let d = [0.0, EPS_C - 1.0]
+            .map(|p| ((x - p) - (x - p).round()).abs())
+            .into_iter()
+            .fold(f64::INFINITY, f64::min);
+        assert!(d < 1e-11, "t_b = {tb}: {d} cycles off");
+        n += 1;
+        t = tb;
+    }
+    // 2 transitions per cycle over h(0.1 s) cycles (±1 for the end points).
+    let expected = 2.0 * clock.mesh_cycles(0.1);
+    assert!((n as f64 - expected).abs() <= 2.0, "{n} vs {expected}");
+    // A constant table has no breakpoints.
+    let mut none = Breakpoints::new(clock).without_profile_kinks();
+    none.add_table(&MeshTable::constant(1e8).unwrap(), 0.0)
+        .unwrap();
+    assert!(none.is_empty() && none.next_after(0.0).is_none());
+}
+
+#[test]
+fn continuation_from_the_final_state_matches_one_run() {
+    // Two calls [0, 0.15] + [0.15, 0.3] with h_init = the last proposal agree with one call
+    // [0, 0.3] to the tolerance level.
+    let mk = || Oscillator {
+        omega: 2.0 * PI * 30.0,
+        zeta: 0.02,
+        force: 3.0,
+        big_omega: 2.0 * PI * 11.0,
+    };
+    let rtol = 1e-9;
+    let opts = Dopri5Options::new(rtol, vec![1e-3 * rtol, 0.2 * rtol]);
+    let none = OutputGrid {
+        t_first: 0.0,
+        dt: 0.0,
+        n: 0,
+    };
+    let mut d = Dopri5::new(2, opts.clone()).unwrap();
+    d.integrate(
+        &mut mk(),
+        0.0,
+        &[1e-3, 0.0],
+        0.3,
+        none,
+        |_| None,
+        |_, _, _| {},
+    )
+    .unwrap();
+    let one = d.state().to_vec();
+    d.integrate(
+        &mut mk(),
+        0.0,
+        &[1e-3, 0.0],
+        0.15,
+        none,
+        |_| None,
+        |_, _, _| {},
+    )
+    .unwrap();
+    let mid = d.state().to_vec();
+    let mut o2 = opts;
+    o2.h_init = Some(d.last_step_proposal());
+    let mut d2 = Dopri5::new(2, o2).unwrap();
+    d2.integrate(&mut mk(), 0.15, &mid, 0.3, none, |_| None, |_, _, _| {})
+        .unwrap();
+    let two = d2.state();
+    let exact = mk().exact(0.3, 1e-3, 0.0);
+    assert!((one[0] - exact.0).abs() < 1e-9, "{} vs {}", one[0], exact.0);
+    assert!((two[0] - exact.0).abs() < 1e-9, "{} vs {}", two[0], exact.0);
+}
