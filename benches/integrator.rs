@@ -12,6 +12,10 @@
 //! integrated with and without landing on the breakpoints from `profile::Breakpoints`), and
 //! `rhs_42_states/*` (one RHS call, to subtract). Each integration group reports throughput in
 //! accepted steps, so criterion's "elem/s" is steps per second.
+//!
+//! Times are the benchmark thread's on-CPU time (Linux `/proc/thread-self/schedstat`, ns), not
+//! wall time: the build machine is shared, and run-queue waits would otherwise dominate. Where
+//! schedstat is unavailable the bench falls back to wall time.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use gearsynth::integrate::{Dopri5, Dopri5Options, OdeSystem, OutputGrid};
@@ -22,6 +26,25 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+/// On-CPU time of the calling thread (ns), from `/proc/thread-self/schedstat`.
+fn thread_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
+/// Time `iters` runs of `f` in thread CPU time (wall time if schedstat is missing).
+fn cpu_timed(iters: u64, mut f: impl FnMut()) -> Duration {
+    let (c0, w0) = (thread_cpu_ns(), Instant::now());
+    for _ in 0..iters {
+        f();
+    }
+    match (c0, thread_cpu_ns()) {
+        (Some(a), Some(b)) if b > a => Duration::from_nanos(b - a),
+        _ => w0.elapsed(),
+    }
+}
 
 const NDOF: usize = 21;
 const ZETA: f64 = 0.05;
@@ -272,19 +295,35 @@ fn bench(c: &mut Criterion) {
     g.sample_size(20);
     g.throughput(Throughput::Elements(st_dense.steps));
     g.bench_function("dense", |b| {
-        b.iter(|| black_box(run(&mut d, &mut dense, None, &mut sink)))
+        b.iter_custom(|it| {
+            cpu_timed(it, || {
+                black_box(run(&mut d, &mut dense, None, &mut sink));
+            })
+        })
     });
     g.throughput(Throughput::Elements(st_modal.steps));
     g.bench_function("modal", |b| {
-        b.iter(|| black_box(run(&mut d, &mut modal, None, &mut sink)))
+        b.iter_custom(|it| {
+            cpu_timed(it, || {
+                black_box(run(&mut d, &mut modal, None, &mut sink));
+            })
+        })
     });
     g.throughput(Throughput::Elements(st_land.steps));
     g.bench_function("mesh_landing", |b| {
-        b.iter(|| black_box(run(&mut d, &mut mesh, Some(&bp), &mut sink)))
+        b.iter_custom(|it| {
+            cpu_timed(it, || {
+                black_box(run(&mut d, &mut mesh, Some(&bp), &mut sink));
+            })
+        })
     });
     g.throughput(Throughput::Elements(st_blind.steps));
     g.bench_function("mesh_blind", |b| {
-        b.iter(|| black_box(run(&mut d, &mut mesh, None, &mut sink)))
+        b.iter_custom(|it| {
+            cpu_timed(it, || {
+                black_box(run(&mut d, &mut mesh, None, &mut sink));
+            })
+        })
     });
     g.finish();
 
@@ -292,21 +331,27 @@ fn bench(c: &mut Criterion) {
     let mut dy = vec![0.0; 2 * NDOF];
     let mut g = c.benchmark_group("rhs_42_states");
     g.bench_function("dense", |b| {
-        b.iter(|| {
-            dense.rhs(black_box(0.01), black_box(&y), &mut dy);
-            black_box(dy[30])
+        b.iter_custom(|it| {
+            cpu_timed(it, || {
+                dense.rhs(black_box(0.01), black_box(&y), &mut dy);
+                black_box(dy[30]);
+            })
         })
     });
     g.bench_function("mesh", |b| {
-        b.iter(|| {
-            mesh.rhs(black_box(0.01), black_box(&y), &mut dy);
-            black_box(dy[30])
+        b.iter_custom(|it| {
+            cpu_timed(it, || {
+                mesh.rhs(black_box(0.01), black_box(&y), &mut dy);
+                black_box(dy[30]);
+            })
         })
     });
     g.bench_function("modal", |b| {
-        b.iter(|| {
-            modal.rhs(black_box(0.01), black_box(&y), &mut dy);
-            black_box(dy[30])
+        b.iter_custom(|it| {
+            cpu_timed(it, || {
+                modal.rhs(black_box(0.01), black_box(&y), &mut dy);
+                black_box(dy[30]);
+            })
         })
     });
     g.finish();
