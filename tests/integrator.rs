@@ -1190,3 +1190,87 @@ fn continuation_from_the_final_state_matches_one_run() {
     assert!((one[0] - exact.0).abs() < 1e-9, "{} vs {}", one[0], exact.0);
     assert!((two[0] - exact.0).abs() < 1e-9, "{} vs {}", two[0], exact.0);
 }
+
+#[test]
+fn near_duplicate_breakpoints_are_passed_without_a_sliver_step() {
+    // Every jump reported twice: at t_b and one ulp later (as two meshes with coinciding
+    // transitions might produce). The run must succeed and match the clean one.
+    let grid = OutputGrid {
+        t_first: 0.0,
+        dt: 1e-4,
+        n: 101,
+    };
+    let rtol = 1e-8;
+    let atol = vec![1e-14, 1e-14, 1e-10, 1e-10];
+    let run = |dup: bool| {
+        let mut d = Dopri5::new(4, Dopri5Options::new(rtol, atol.clone())).unwrap();
+        let mut sys = JumpSystem::new();
+        let mut res = vec![[0.0; 4]; grid.n];
+        let st = d
+            .integrate(
+                &mut sys,
+                0.0,
+                &[0.0; 4],
+                0.01,
+                grid,
+                |t| {
+                    let tb = JumpSystem::next_break(t)?;
+                    let prev = JumpSystem::next_break(t - 1e-12).unwrap();
+                    // Just after a break: report its one-ulp twin first.
+                    let twin = f64::from_bits(prev.to_bits() + 1);
+                    if dup && prev <= t && twin > t {
+                        Some(twin)
+                    } else {
+                        Some(tb)
+                    }
+                },
+                |i, _, y| res[i].copy_from_slice(y),
+            )
+            .unwrap();
+        (res, st)
+    };
+    let (a, sa) = run(false);
+    let (b, sb) = run(true);
+    let scale = a.iter().map(|y| y[1].abs()).fold(0.0, f64::max);
+    let diff = a
+        .iter()
+        .zip(&b)
+        .map(|(p, q)| (p[1] - q[1]).abs())
+        .fold(0.0, f64::max);
+    println!("clean {sa:?}\ndup   {sb:?}\nmax diff {diff:.2e} of {scale:.2e}");
+    assert!(diff < 1e-6 * scale, "diff {diff}");
+    // No extra steps for the twins (they are reached within rounding), only extra restarts.
+    assert!(sb.steps <= sa.steps + 2, "{} vs {}", sb.steps, sa.steps);
+}
+
+#[test]
+fn h_max_is_respected() {
+    let mut sys = Oscillator {
+        omega: 1.0,
+        zeta: 0.0,
+        force: 0.0,
+        big_omega: 0.0,
+    };
+    let mut opts = Dopri5Options::uniform(2, 1e-6, 1e-9);
+    opts.h_max = 0.01;
+    let mut d = Dopri5::new(2, opts).unwrap();
+    let none = OutputGrid {
+        t_first: 0.0,
+        dt: 0.0,
+        n: 0,
+    };
+    let st = d
+        .integrate(
+            &mut sys,
+            0.0,
+            &[1.0, 0.0],
+            1.0,
+            none,
+            |_| None,
+            |_, _, _| {},
+        )
+        .unwrap();
+    // A slow oscillator would take ~10 steps over 1 s; h_max forces ≥ 100.
+    assert!(st.steps >= 100, "{st:?}");
+    assert!((d.state()[0] - 1f64.cos()).abs() < 1e-6);
+}
