@@ -44,6 +44,34 @@
 //!
 //! The hot loop does not allocate: every stage buffer lives in [`Dopri5`] and is reused across
 //! steps and calls.
+//!
+//! ## Example
+//! A unit oscillator whose stiffness doubles at t = 1 s, sampled at 10 Hz:
+//!
+//! ```
+//! use gearsynth::integrate::{Dopri5, Dopri5Options, OdeSystem, OutputGrid};
+//!
+//! struct Osc;
+//! impl OdeSystem for Osc {
+//!     fn dim(&self) -> usize { 2 }
+//!     fn rhs(&mut self, t: f64, y: &[f64], d: &mut [f64]) {
+//!         let k = if t < 1.0 { 1.0 } else { 2.0 };
+//!         d[0] = y[1];
+//!         d[1] = -k * y[0];
+//!     }
+//! }
+//!
+//! let mut dopri = Dopri5::new(2, Dopri5Options::uniform(2, 1e-8, 1e-10)).unwrap();
+//! let grid = OutputGrid { t_first: 0.0, dt: 0.1, n: 21 };
+//! let mut x = vec![0.0; grid.n];
+//! let stats = dopri
+//!     .integrate(&mut Osc, 0.0, &[1.0, 0.0], 2.0, grid,
+//!         |t| (t < 1.0).then_some(1.0),  // the one discontinuity
+//!         |i, _t, y| x[i] = y[0])
+//!     .unwrap();
+//! assert!((x[10] - 1f64.cos()).abs() < 1e-7);
+//! assert!(stats.rejected < 5);
+//! ```
 
 use crate::error::{Error, Result};
 pub use crate::signals::IntegrationStats;
