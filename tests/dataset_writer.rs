@@ -10,7 +10,7 @@ use dataset_support::*;
 use gearsynth::dataset::h5::{read_attr_num, read_attr_str, read_attr_strs, read_str_dataset};
 use gearsynth::dataset::inspect::inspect;
 use gearsynth::dataset::merge::merge;
-use gearsynth::dataset::{generate, GenerateOptions, LabelSchema, Shard};
+use gearsynth::dataset::{generate, GenerateOptions, LabelSchema, SampleSource, Shard};
 
 fn gen(dir: &Path, name: &str, threads: usize, shard: Option<Shard>) -> PathBuf {
     let out = dir.join(name);
@@ -316,6 +316,15 @@ fn identical_signals_for_any_thread_count_and_shard_layout() {
     let t1: Vec<f32> = fa.dataset("signals/tach").unwrap().read_raw().unwrap();
     assert_eq!(t, t1);
     assert!(inspect(&virt).unwrap().audit_ok());
+    // A virtual file whose shard went away fails the audit.
+    drop(fv);
+    std::fs::rename(&s1, dir.path().join("moved.h5")).unwrap();
+    let rep = inspect(&virt).unwrap();
+    assert!(
+        rep.problems.iter().any(|p| p.contains("virtual source")),
+        "{:?}",
+        rep.problems
+    );
     no_leftovers(dir.path());
 }
 
@@ -469,4 +478,40 @@ fn inspect_detects_overlap_and_incomplete_files() {
     assert!(ok.audit_ok());
     let set: HashSet<_> = ok.fault_component.keys().cloned().collect();
     assert!(set.contains("healthy") && set.contains("sun") && set.contains("planet"));
+}
+
+struct PanickingSource;
+
+impl gearsynth::dataset::SampleSource for PanickingSource {
+    fn run(
+        &self,
+        case: &gearsynth::dataset::RunCase,
+    ) -> gearsynth::Result<gearsynth::dataset::RunOutput> {
+        if case.run_id == 5 {
+            panic!("source panicked at run 5");
+        }
+        SyntheticSource::default().run(case)
+    }
+}
+
+#[test]
+fn panic_in_a_worker_leaves_no_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("panic.h5");
+    let res = std::panic::catch_unwind(|| {
+        generate(
+            &recipe(),
+            &PanickingSource,
+            &out,
+            &GenerateOptions {
+                threads: 2,
+                shard: None,
+                progress: None,
+            },
+        )
+    });
+    let e = res.expect("the panic is turned into an error").unwrap_err();
+    assert!(e.to_string().contains("panicked"), "{e}");
+    assert!(!out.exists());
+    no_leftovers(dir.path());
 }

@@ -112,10 +112,23 @@ pub fn generate(
                     break;
                 }
                 let run = shard.index + k * shard.count;
-                let rec = recipe
-                    .sample_run(run)
-                    .and_then(|case| source.run(&case).map(|o| (case, o)))
-                    .and_then(|(case, o)| RunRecord::from_case(&case, o, schema));
+                // A panicking source must not leave the writer waiting for this run forever.
+                let rec = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    recipe
+                        .sample_run(run)
+                        .and_then(|case| source.run(&case).map(|o| (case, o)))
+                        .and_then(|(case, o)| RunRecord::from_case(&case, o, schema))
+                }))
+                .unwrap_or_else(|p| {
+                    let msg = p
+                        .downcast_ref::<&str>()
+                        .map(|s| s.to_string())
+                        .or_else(|| p.downcast_ref::<String>().cloned())
+                        .unwrap_or_else(|| "unknown panic".into());
+                    Err(Error::Numerical(format!(
+                        "run {run}: sample source panicked: {msg}"
+                    )))
+                });
                 if tx.send((k, rec)).is_err() {
                     break;
                 }

@@ -227,6 +227,14 @@ pub fn inspect(path: &Path) -> Result<Report> {
             shape[1]
         ));
     }
+    // A virtual (merged --virtual) file reads fill values where a shard has gone missing.
+    if let Some(srcs) = opt_attr_str(&vib, "virtual_sources") {
+        for src in srcs.split(", ").filter(|s| !s.is_empty()) {
+            if !Path::new(src).is_file() {
+                problems.push(format!("virtual source shard {src} is missing"));
+            }
+        }
+    }
     let tach = file.link_exists("signals/tach");
     if tach {
         let t = file.dataset("signals/tach")?.shape();
