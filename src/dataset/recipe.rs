@@ -1047,3 +1047,75 @@ fn truncated_std_normal<R: Rng + ?Sized>(rng: &mut R, t: f64) -> f64 {
     }
     .sample(rng)
 }
+
+/// A complete, commented recipe (a small quick-start dataset): every section with its keys.
+/// `datasets/quickstart.toml` can start from it.
+pub const EXAMPLE_RECIPE: &str = r#"# gearsynth recipe: a small quick-start dataset.
+[gearbox]                      # the nominal gearbox (Chen & Shao 2013, Table 2)
+planets = 4
+module_mm = 1.7
+face_width_mm = 25.0
+generation_pressure_angle_deg = 20.0
+mesh_pressure_angle_deg = 21.34
+sun     = { teeth = 30, mass_kg = 0.46,  inertia_over_r2_kg = 0.272, bearing_n_per_m = 1e8, torsional_n_per_m = 0.0 }
+ring    = { teeth = 70, mass_kg = 0.588, inertia_over_r2_kg = 0.759, bearing_n_per_m = 1e8, torsional_n_per_m = 1e9 }
+planet  = { teeth = 20, mass_kg = 0.177, inertia_over_r2_kg = 0.1,   bearing_n_per_m = 1e8 }
+carrier = {             mass_kg = 3.0,   inertia_over_r2_kg = 1.5,   bearing_n_per_m = 1e8, torsional_n_per_m = 0.0 }
+
+[units]                        # physical gearbox units (run r uses unit r mod count)
+count = 4
+transmission_error_rel_sd = 0.10   # factor 1 + sd·z, z ~ N(0,1) truncated to ±truncate_sd
+bearing_stiffness_rel_sd = 0.05
+damping_ratio_rel_sd = 0.10
+truncate_sd = 2.0
+
+[faults]
+healthy_fraction = 0.25
+location_weights = { sun = 1.0, planet = 1.0, ring = 0.0 }   # ring cracks are not modelled
+tooth_index = "uniform"        # or "zero"
+q0_mm = { type = "uniform", min = 0.1, max = 1.5 }
+wc_ratio = { type = "choice", values = [0.5, 1.0] }
+q2_mm = { type = "uniform", min = 0.0, max = 1.0 }           # 0 when wc_ratio < 1, ≤ q0
+angle_deg = 60.0
+
+[operating]
+speed_rpm = { type = "uniform", min = 600.0, max = 1800.0 }
+torque_nm = { type = "uniform", min = 150.0, max = 450.0 }
+speed_profile_weights = { constant = 1.0, ramp = 0.0, sinusoidal = 0.0 }
+
+[sensors]                      # handed to the sensor stage (SensorConfig)
+
+[signal]
+sampling_rate_hz = 20000.0
+window_length = 4096
+windows_per_run = 4
+settle_s = 0.1
+
+[dataset]
+name = "gearsynth-quickstart"
+runs = 40
+seed = 1
+license = "CC-BY-4.0"
+
+[splits]
+train = 0.7
+val = 0.15
+test = 0.15
+strategies = ["stratified", "held_out_speed", "held_out_unit", "severe_to_incipient"]
+speed_bins = 4
+"#;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn example_recipe_is_valid_and_samples() {
+        let r = Recipe::parse(EXAMPLE_RECIPE, "example").unwrap();
+        assert_eq!(r.runs, 40);
+        assert_eq!(r.units.len(), 4);
+        let c = r.sample_run(3).unwrap();
+        assert_eq!(c.windows_per_run, 4);
+        assert!((c.simulation.duration_s - 4.0 * 4096.0 / 20000.0).abs() < 1e-12);
+    }
+}

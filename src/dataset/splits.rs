@@ -286,3 +286,56 @@ pub fn build_splits(recipe: &Recipe, runs: &[RunInfo]) -> Result<Vec<SplitSet>> 
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn runs(n: u64) -> Vec<RunInfo> {
+        (0..n)
+            .map(|r| RunInfo {
+                run_id: r,
+                first_sample: 2 * r,
+                n_windows: 2,
+                fault_component: (r % 3) as i32,
+                severity_class: if r % 3 == 0 {
+                    0
+                } else {
+                    1 + (r % 4) as i32 % 3
+                },
+                speed_rpm: 600.0 + (r as f64 * 37.0) % 1200.0,
+                unit_id: (r % 4) as i32,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn stratified_fractions_per_class_and_disjoint() {
+        let rs = runs(300);
+        let all: Vec<&RunInfo> = rs.iter().collect();
+        let mut rng = stream_rng(1, SPLIT_STREAM_BASE);
+        let parts = stratified(&all, [0.7, 0.15, 0.15], &mut rng, |r| r.fault_component);
+        for class in 0..3 {
+            let n: Vec<usize> = parts
+                .iter()
+                .map(|p| p.iter().filter(|r| r.fault_component == class).count())
+                .collect();
+            assert_eq!(n, [70, 15, 15], "class {class}");
+        }
+        let (idx, n_runs) = indices(&parts);
+        assert_eq!(n_runs.iter().sum::<usize>(), 300);
+        let mut seen = std::collections::HashSet::new();
+        for part in &idx {
+            for &i in part {
+                assert!(seen.insert(i), "sample {i} twice");
+            }
+        }
+        assert_eq!(seen.len(), 600);
+        // Deterministic and independent of the input order.
+        let mut rev = all.clone();
+        rev.reverse();
+        let mut rng2 = stream_rng(1, SPLIT_STREAM_BASE);
+        let parts2 = stratified(&rev, [0.7, 0.15, 0.15], &mut rng2, |r| r.fault_component);
+        assert_eq!(indices(&parts2).0, idx);
+    }
+}
