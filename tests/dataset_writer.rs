@@ -10,7 +10,7 @@ use dataset_support::*;
 use gearsynth::dataset::h5::{read_attr_num, read_attr_str, read_attr_strs, read_str_dataset};
 use gearsynth::dataset::inspect::inspect;
 use gearsynth::dataset::merge::merge;
-use gearsynth::dataset::{generate, GenerateOptions, LabelSchema, SampleSource, Shard};
+use gearsynth::dataset::{generate, GenerateOptions, LabelSchema, Shard};
 
 fn gen(dir: &Path, name: &str, threads: usize, shard: Option<Shard>) -> PathBuf {
     let out = dir.join(name);
