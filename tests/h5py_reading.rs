@@ -65,4 +65,24 @@ fn h5py_reads_the_dataset() {
         "{stdout}"
     );
     println!("{stdout}");
+    // The script can fail: corrupt one stored feature and it must say so.
+    {
+        let f = hdf5::File::open_rw(&out).unwrap();
+        let ds = f.dataset("features/time").unwrap();
+        let mut v: Vec<f32> = ds.read_raw().unwrap();
+        v[0] *= 1.01;
+        let nf = ds.shape()[1];
+        let arr = ndarray::Array2::from_shape_vec((v.len() / nf, nf), v).unwrap();
+        ds.write(&arr).unwrap();
+    }
+    let res = Command::new("python3")
+        .arg(script)
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&res.stdout);
+    assert!(
+        !res.status.success() && stdout.contains("FAIL: sample 0 rms_ch0"),
+        "{stdout}"
+    );
 }
