@@ -89,6 +89,7 @@ def main(path):
     names = [s.decode() if isinstance(s, bytes) else s for s in feat.attrs["names"]]
     if feat.shape != (n, len(names)):
         fail(f"features/time shape {feat.shape}")
+    channels = [s.decode() if isinstance(s, bytes) else s for s in f["signals/vibration"].attrs["channels"]]
     checked = 0
     for i in sorted({0, n // 2, n - 1}):
         x = X[i].astype(np.float64)  # [channel, time]
@@ -99,7 +100,10 @@ def main(path):
         row = feat[i]
         for c in range(n_ch):
             for fname, val in (("rms", rms[c]), ("crest_factor", crest[c]), ("kurtosis", kurt[c])):
-                j = names.index(f"{fname}_ch{c}")
+                # Physics files name features "<channel>.<stat>"; the synthetic test source
+                # uses "<stat>_ch<c>".
+                key = f"{channels[c]}.{fname}"
+                j = names.index(key) if key in names else names.index(f"{fname}_ch{c}")
                 if not np.isclose(row[j], val, rtol=1e-5, atol=1e-7):
                     fail(f"sample {i} {fname}_ch{c}: stored {row[j]}, numpy {val}")
                 checked += 1
