@@ -143,8 +143,9 @@ fn table_matches_direct_evaluation() {
         let l = m.central.load(cp.roll_central);
         let fast = ct.compliance(&l, m.central.compliance(cp.roll_central).total());
         let slow = ct.compliance_direct(cp.roll_central);
+        // Interpolated partial crack moments: 1e-7 relative (the table itself is 1e-6).
         assert!(
-            (fast - slow).abs() / slow < 1e-9,
+            (fast - slow).abs() / slow < 1e-7,
             "τ {tau}: {fast} vs {slow}"
         );
         // Table at h = τ (tooth 0 enters at 0) against the direct sum.

@@ -22,11 +22,11 @@
 use crate::config::Crack;
 use crate::error::{Error, Result};
 
-use super::quad::gl16;
+use super::quad::{gl16, Cheb};
 use super::tooth::{Compliance, Load, Moments, ToothModel};
 
 /// One width slice of a cracked tooth.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 struct Slice {
     /// Quadrature weight (m of face width).
     weight: f64,
@@ -36,7 +36,13 @@ struct Slice {
     phi_top: f64,
     /// Moment change over the whole cracked region.
     dm: Moments,
+    /// Moment change (J0, J1, J2, JA) up to a contact at roll φ < `phi_top`, interpolated in φ on
+    /// [φ_root, φ_top] (smooth cumulative integrals), for contacts inside the cracked region.
+    partial: Option<Box<[Cheb; 4]>>,
 }
+
+/// Chebyshev nodes of the partial crack-moment interpolants.
+const PARTIAL_NODES: usize = 24;
 
 /// A cracked tooth prepared for fast evaluation along the contact path.
 #[derive(Debug, Clone, PartialEq)]
@@ -118,13 +124,24 @@ impl CrackedTooth {
                 let q = crack.depth_at(x, w);
                 let hq = hr - q * s;
                 let phi_top = tooth.roll_of_half_thickness(hq);
-                let dm = tooth.crack_moment_change(hq, f64::INFINITY);
+                let dm = tooth.crack_moment_change_to(hq, phi_top);
+                let lo = tooth.phi_root();
+                let partial = (phi_top > lo).then(|| {
+                    let f = |k: usize| {
+                        Cheb::new(lo, phi_top, PARTIAL_NODES, |p| {
+                            let m = tooth.crack_moment_change_to(hq, p);
+                            [m.j0, m.j1, m.j2, m.ja][k]
+                        })
+                    };
+                    Box::new([f(0), f(1), f(2), f(3)])
+                });
                 // dx = 2 span u du, du = dξ/2.
                 slices.push(Slice {
                     weight: 0.5 * wi * 2.0 * span * u,
                     hq,
                     phi_top,
                     dm,
+                    partial,
                 });
             }
         }
@@ -141,11 +158,18 @@ impl CrackedTooth {
     pub fn compliance(&self, l: &Load, c0: f64) -> f64 {
         let mut k = self.healthy_width / c0;
         for s in &self.slices {
-            let c = if l.roll >= s.phi_top {
-                c0 + self.tooth.combine(&s.dm, l).total()
-            } else {
-                let dm = self.tooth.crack_moment_change(s.hq, l.roll);
-                c0 + self.tooth.combine(&dm, l).total()
+            let c = match &s.partial {
+                Some(p) if l.roll < s.phi_top => {
+                    let r = l.roll.max(self.tooth.phi_root());
+                    let dm = Moments {
+                        j0: p[0].eval(r),
+                        j1: p[1].eval(r),
+                        j2: p[2].eval(r),
+                        ja: p[3].eval(r),
+                    };
+                    c0 + self.tooth.combine(&dm, l).total()
+                }
+                _ => c0 + self.tooth.combine(&s.dm, l).total(),
             };
             k += s.weight / c;
         }

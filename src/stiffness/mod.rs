@@ -157,6 +157,7 @@ pub struct MeshModel {
     cp: Cheb,
     fc: Cheb,
     fp: Cheb,
+    healthy_mean: f64,
     warnings: Vec<String>,
 }
 
@@ -194,7 +195,7 @@ impl MeshModel {
             .map(|f| f.warnings.clone())
             .unwrap_or_default();
         warnings.extend(planet_foundation.warnings.iter().cloned());
-        Ok(Self {
+        let mut m = Self {
             geometry,
             central,
             planet,
@@ -206,8 +207,16 @@ impl MeshModel {
             cp,
             fc,
             fp,
+            healthy_mean: 0.0,
             warnings,
-        })
+        };
+        m.healthy_mean = m.healthy_table()?.mean();
+        Ok(m)
+    }
+
+    /// Mean of the healthy mesh stiffness over a mesh cycle (N/m).
+    pub fn healthy_mean(&self) -> f64 {
+        self.healthy_mean
     }
 
     /// Warnings of the model (Sainsot fit used outside its range), as data.
@@ -323,7 +332,7 @@ impl MeshModel {
             ));
         }
         let ct = CrackedTooth::new(tm, self.face_width, crack, field)?;
-        let healthy_mean = self.healthy_table()?.mean();
+        let healthy_mean = self.healthy_mean;
         let zi = z as i64;
         let t = tooth as i64;
         let table = MeshTable::from_fn(z, CELLS_PER_CYCLE, &self.geometry.jumps(z), |h| {

@@ -330,6 +330,12 @@ impl ToothModel {
     /// `hq` (Tian: sections with h > h_q have t = h + h_q instead of 2h), over the span from the
     /// root up to roll `phi_top` (external teeth). Returns the moment change.
     pub fn crack_moment_change(&self, hq: f64, phi_top: f64) -> Moments {
+        self.crack_moment_change_to(hq, phi_top.min(self.roll_of_half_thickness(hq)))
+    }
+
+    /// As [`ToothModel::crack_moment_change`] with the top of the cracked involute span `top`
+    /// given (it must not exceed `roll_of_half_thickness(hq)`).
+    pub fn crack_moment_change_to(&self, hq: f64, top: f64) -> Moments {
         let mut m = Moments::default();
         if let Some((_, _, hb)) = self.straight {
             if hb > hq {
@@ -337,7 +343,6 @@ impl ToothModel {
                 m.add(&self.straight_moments(2.0 * hb), -1.0);
             }
         }
-        let top = phi_top.min(self.roll_of_half_thickness(hq));
         if top > self.phi_root {
             let cr = self.involute_moments(self.phi_root, top, |h| h + hq.min(h));
             let he = self.involute_moments(self.phi_root, top, |h| 2.0 * h);
