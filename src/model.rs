@@ -602,11 +602,7 @@ pub fn mean_mesh_stiffness(gb: &Gearbox) -> Result<(f64, f64)> {
 }
 
 fn mean_from_tables(gb: &Gearbox) -> Result<(f64, f64)> {
-    let _ = gb;
-    Err(Error::input(
-        "gearbox.mesh_stiffness_n_per_m",
-        "is required until the potential-energy stiffness module is available",
-    ))
+    Ok(crate::stiffness::fault_tables(gb, None)?.healthy_means())
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -41,7 +41,7 @@ use crate::error::{Error, Result};
 use crate::integrate::{Dopri5, Dopri5Options, OdeSystem, OutputGrid};
 use crate::model::{dof, mesh_phasing, modal_basis, Spring, CARRIER, RING, SUN};
 use crate::signals::SimResult;
-use crate::stiffness::MeshTable;
+use crate::stiffness::{FaultTables, MeshTable};
 
 const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
 
@@ -325,9 +325,10 @@ pub fn prepare(
             ),
         ));
     }
-    let ksp = sun_planet.iter().map(|t| t.mean()).sum::<f64>() / np as f64;
-    let krp = ring_planet.iter().map(|t| t.mean()).sum::<f64>() / np as f64;
-    // Modal basis and damping from the healthy-mean system: use the mean over planets.
+    // Modal basis, damping and static deflection from the healthy-mean system (a crack does not
+    // change the modes used for damping).
+    let ksp = sun_planet.iter().map(|t| t.healthy_mean()).sum::<f64>() / np as f64;
+    let krp = ring_planet.iter().map(|t| t.healthy_mean()).sum::<f64>() / np as f64;
     let model = crate::model::PlanetaryModel::new(gb, ksp, krp)?;
     let basis = modal_basis(&model)?;
     let n = model.ndof;
@@ -458,26 +459,29 @@ pub fn simulate_with_tables(
     run(prep, gb, op, sim)
 }
 
-/// Simulate one run of `gb` with an optional fault, building the stiffness tables.
+/// Simulate one run (contract of the brief): `tables` from [`crate::stiffness::fault_tables`].
 ///
-/// With `gearbox.mesh_stiffness_n_per_m` the meshes have constant stiffness (no fault effect).
+/// State, model and numerics as in the module doc; output on the uniform grid of `sim` after
+/// `sim.settle_s`. Errors: `Error::Input` for inconsistent inputs, `Error::Numerical` naming
+/// the case when the integration fails or diverges.
+pub fn simulate(
+    gb: &Gearbox,
+    tables: &FaultTables,
+    op: &Operating,
+    sim: &Simulation,
+) -> Result<SimResult> {
+    simulate_with_tables(gb, &tables.sun_planet, &tables.ring_planet, op, sim)
+}
+
+/// [`simulate`] with the tables of `fault` (`None` = healthy) built (and cached) on the way.
 pub fn simulate_fault(
     gb: &Gearbox,
     fault: Option<&crate::config::Fault>,
     op: &Operating,
     sim: &Simulation,
 ) -> Result<SimResult> {
-    let _ = fault;
-    let o = gb.mesh_stiffness_override.ok_or_else(|| {
-        Error::input(
-            "gearbox.mesh_stiffness_n_per_m",
-            "is required until the potential-energy stiffness module is available",
-        )
-    })?;
-    let sp = Arc::new(MeshTable::constant(o.sun_planet)?);
-    let rp = Arc::new(MeshTable::constant(o.ring_planet)?);
-    let n = gb.planets;
-    simulate_with_tables(gb, &vec![sp; n], &vec![rp; n], op, sim)
+    let tables = crate::stiffness::fault_tables(gb, fault)?;
+    simulate(gb, &tables, op, sim)
 }
 
 fn case_name(gb: &Gearbox, op: &Operating, sys: &PlanetarySystem) -> String {

@@ -147,3 +147,15 @@ fn lin_parker_structure_n3_to_n6() {
         }
     }
 }
+
+/// Table 3 through the potential-energy mesh stiffness (healthy means of the stiffness tables
+/// with the preset's bore radii). Tolerance 1% (the bar: the bore radii were fitted to
+/// the two calibrated means, so the residual is that of the fit plus the 0.04% of the model).
+#[test]
+fn table3_potential_energy_stiffness() {
+    let gb = gearbox(4);
+    assert!(gb.mesh_stiffness_override.is_none());
+    let (ksp, krp) = gearsynth::model::mean_mesh_stiffness(&gb).unwrap();
+    let m = PlanetaryModel::new(&gb, ksp, krp).unwrap();
+    check_table3(&modes(&m).unwrap(), 1e-2);
+}
