@@ -40,47 +40,48 @@ use crate::config::{Gearbox, Operating, Simulation, SpeedProfileKind};
 use crate::error::{Error, Result};
 use crate::integrate::{Dopri5, Dopri5Options, OdeSystem, OutputGrid};
 use crate::model::{dof, mesh_phasing, modal_basis, Spring, CARRIER, RING, SUN};
+use crate::profile::{carrier_ratio, SpeedProfile, TorqueProfile};
 use crate::signals::SimResult;
 use crate::stiffness::{FaultTables, MeshTable};
 
 const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
 
-/// Nominal (rigid-body) motion: sun angle, carrier speed and sun torque as functions of time.
+/// Nominal (rigid-body) motion from the speed and torque profiles of [`crate::profile`].
+///
+/// Times are integration times t ≥ 0 (settling included). A ramp is held at `speed_rpm` during
+/// the settling interval and runs from `speed_rpm` to `speed_end_rpm` over the recorded
+/// duration, so the recorded window spans exactly the labelled speeds: profile time
+/// τ = t − settle_s, and θ_s(t) = θ(τ) − θ(−settle_s) so that θ_s(0) = 0.
 #[derive(Debug, Clone)]
 pub struct Nominal {
-    /// Sun speed (rad/s).
-    w_s: f64,
+    prof: SpeedProfile,
+    torque: TorqueProfile,
+    shift: f64,
+    theta0: f64,
     /// Z_s/(Z_s + Z_r).
     ratio_c: f64,
-    /// Mean sun torque (N·m).
-    torque: f64,
-    /// Torque fluctuation amplitude (N·m) and angular frequency (rad/s).
-    torque_amp: f64,
-    torque_w: f64,
 }
 
 impl Nominal {
-    fn new(gb: &Gearbox, op: &Operating) -> Result<Self> {
-        if op.speed_profile != SpeedProfileKind::Constant {
-            return Err(Error::input(
-                "operating.speed_profile",
-                "only \"constant\" is available in this build",
-            ));
-        }
-        let zs = gb.sun.teeth as f64;
-        let zr = gb.ring.teeth as f64;
+    fn new(gb: &Gearbox, op: &Operating, sim: &Simulation) -> Result<Self> {
+        let prof = SpeedProfile::from_operating(op, sim.duration_s)?;
+        let shift = if op.speed_profile == SpeedProfileKind::Ramp {
+            sim.settle_s
+        } else {
+            0.0
+        };
         Ok(Self {
-            w_s: op.speed_rpm * TWO_PI / 60.0,
-            ratio_c: zs / (zs + zr),
-            torque: op.torque_nm,
-            torque_amp: op.torque_fluctuation_nm,
-            torque_w: TWO_PI * op.torque_fluctuation_hz,
+            prof,
+            torque: TorqueProfile::from_operating(op)?,
+            shift,
+            theta0: prof.sun_angle(-shift),
+            ratio_c: carrier_ratio(gb.sun.teeth, gb.ring.teeth),
         })
     }
     /// θ_s(t) (rad), θ_s(0) = 0.
     #[inline]
     fn theta_s(&self, t: f64) -> f64 {
-        self.w_s * t
+        self.prof.sun_angle(t - self.shift) - self.theta0
     }
     /// θ_c(t) (rad).
     #[inline]
@@ -94,21 +95,26 @@ impl Nominal {
     }
     /// Carrier speed Ω_c (rad/s).
     #[inline]
-    fn omega_c(&self, _t: f64) -> f64 {
-        self.w_s * self.ratio_c
+    fn omega_c(&self, t: f64) -> f64 {
+        self.prof.sun_speed(t - self.shift) * self.ratio_c
     }
     /// Sun torque T_s(t) (N·m).
     #[inline]
     fn torque(&self, t: f64) -> f64 {
-        if self.torque_amp == 0.0 {
-            self.torque
-        } else {
-            self.torque + self.torque_amp * (self.torque_w * t).sin()
-        }
+        self.torque.torque(t)
     }
     /// Time at which θ_s − θ_c reaches `phi` (rad).
     fn time_at_rel(&self, phi: f64) -> f64 {
-        phi / (self.w_s * (1.0 - self.ratio_c))
+        self.prof
+            .time_at_sun_angle(phi / (1.0 - self.ratio_c) + self.theta0)
+            + self.shift
+    }
+    /// Next kink of the speed profile after t (ramp start/end), if any.
+    fn next_kink_after(&self, t: f64) -> Option<f64> {
+        self.prof
+            .next_kink_after(t - self.shift)
+            .map(|k| k + self.shift)
+            .filter(|&k| k > t)
     }
 }
 
@@ -189,13 +195,16 @@ impl PlanetarySystem {
                 }
             }
             if !best.is_finite() {
-                return None;
+                return self.nominal.next_kink_after(t);
             }
             let tb = self
                 .nominal
                 .time_at_rel((best - self.hvib_static) / self.zs_over_2pi);
             if tb > t {
-                return Some(tb);
+                return Some(match self.nominal.next_kink_after(t) {
+                    Some(k) if k < tb => k,
+                    _ => tb,
+                });
             }
             h = best + 1e-9;
         }
@@ -313,6 +322,7 @@ pub fn prepare(
     sun_planet: &[Arc<MeshTable>],
     ring_planet: &[Arc<MeshTable>],
     op: &Operating,
+    sim: &Simulation,
 ) -> Result<Prepared> {
     let np = gb.planets;
     if sun_planet.len() != np || ring_planet.len() != np {
@@ -344,7 +354,7 @@ pub fn prepare(
     }
     let phasing = mesh_phasing(gb)?;
     let offsets = phasing.offsets();
-    let nominal = Nominal::new(gb, op)?;
+    let nominal = Nominal::new(gb, op, sim)?;
     let r_s = model.radius[SUN];
     let r_c = model.radius[CARRIER];
     // Load per N·m of sun torque, balanced on the carrier (or the ring) against φ₀.
@@ -455,7 +465,7 @@ pub fn simulate_with_tables(
     op: &Operating,
     sim: &Simulation,
 ) -> Result<SimResult> {
-    let prep = prepare(gb, sun_planet, ring_planet, op)?;
+    let prep = prepare(gb, sun_planet, ring_planet, op, sim)?;
     run(prep, gb, op, sim)
 }
 
@@ -632,13 +642,20 @@ mod tests {
         let mut sim = c.simulation().unwrap();
         sim.duration_s = 0.02;
         sim.settle_s = 0.02;
-        if let Ok(r) = std::env::var("GS_RTOL") {
-            sim.rtol = r.parse().unwrap();
-        }
         let sp: Vec<_> = (0..4).map(|_| square(4.6e8, 3.2e8, 1.6)).collect();
         let rp: Vec<_> = (0..4).map(|_| square(8.0e8, 4.5e8, 1.9)).collect();
         let r = simulate_with_tables(&gb, &sp, &rp, &op, &sim).unwrap();
-        eprintln!("{:?}", r.stats);
         assert_eq!(r.len(), 400);
+        assert!(r.stats.steps > 0 && r.stats.rejected < r.stats.steps / 10);
+        // A ramp profile runs too, and the recorded window spans the labelled speeds.
+        let mut op2 = op;
+        op2.speed_profile = SpeedProfileKind::Ramp;
+        op2.speed_end_rpm = 1500.0;
+        let r2 = simulate_with_tables(&gb, &sp, &rp, &op2, &sim).unwrap();
+        let n = r2.len();
+        let w_first = (r2.sun_angle[1] - r2.sun_angle[0]) * sim.sampling_rate_hz;
+        let w_last = (r2.sun_angle[n - 1] - r2.sun_angle[n - 2]) * sim.sampling_rate_hz;
+        assert!((w_first * 60.0 / TWO_PI - 1000.0).abs() < 30.0, "{w_first}");
+        assert!((w_last * 60.0 / TWO_PI - 1500.0).abs() < 30.0, "{w_last}");
     }
 }

@@ -152,7 +152,7 @@ fn energy_conserved_without_damping_and_decays_with_it() {
         let (ksp, krp) = (3.936e8, 7.283e8);
         let sp = vec![Arc::new(MeshTable::constant(ksp).unwrap()); 4];
         let rp = vec![Arc::new(MeshTable::constant(krp).unwrap()); 4];
-        let prep = prepare(&gb, &sp, &rp, &op).unwrap();
+        let prep = prepare(&gb, &sp, &rp, &op, &c.simulation().unwrap()).unwrap();
         let model = PlanetaryModel::new(&gb, ksp, krp).unwrap();
         let basis = modal_basis(&model).unwrap();
         let om = op.speed_rpm * 2.0 * std::f64::consts::PI / 60.0 * 30.0 / 100.0;
