@@ -479,8 +479,8 @@ impl Drop for TempPath {
     }
 }
 
-/// Check an output path before any work: not a directory, parent directory exists and is
-/// writable. Returns the temporary name `<out>.tmp-<pid>`.
+/// Check an output path before any work: not a directory, parent directory exists (created
+/// when missing) and is writable. Returns the temporary name `<out>.tmp-<pid>`.
 pub fn prepare_output(out: &Path) -> Result<PathBuf> {
     let name = out.display().to_string();
     let bad = |p: String| Error::Input(InputError::new("--out", p));
@@ -494,11 +494,12 @@ pub fn prepare_output(out: &Path) -> Result<PathBuf> {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
+    // A missing output folder (e.g. the git-ignored `out/` of a fresh clone) is created; one
+    // that cannot be created is bad input.
     if !parent.is_dir() {
-        return Err(bad(format!(
-            "directory {} does not exist",
-            parent.display()
-        )));
+        std::fs::create_dir_all(&parent).map_err(|e| {
+            bad(format!("cannot create directory {}: {e}", parent.display()))
+        })?;
     }
     let mut tmp_name = file_name.to_os_string();
     tmp_name.push(format!(".tmp-{}", std::process::id()));
