@@ -235,6 +235,32 @@ fn hann_window_passes_each_planet_once_per_carrier_revolution() {
     }
 }
 
+#[test]
+fn exponential_window_sum_matches_and_has_planet_pass_period() {
+    let gb = gearbox();
+    let mut cfg = quiet();
+    cfg.ring_gain = 0.0;
+    cfg.window.kind = WindowKind::Exponential;
+    cfg.window.kappa = 6.0;
+    cfg.accelerometers[0].angle_deg = -50.0;
+    let (sim, s) = summed_window(&gb, &cfg, &[1, 2, 3, 4]);
+    for (i, &v) in s.iter().enumerate() {
+        let e: f64 = sim
+            .planet_angles
+            .iter()
+            .map(|psi| {
+                (6.0 * ((-50f64.to_radians() - psi - sim.carrier_angle[i]).cos() - 1.0)).exp()
+            })
+            .sum();
+        assert!((v - e).abs() < 1e-4 * e.max(1e-3), "sample {i}: {v} vs {e}");
+    }
+    let amp_npass = amplitude_at(&s, 20_000.0, 20.0);
+    assert!(amp_npass > 0.05);
+    for f in [5.0, 10.0, 15.0] {
+        assert!(amplitude_at(&s, 20_000.0, f) < 1e-3 * amp_npass, "{f} Hz");
+    }
+}
+
 fn wrap(a: f64) -> f64 {
     a - TAU * (a / TAU).round()
 }
@@ -692,7 +718,10 @@ fn ring_body_projection_recovers_fixed_frame_vibration() {
         let (p, pd, pa) = (
             [a * (om * t).sin(), b * (om2 * t).cos()],
             [a * om * (om * t).cos(), -b * om2 * (om2 * t).sin()],
-            [-a * om * om * (om * t).sin(), -b * om2 * om2 * (om2 * t).cos()],
+            [
+                -a * om * om * (om * t).sin(),
+                -b * om2 * om2 * (om2 * t).cos(),
+            ],
         );
         pdd.push(pa);
         let jv = |v: [f64; 2]| [-v[1], v[0]];
@@ -703,7 +732,12 @@ fn ring_body_projection_recovers_fixed_frame_vibration() {
             pa[1] - 2.0 * w * jpd[1] - w * w * p[1],
         ];
         let c = sim.carrier_angle[i];
-        let rt = |v: [f64; 2]| [c.cos() * v[0] + c.sin() * v[1], -c.sin() * v[0] + c.cos() * v[1]];
+        let rt = |v: [f64; 2]| {
+            [
+                c.cos() * v[0] + c.sin() * v[1],
+                -c.sin() * v[0] + c.cos() * v[1],
+            ]
+        };
         let (q, qd, qdd) = (rt(p), rt(vel), rt(acc));
         sim.displacement[ix][i] = q[0];
         sim.displacement[iy][i] = q[1];
@@ -728,9 +762,18 @@ fn ring_body_projection_recovers_fixed_frame_vibration() {
     let m = measure(&sim, &gb, &cfg, 0).unwrap();
     let scale = a * om * om;
     for i in 1..sim.len() - 1 {
-        assert!((m.channels[0][i] as f64 - pdd[i][0]).abs() < 1e-4 * scale, "x at {i}");
-        assert!((m.channels[1][i] as f64 - pdd[i][1]).abs() < 1e-4 * scale, "y at {i}");
-        assert!((m.channels[2][i] as f64 - pdd[i][1]).abs() < 1e-4 * scale, "t at {i}");
+        assert!(
+            (m.channels[0][i] as f64 - pdd[i][0]).abs() < 1e-4 * scale,
+            "x at {i}"
+        );
+        assert!(
+            (m.channels[1][i] as f64 - pdd[i][1]).abs() < 1e-4 * scale,
+            "y at {i}"
+        );
+        assert!(
+            (m.channels[2][i] as f64 - pdd[i][1]).abs() < 1e-4 * scale,
+            "t at {i}"
+        );
     }
 }
 

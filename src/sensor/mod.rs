@@ -625,15 +625,28 @@ pub fn measure_with_report(
         .map(|r| Biquad::resonance(r.frequency_hz, r.damping_ratio, r.gain, fs))
         .collect();
 
+    // cos θ_c, sin θ_c once; per sensor and planet, angle-addition gives cos/sin of θ_k − θ_c
+    // and of Δ_n = θ_k − ψ_n − θ_c without further trigonometry in the sample loop.
+    let cos_c: Vec<f64> = sim.carrier_angle.iter().map(|c| c.cos()).collect();
+    let sin_c: Vec<f64> = sim.carrier_angle.iter().map(|c| c.sin()).collect();
+    let planets_on = !planet_acc.is_empty() || !planet_force.is_empty();
+    let mut cp = vec![0.0; np];
+    let mut sp = vec![0.0; np];
+
     for (k, a) in cfg.accelerometers.iter().enumerate() {
         let th = a.angle_deg.to_radians();
+        let (cth, sth) = (th.cos(), th.sin());
+        for p in 0..np {
+            let d = th - sim.planet_angles[p];
+            cp[p] = d.cos();
+            sp[p] = d.sin();
+        }
         let tangential = a.axis == Axis::Tangential;
         for i in 0..n {
-            let c = sim.carrier_angle[i];
-            let (cd, sd) = {
-                let d = th - c;
-                (d.cos(), d.sin())
-            };
+            let (cc, sc) = (cos_c[i], sin_c[i]);
+            // cos/sin(θ_k − θ_c)
+            let cd = cth * cc + sth * sc;
+            let sd = sth * cc - cth * sc;
             let project = |ax: f64, ay: f64| {
                 if tangential {
                     -sd * ax + cd * ay
@@ -656,16 +669,25 @@ pub fn measure_with_report(
                 }
                 v += cfg.carrier_gain * r;
             }
-            if !planet_acc.is_empty() || !planet_force.is_empty() {
+            if planets_on {
                 for p in 0..np {
-                    let delta = th - (sim.planet_angles[p] + c);
-                    let w = window_weight(wkind, width, kappa, delta);
+                    // cos/sin Δ_n
+                    let cdn = cp[p] * cc + sp[p] * sc;
+                    let sdn = sp[p] * cc - cp[p] * sc;
+                    let w = match wkind {
+                        WindowKind::Exponential => (kappa * (cdn - 1.0)).exp(),
+                        WindowKind::Hann => window_weight(
+                            wkind,
+                            width,
+                            kappa,
+                            th - sim.planet_angles[p] - sim.carrier_angle[i],
+                        ),
+                    };
                     if w == 0.0 {
                         continue;
                     }
                     let mut s = 0.0;
                     if let Some((az, ae)) = planet_acc.get(p) {
-                        let (cdn, sdn) = (delta.cos(), delta.sin());
                         s += cfg.planet_acceleration_gain
                             * if tangential {
                                 -sdn * az[i] + cdn * ae[i]
