@@ -261,6 +261,39 @@ fn exponential_window_sum_matches_and_has_planet_pass_period() {
     }
 }
 
+/// Planet-pass sideband structure (McFadden & Smith 1985; physics.md §7): ring-mesh forces of
+/// equal amplitude whose phase is the number of ring teeth passed, cos(Z_r(ψ_n + θ_c)), seen
+/// through the window of N = 4 equally spaced planets survive only at carrier orders
+/// j ≡ 0 (mod N) around Z_r = 70: the spectrum peaks at orders 68 and 72, and 70 (the mesh
+/// frequency itself) cancels.
+#[test]
+fn fixed_sensor_spectrum_peaks_at_carrier_orders_68_and_72() {
+    let gb = gearbox();
+    let fs = 20_000.0;
+    let mut sim = synth(&gb, fs, 2.0, 1000.0, 0.0, 0.0);
+    let z_r = gb.ring.teeth as f64;
+    for p in 1..=gb.planets {
+        let m = mesh(&sim, &format!("ring-planet{p}"));
+        let psi = sim.planet_angles[p - 1];
+        sim.mesh_force[m] = sim
+            .carrier_angle
+            .iter()
+            .map(|c| 3000.0 + 500.0 * (z_r * (psi + c)).cos())
+            .collect();
+    }
+    let mut cfg = quiet();
+    cfg.ring_gain = 0.0;
+    let y = to64(&measure(&sim, &gb, &cfg, 0).unwrap().channels[0]);
+    let f_c = sim.kinematics.f_c;
+    let a = |order: f64| amplitude_at(&y, fs, order * f_c);
+    let (a68, a70, a72) = (a(68.0), a(70.0), a(72.0));
+    assert!(a68 > 0.1 * 500.0 / gb.ring.mass && a72 > 0.1 * 500.0 / gb.ring.mass);
+    assert!(a70 < 1e-6 * a68, "order 70 must cancel: {a70} vs {a68}");
+    for order in [66.0, 67.0, 69.0, 71.0, 73.0, 74.0] {
+        assert!(a(order) < 1e-6 * a68, "order {order}");
+    }
+}
+
 fn wrap(a: f64) -> f64 {
     a - TAU * (a / TAU).round()
 }

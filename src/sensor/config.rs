@@ -101,7 +101,7 @@ pub struct WindowConfig {
     /// overlapping and the summed weight dips to 0 between planets.
     #[serde(default)]
     pub width_deg: Option<f64>,
-    /// Exponential concentration κ, (0, 1000]; default 4 (w falls to e⁻⁴ at the far side, to ½
+    /// Exponential concentration κ, (0, 1000]; default 4 (w falls to e⁻⁸ at the far side, to ½
     /// at Δ ≈ ±34°).
     #[serde(default = "default_kappa")]
     pub kappa: f64,

@@ -20,10 +20,10 @@
 //!   and e·P̈ = cos(θ_k − θ_c) A_x + sin(θ_k − θ_c) A_y (radial) with A = q̈ + 2ΩJq̇ + Ω̇Jq −
 //!   Ω²q. The frame-rotation terms are included by default (`frame_rotation_terms`); Ω and Ω̇
 //!   come from central differences of the sampled θ_c. They are small at the paper's speed
-//!   (Ω_c = 31.4 rad/s: Ω²q is ~10⁻³ of q̈ at 1 kHz) but not at high carrier speed or low
-//!   frequency. On a tangential axis the member's rotational vibration ü (u = r_b θ on its
-//!   base radius; the mount radius is taken equal to r_b, any difference goes into the gain) is
-//!   added: e_t·P̈ + ü.
+//!   (Ω_c = 31.4 rad/s against ω = 2π·1 kHz: Coriolis 2Ω_c/ω ≈ 10⁻², centripetal (Ω_c/ω)² ≈
+//!   2.5·10⁻⁵ of q̈) but not at high carrier speed or at low frequency. On a tangential axis
+//!   the member's rotational vibration ü (u = r_b θ on its base radius; the mount radius is
+//!   taken equal to r_b, any difference goes into the gain) is added: e_t·P̈ + ü.
 //! - **Planets**, windowed: planet n's vibration a_n = (ζ̈_n, η̈_n) (with the same
 //!   frame-rotation terms; its radial axis points at ψ_n + θ_c, so e_r·a_n = cos Δ_n A_ζ +
 //!   sin Δ_n A_η and e_t·a_n = −sin Δ_n A_ζ + cos Δ_n A_η), and the dynamic mesh forces
