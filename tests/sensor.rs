@@ -794,17 +794,17 @@ fn ring_body_projection_recovers_fixed_frame_vibration() {
     });
     let m = measure(&sim, &gb, &cfg, 0).unwrap();
     let scale = a * om * om;
-    for i in 1..sim.len() - 1 {
+    for (i, pa) in pdd.iter().enumerate().take(sim.len() - 1).skip(1) {
         assert!(
-            (m.channels[0][i] as f64 - pdd[i][0]).abs() < 1e-4 * scale,
+            (m.channels[0][i] as f64 - pa[0]).abs() < 1e-4 * scale,
             "x at {i}"
         );
         assert!(
-            (m.channels[1][i] as f64 - pdd[i][1]).abs() < 1e-4 * scale,
+            (m.channels[1][i] as f64 - pa[1]).abs() < 1e-4 * scale,
             "y at {i}"
         );
         assert!(
-            (m.channels[2][i] as f64 - pdd[i][1]).abs() < 1e-4 * scale,
+            (m.channels[2][i] as f64 - pa[1]).abs() < 1e-4 * scale,
             "t at {i}"
         );
     }
