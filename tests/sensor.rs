@@ -228,6 +228,30 @@ fn hann_window_passes_each_planet_once_per_carrier_revolution() {
         .iter()
         .fold((0.0f64, 1.0f64), |(a, b), &v| (a.max(v), b.min(v)));
     assert!((smax - 1.0).abs() < 1e-3 && smin < 1e-3, "{smin} {smax}");
+    // A width that is not 2π/m takes the general path; 120° = 2π/3 the polynomial one.
+    for width in [100.0f64, 120.0] {
+        let mut c2 = cfg.clone();
+        c2.window.width_deg = Some(width);
+        let (sim, s2) = summed_window(&gb, &c2, &[1, 2, 3, 4]);
+        for (i, &v) in s2.iter().enumerate().step_by(7) {
+            let e: f64 = sim
+                .planet_angles
+                .iter()
+                .map(|psi| {
+                    window_weight(
+                        WindowKind::Hann,
+                        width.to_radians(),
+                        4.0,
+                        theta_k - psi - sim.carrier_angle[i],
+                    )
+                })
+                .sum();
+            assert!(
+                (v - e).abs() < 1e-4,
+                "width {width}, sample {i}: {v} vs {e}"
+            );
+        }
+    }
     // Spectrum of S: planet-pass harmonics k N f_c only.
     let amp_npass = amplitude_at(&s, 20_000.0, 20.0);
     for f in [5.0, 10.0, 15.0, 25.0] {
@@ -998,4 +1022,10 @@ fn bad_config_values_name_the_field() {
     bad.dof_names[9] = "planetX.zeta".into();
     let e = measure(&bad, &gb, &SensorConfig::default(), 0).unwrap_err();
     assert!(e.to_string().contains("planet1.zeta"), "{e}");
+    // a non-finite simulation value is a numerical failure, not silently measured
+    let mut nan = sim.clone();
+    let ix = dof(&nan, "ring.x");
+    nan.acceleration[ix][3] = f64::NAN;
+    let e = measure(&nan, &gb, &SensorConfig::default(), 0).unwrap_err();
+    assert!(matches!(e, gearsynth::Error::Numerical(_)), "{e}");
 }

@@ -145,6 +145,29 @@ pub fn window_weight(kind: WindowKind, width: f64, kappa: f64, delta: f64) -> f6
     }
 }
 
+/// Chebyshev polynomial T_m(x) = cos(m arccos x) by the three-term recursion.
+#[inline]
+fn chebyshev(m: u32, x: f64) -> f64 {
+    let (mut t0, mut t1) = (1.0, x);
+    if m == 0 {
+        return 1.0;
+    }
+    for _ in 1..m {
+        let t2 = 2.0 * x * t1 - t0;
+        t0 = t1;
+        t1 = t2;
+    }
+    t1
+}
+
+/// Round to nearest (ties to even) for |x| < 2^51, without a libm call: adding and
+/// subtracting 1.5·2^52 leaves the integer part under the default rounding mode.
+#[inline]
+fn round_fast(x: f64) -> f64 {
+    const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52
+    (x + MAGIC) - MAGIC
+}
+
 /// Wrap an angle to (−π, π].
 #[inline]
 pub fn wrap_pi(a: f64) -> f64 {
@@ -445,15 +468,16 @@ impl Chain<'_> {
             let q = 2.0 * fs_adc / levels;
             let (lo, hi) = (-levels / 2.0, levels / 2.0 - 1.0);
             for v in out.iter_mut() {
-                let code = (*v / q).round();
-                let c = if code > hi {
+                let x = *v / q;
+                // x ≥ hi + ½ rounds above the top code: clipped (likewise at the bottom).
+                let c = if x >= hi + 0.5 {
                     clipped += 1;
                     hi
-                } else if code < lo {
+                } else if x < lo - 0.5 {
                     clipped += 1;
                     lo
                 } else {
-                    code
+                    round_fast(x)
                 };
                 *v = c * q;
             }
@@ -587,6 +611,12 @@ pub fn measure_with_report(
         .map(f64::to_radians)
         .unwrap_or(TAU / np as f64);
     let (wkind, kappa) = (cfg.window.kind, cfg.window.kappa);
+    // Hann of width 2π/m with integer m (the default m = N): evaluated without trigonometry.
+    let hann_order = {
+        let m = TAU / width;
+        ((m - m.round()).abs() < 1e-12 && m.round() >= 1.0).then_some(m.round() as u32)
+    };
+    let cos_half_width = (0.5 * width).cos();
 
     let names = cfg.channel_names();
     let n_ch = names.len();
@@ -674,9 +704,17 @@ pub fn measure_with_report(
                     // cos/sin Δ_n
                     let cdn = cp[p] * cc + sp[p] * sc;
                     let sdn = sp[p] * cc - cp[p] * sc;
-                    let w = match wkind {
-                        WindowKind::Exponential => (kappa * (cdn - 1.0)).exp(),
-                        WindowKind::Hann => window_weight(
+                    let w = match (wkind, hann_order) {
+                        (WindowKind::Exponential, _) => (kappa * (cdn - 1.0)).exp(),
+                        // |Δ| < L/2 ⇔ cos Δ > cos(L/2); cos(2πΔ/L) = T_m(cos Δ) for L = 2π/m.
+                        (WindowKind::Hann, Some(m)) => {
+                            if cdn > cos_half_width {
+                                0.5 * (1.0 + chebyshev(m, cdn))
+                            } else {
+                                0.0
+                            }
+                        }
+                        (WindowKind::Hann, None) => window_weight(
                             wkind,
                             width,
                             kappa,
@@ -715,6 +753,12 @@ pub fn measure_with_report(
             }
         }
         chain.band(&mut acc);
+        if let Some(i) = acc.iter().position(|v| !v.is_finite()) {
+            return Err(Error::Numerical(format!(
+                "sensor channel `{}`: non-finite value at sample {i} (check the simulation)",
+                names[k]
+            )));
+        }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(k as u64 + 1);
         let res = chain.impair(&acc, &mut rng, &mut out, &mut extra);
