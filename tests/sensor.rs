@@ -228,10 +228,93 @@ fn hann_window_passes_each_planet_once_per_carrier_revolution() {
         .iter()
         .fold((0.0f64, 1.0f64), |(a, b), &v| (a.max(v), b.min(v)));
     assert!((smax - 1.0).abs() < 1e-3 && smin < 1e-3, "{smin} {smax}");
+    // A width that is not 2π/m takes the general path; 120° = 2π/3 the polynomial one.
+    for width in [100.0f64, 120.0] {
+        let mut c2 = cfg.clone();
+        c2.window.width_deg = Some(width);
+        let (sim, s2) = summed_window(&gb, &c2, &[1, 2, 3, 4]);
+        for (i, &v) in s2.iter().enumerate().step_by(7) {
+            let e: f64 = sim
+                .planet_angles
+                .iter()
+                .map(|psi| {
+                    window_weight(
+                        WindowKind::Hann,
+                        width.to_radians(),
+                        4.0,
+                        theta_k - psi - sim.carrier_angle[i],
+                    )
+                })
+                .sum();
+            assert!(
+                (v - e).abs() < 1e-4,
+                "width {width}, sample {i}: {v} vs {e}"
+            );
+        }
+    }
     // Spectrum of S: planet-pass harmonics k N f_c only.
     let amp_npass = amplitude_at(&s, 20_000.0, 20.0);
     for f in [5.0, 10.0, 15.0, 25.0] {
         assert!(amplitude_at(&s, 20_000.0, f) < 1e-3 * amp_npass, "{f} Hz");
+    }
+}
+
+#[test]
+fn exponential_window_sum_matches_and_has_planet_pass_period() {
+    let gb = gearbox();
+    let mut cfg = quiet();
+    cfg.ring_gain = 0.0;
+    cfg.window.kind = WindowKind::Exponential;
+    cfg.window.kappa = 6.0;
+    cfg.accelerometers[0].angle_deg = -50.0;
+    let (sim, s) = summed_window(&gb, &cfg, &[1, 2, 3, 4]);
+    for (i, &v) in s.iter().enumerate() {
+        let e: f64 = sim
+            .planet_angles
+            .iter()
+            .map(|psi| {
+                (6.0 * ((-50f64.to_radians() - psi - sim.carrier_angle[i]).cos() - 1.0)).exp()
+            })
+            .sum();
+        assert!((v - e).abs() < 1e-4 * e.max(1e-3), "sample {i}: {v} vs {e}");
+    }
+    let amp_npass = amplitude_at(&s, 20_000.0, 20.0);
+    assert!(amp_npass > 0.05);
+    for f in [5.0, 10.0, 15.0] {
+        assert!(amplitude_at(&s, 20_000.0, f) < 1e-3 * amp_npass, "{f} Hz");
+    }
+}
+
+/// Planet-pass sideband structure (McFadden & Smith 1985; physics.md §7): ring-mesh forces of
+/// equal amplitude whose phase is the number of ring teeth passed, cos(Z_r(ψ_n + θ_c)), seen
+/// through the window of N = 4 equally spaced planets survive only at carrier orders
+/// j ≡ 0 (mod N) around Z_r = 70: the spectrum peaks at orders 68 and 72, and 70 (the mesh
+/// frequency itself) cancels.
+#[test]
+fn fixed_sensor_spectrum_peaks_at_carrier_orders_68_and_72() {
+    let gb = gearbox();
+    let fs = 20_000.0;
+    let mut sim = synth(&gb, fs, 2.0, 1000.0, 0.0, 0.0);
+    let z_r = gb.ring.teeth as f64;
+    for p in 1..=gb.planets {
+        let m = mesh(&sim, &format!("ring-planet{p}"));
+        let psi = sim.planet_angles[p - 1];
+        sim.mesh_force[m] = sim
+            .carrier_angle
+            .iter()
+            .map(|c| 3000.0 + 500.0 * (z_r * (psi + c)).cos())
+            .collect();
+    }
+    let mut cfg = quiet();
+    cfg.ring_gain = 0.0;
+    let y = to64(&measure(&sim, &gb, &cfg, 0).unwrap().channels[0]);
+    let f_c = sim.kinematics.f_c;
+    let a = |order: f64| amplitude_at(&y, fs, order * f_c);
+    let (a68, a70, a72) = (a(68.0), a(70.0), a(72.0));
+    assert!(a68 > 0.1 * 500.0 / gb.ring.mass && a72 > 0.1 * 500.0 / gb.ring.mass);
+    assert!(a70 < 1e-6 * a68, "order 70 must cancel: {a70} vs {a68}");
+    for order in [66.0, 67.0, 69.0, 71.0, 73.0, 74.0] {
+        assert!(a(order) < 1e-6 * a68, "order {order}");
     }
 }
 
@@ -692,7 +775,10 @@ fn ring_body_projection_recovers_fixed_frame_vibration() {
         let (p, pd, pa) = (
             [a * (om * t).sin(), b * (om2 * t).cos()],
             [a * om * (om * t).cos(), -b * om2 * (om2 * t).sin()],
-            [-a * om * om * (om * t).sin(), -b * om2 * om2 * (om2 * t).cos()],
+            [
+                -a * om * om * (om * t).sin(),
+                -b * om2 * om2 * (om2 * t).cos(),
+            ],
         );
         pdd.push(pa);
         let jv = |v: [f64; 2]| [-v[1], v[0]];
@@ -703,7 +789,12 @@ fn ring_body_projection_recovers_fixed_frame_vibration() {
             pa[1] - 2.0 * w * jpd[1] - w * w * p[1],
         ];
         let c = sim.carrier_angle[i];
-        let rt = |v: [f64; 2]| [c.cos() * v[0] + c.sin() * v[1], -c.sin() * v[0] + c.cos() * v[1]];
+        let rt = |v: [f64; 2]| {
+            [
+                c.cos() * v[0] + c.sin() * v[1],
+                -c.sin() * v[0] + c.cos() * v[1],
+            ]
+        };
         let (q, qd, qdd) = (rt(p), rt(vel), rt(acc));
         sim.displacement[ix][i] = q[0];
         sim.displacement[iy][i] = q[1];
@@ -727,10 +818,19 @@ fn ring_body_projection_recovers_fixed_frame_vibration() {
     });
     let m = measure(&sim, &gb, &cfg, 0).unwrap();
     let scale = a * om * om;
-    for i in 1..sim.len() - 1 {
-        assert!((m.channels[0][i] as f64 - pdd[i][0]).abs() < 1e-4 * scale, "x at {i}");
-        assert!((m.channels[1][i] as f64 - pdd[i][1]).abs() < 1e-4 * scale, "y at {i}");
-        assert!((m.channels[2][i] as f64 - pdd[i][1]).abs() < 1e-4 * scale, "t at {i}");
+    for (i, pa) in pdd.iter().enumerate().take(sim.len() - 1).skip(1) {
+        assert!(
+            (m.channels[0][i] as f64 - pa[0]).abs() < 1e-4 * scale,
+            "x at {i}"
+        );
+        assert!(
+            (m.channels[1][i] as f64 - pa[1]).abs() < 1e-4 * scale,
+            "y at {i}"
+        );
+        assert!(
+            (m.channels[2][i] as f64 - pa[1]).abs() < 1e-4 * scale,
+            "t at {i}"
+        );
     }
 }
 
@@ -922,4 +1022,10 @@ fn bad_config_values_name_the_field() {
     bad.dof_names[9] = "planetX.zeta".into();
     let e = measure(&bad, &gb, &SensorConfig::default(), 0).unwrap_err();
     assert!(e.to_string().contains("planet1.zeta"), "{e}");
+    // a non-finite simulation value is a numerical failure, not silently measured
+    let mut nan = sim.clone();
+    let ix = dof(&nan, "ring.x");
+    nan.acceleration[ix][3] = f64::NAN;
+    let e = measure(&nan, &gb, &SensorConfig::default(), 0).unwrap_err();
+    assert!(matches!(e, gearsynth::Error::Numerical(_)), "{e}");
 }

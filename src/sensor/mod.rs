@@ -20,10 +20,10 @@
 //!   and e·P̈ = cos(θ_k − θ_c) A_x + sin(θ_k − θ_c) A_y (radial) with A = q̈ + 2ΩJq̇ + Ω̇Jq −
 //!   Ω²q. The frame-rotation terms are included by default (`frame_rotation_terms`); Ω and Ω̇
 //!   come from central differences of the sampled θ_c. They are small at the paper's speed
-//!   (Ω_c = 31.4 rad/s: Ω²q is ~10⁻³ of q̈ at 1 kHz) but not at high carrier speed or low
-//!   frequency. On a tangential axis the member's rotational vibration ü (u = r_b θ on its
-//!   base radius; the mount radius is taken equal to r_b, any difference goes into the gain) is
-//!   added: e_t·P̈ + ü.
+//!   (Ω_c = 31.4 rad/s against ω = 2π·1 kHz: Coriolis 2Ω_c/ω ≈ 10⁻², centripetal (Ω_c/ω)² ≈
+//!   2.5·10⁻⁵ of q̈) but not at high carrier speed or at low frequency. On a tangential axis
+//!   the member's rotational vibration ü (u = r_b θ on its base radius; the mount radius is
+//!   taken equal to r_b, any difference goes into the gain) is added: e_t·P̈ + ü.
 //! - **Planets**, windowed: planet n's vibration a_n = (ζ̈_n, η̈_n) (with the same
 //!   frame-rotation terms; its radial axis points at ψ_n + θ_c, so e_r·a_n = cos Δ_n A_ζ +
 //!   sin Δ_n A_η and e_t·a_n = −sin Δ_n A_ζ + cos Δ_n A_η), and the dynamic mesh forces
@@ -143,6 +143,29 @@ pub fn window_weight(kind: WindowKind, width: f64, kappa: f64, delta: f64) -> f6
         }
         WindowKind::Exponential => (kappa * (delta.cos() - 1.0)).exp(),
     }
+}
+
+/// Chebyshev polynomial T_m(x) = cos(m arccos x) by the three-term recursion.
+#[inline]
+fn chebyshev(m: u32, x: f64) -> f64 {
+    let (mut t0, mut t1) = (1.0, x);
+    if m == 0 {
+        return 1.0;
+    }
+    for _ in 1..m {
+        let t2 = 2.0 * x * t1 - t0;
+        t0 = t1;
+        t1 = t2;
+    }
+    t1
+}
+
+/// Round to nearest (ties to even) for |x| < 2^51, without a libm call: adding and
+/// subtracting 1.5·2^52 leaves the integer part under the default rounding mode.
+#[inline]
+fn round_fast(x: f64) -> f64 {
+    const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52
+    (x + MAGIC) - MAGIC
 }
 
 /// Wrap an angle to (−π, π].
@@ -445,15 +468,16 @@ impl Chain<'_> {
             let q = 2.0 * fs_adc / levels;
             let (lo, hi) = (-levels / 2.0, levels / 2.0 - 1.0);
             for v in out.iter_mut() {
-                let code = (*v / q).round();
-                let c = if code > hi {
+                let x = *v / q;
+                // x ≥ hi + ½ rounds above the top code: clipped (likewise at the bottom).
+                let c = if x >= hi + 0.5 {
                     clipped += 1;
                     hi
-                } else if code < lo {
+                } else if x < lo - 0.5 {
                     clipped += 1;
                     lo
                 } else {
-                    code
+                    round_fast(x)
                 };
                 *v = c * q;
             }
@@ -587,6 +611,12 @@ pub fn measure_with_report(
         .map(f64::to_radians)
         .unwrap_or(TAU / np as f64);
     let (wkind, kappa) = (cfg.window.kind, cfg.window.kappa);
+    // Hann of width 2π/m with integer m (the default m = N): evaluated without trigonometry.
+    let hann_order = {
+        let m = TAU / width;
+        ((m - m.round()).abs() < 1e-12 && m.round() >= 1.0).then_some(m.round() as u32)
+    };
+    let cos_half_width = (0.5 * width).cos();
 
     let names = cfg.channel_names();
     let n_ch = names.len();
@@ -625,15 +655,28 @@ pub fn measure_with_report(
         .map(|r| Biquad::resonance(r.frequency_hz, r.damping_ratio, r.gain, fs))
         .collect();
 
+    // cos θ_c, sin θ_c once; per sensor and planet, angle-addition gives cos/sin of θ_k − θ_c
+    // and of Δ_n = θ_k − ψ_n − θ_c without further trigonometry in the sample loop.
+    let cos_c: Vec<f64> = sim.carrier_angle.iter().map(|c| c.cos()).collect();
+    let sin_c: Vec<f64> = sim.carrier_angle.iter().map(|c| c.sin()).collect();
+    let planets_on = !planet_acc.is_empty() || !planet_force.is_empty();
+    let mut cp = vec![0.0; np];
+    let mut sp = vec![0.0; np];
+
     for (k, a) in cfg.accelerometers.iter().enumerate() {
         let th = a.angle_deg.to_radians();
+        let (cth, sth) = (th.cos(), th.sin());
+        for p in 0..np {
+            let d = th - sim.planet_angles[p];
+            cp[p] = d.cos();
+            sp[p] = d.sin();
+        }
         let tangential = a.axis == Axis::Tangential;
         for i in 0..n {
-            let c = sim.carrier_angle[i];
-            let (cd, sd) = {
-                let d = th - c;
-                (d.cos(), d.sin())
-            };
+            let (cc, sc) = (cos_c[i], sin_c[i]);
+            // cos/sin(θ_k − θ_c)
+            let cd = cth * cc + sth * sc;
+            let sd = sth * cc - cth * sc;
             let project = |ax: f64, ay: f64| {
                 if tangential {
                     -sd * ax + cd * ay
@@ -656,16 +699,33 @@ pub fn measure_with_report(
                 }
                 v += cfg.carrier_gain * r;
             }
-            if !planet_acc.is_empty() || !planet_force.is_empty() {
+            if planets_on {
                 for p in 0..np {
-                    let delta = th - (sim.planet_angles[p] + c);
-                    let w = window_weight(wkind, width, kappa, delta);
+                    // cos/sin Δ_n
+                    let cdn = cp[p] * cc + sp[p] * sc;
+                    let sdn = sp[p] * cc - cp[p] * sc;
+                    let w = match (wkind, hann_order) {
+                        (WindowKind::Exponential, _) => (kappa * (cdn - 1.0)).exp(),
+                        // |Δ| < L/2 ⇔ cos Δ > cos(L/2); cos(2πΔ/L) = T_m(cos Δ) for L = 2π/m.
+                        (WindowKind::Hann, Some(m)) => {
+                            if cdn > cos_half_width {
+                                0.5 * (1.0 + chebyshev(m, cdn))
+                            } else {
+                                0.0
+                            }
+                        }
+                        (WindowKind::Hann, None) => window_weight(
+                            wkind,
+                            width,
+                            kappa,
+                            th - sim.planet_angles[p] - sim.carrier_angle[i],
+                        ),
+                    };
                     if w == 0.0 {
                         continue;
                     }
                     let mut s = 0.0;
                     if let Some((az, ae)) = planet_acc.get(p) {
-                        let (cdn, sdn) = (delta.cos(), delta.sin());
                         s += cfg.planet_acceleration_gain
                             * if tangential {
                                 -sdn * az[i] + cdn * ae[i]
@@ -693,6 +753,12 @@ pub fn measure_with_report(
             }
         }
         chain.band(&mut acc);
+        if let Some(i) = acc.iter().position(|v| !v.is_finite()) {
+            return Err(Error::Numerical(format!(
+                "sensor channel `{}`: non-finite value at sample {i} (check the simulation)",
+                names[k]
+            )));
+        }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(k as u64 + 1);
         let res = chain.impair(&acc, &mut rng, &mut out, &mut extra);
