@@ -16,8 +16,10 @@
 //!
 //! Speed: the moment change of each slice's crack region (a function of q only) is computed
 //! once per crack; a contact position then costs one O(1) combination per slice. When the
-//! contact point lies inside the cracked region (deep cracks near the root of the contact path)
-//! the span is clipped at the contact and evaluated directly.
+//! contact point lies inside the cracked region (deep cracks reach up the flank) the span is
+//! clipped at the contact; those clipped moments are smooth cumulative integrals of the contact
+//! roll and are interpolated per slice (Chebyshev, 24 nodes on [φ_root, φ_top], 1e-7 relative
+//! against direct integration, see tests/stiffness_invariants.rs).
 
 use crate::config::Crack;
 use crate::error::{Error, Result};
@@ -127,13 +129,16 @@ impl CrackedTooth {
                 let dm = tooth.crack_moment_change_to(hq, phi_top);
                 let lo = tooth.phi_root();
                 let partial = (phi_top > lo).then(|| {
-                    let f = |k: usize| {
-                        Cheb::new(lo, phi_top, PARTIAL_NODES, |p| {
-                            let m = tooth.crack_moment_change_to(hq, p);
-                            [m.j0, m.j1, m.j2, m.ja][k]
-                        })
-                    };
-                    Box::new([f(0), f(1), f(2), f(3)])
+                    let mut v = [[0.0; PARTIAL_NODES]; 4];
+                    for k in 0..PARTIAL_NODES {
+                        let m = tooth
+                            .crack_moment_change_to(hq, Cheb::node(lo, phi_top, PARTIAL_NODES, k));
+                        v[0][k] = m.j0;
+                        v[1][k] = m.j1;
+                        v[2][k] = m.j2;
+                        v[3][k] = m.ja;
+                    }
+                    Box::new(v.map(|fx| Cheb::from_values(lo, phi_top, &fx)))
                 });
                 // dx = 2 span u du, du = dξ/2.
                 slices.push(Slice {

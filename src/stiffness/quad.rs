@@ -82,6 +82,26 @@ impl Cheb {
         Self { a, b, c }
     }
 
+    /// The k-th of the `n` interpolation nodes on [a, b] (the order `from_values` expects).
+    pub fn node(a: f64, b: f64, n: usize, k: usize) -> f64 {
+        let t = (PI * (k as f64 + 0.5) / n as f64).cos();
+        0.5 * (a + b) + 0.5 * (b - a) * t
+    }
+
+    /// Interpolant from the values at the nodes `Cheb::node(a, b, n, k)`, k = 0..n.
+    pub fn from_values(a: f64, b: f64, fx: &[f64]) -> Self {
+        let n = fx.len();
+        let c = (0..n)
+            .map(|j| {
+                let s: f64 = (0..n)
+                    .map(|k| fx[k] * (PI * j as f64 * (k as f64 + 0.5) / n as f64).cos())
+                    .sum();
+                s * 2.0 / n as f64
+            })
+            .collect();
+        Self { a, b, c }
+    }
+
     /// Value at x (extrapolates smoothly slightly outside [a, b]).
     #[inline]
     pub fn eval(&self, x: f64) -> f64 {

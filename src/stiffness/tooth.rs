@@ -344,10 +344,31 @@ impl ToothModel {
             }
         }
         if top > self.phi_root {
-            let cr = self.involute_moments(self.phi_root, top, |h| h + hq.min(h));
-            let he = self.involute_moments(self.phi_root, top, |h| 2.0 * h);
-            m.add(&cr, 1.0);
-            m.add(&he, -1.0);
+            m.add(&self.involute_crack_difference(self.phi_root, top, hq), 1.0);
+        }
+        m
+    }
+
+    /// Cracked minus healthy moments over the involute roll span [pa, pb] in one pass
+    /// (thickness h + min(h_q, h) against 2h).
+    fn involute_crack_difference(&self, pa: f64, pb: f64, hq: f64) -> Moments {
+        let (gx, gw) = gl16();
+        let width = (pb - pa) / PANELS as f64;
+        let mut m = Moments::default();
+        for p in 0..PANELS {
+            let mid = pa + (p as f64 + 0.5) * width;
+            for (xi, wi) in gx.iter().zip(gw) {
+                let (x, h, dx) = self.point(mid + 0.5 * width * xi);
+                let tc = h + hq.min(h);
+                let th = 2.0 * h;
+                let w = wi * 0.5 * width * dx.abs();
+                let e = x - self.x_root;
+                let k = 12.0 * (1.0 / (tc * tc * tc) - 1.0 / (th * th * th));
+                m.j0 += w * k;
+                m.j1 += w * k * e;
+                m.j2 += w * k * e * e;
+                m.ja += w * (1.0 / tc - 1.0 / th);
+            }
         }
         m
     }
