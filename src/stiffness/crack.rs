@@ -133,10 +133,9 @@ impl CrackedTooth {
                     for k in 0..PARTIAL_NODES {
                         let m = tooth
                             .crack_moment_change_to(hq, Cheb::node(lo, phi_top, PARTIAL_NODES, k));
-                        v[0][k] = m.j0;
-                        v[1][k] = m.j1;
-                        v[2][k] = m.j2;
-                        v[3][k] = m.ja;
+                        for (row, val) in v.iter_mut().zip([m.j0, m.j1, m.j2, m.ja]) {
+                            row[k] = val;
+                        }
                     }
                     Box::new(v.map(|fx| Cheb::from_values(lo, phi_top, &fx)))
                 });
