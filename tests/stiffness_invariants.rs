@@ -249,3 +249,35 @@ fn crack_through_the_tooth_is_refused() {
             .is_input()
     );
 }
+
+#[test]
+fn sainsot_range_gives_warnings_not_errors() {
+    let mut g = gb();
+    assert!(gearsynth::stiffness::stiffness_warnings(&g)
+        .unwrap()
+        .is_empty());
+    // A thin sun rim (bore at 90 % of the root radius) is outside the fitted range.
+    g.sun_bore_radius = Some(0.9 * 23.375e-3);
+    let w = gearsynth::stiffness::stiffness_warnings(&g).unwrap();
+    assert!(
+        !w.is_empty() && w.iter().all(|s| s.starts_with("sun: Sainsot")),
+        "{w:?}"
+    );
+    assert!(fault_tables(&g, None).is_ok());
+    // A ring rim radius adds a ring foundation term: the ring mesh gets more compliant.
+    let base = mesh_table(&gb(), MeshKind::RingPlanet, None)
+        .unwrap()
+        .mean();
+    let mut g = gb();
+    g.ring_rim_radius = Some(70e-3);
+    let with_rim = mesh_table(&g, MeshKind::RingPlanet, None).unwrap().mean();
+    assert!(with_rim < base, "{with_rim} vs {base}");
+    // An impossible bore is an input error naming the key.
+    let mut g = gb();
+    g.planet_bore_radius = Some(20e-3);
+    let e = fault_tables(&g, None).unwrap_err();
+    assert!(
+        e.is_input() && e.to_string().contains("planet_bore_radius_mm"),
+        "{e}"
+    );
+}

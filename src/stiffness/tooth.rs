@@ -536,3 +536,107 @@ impl Foundation {
         cb * cb / self.youngs_modulus * (lc * us * us + mc * us + pc * (1.0 + qc * tb * tb))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Independent brute-force integration over the radius r with the profile taken from
+    /// `GearGeometry::half_tooth_angle` (not from `ToothModel::point`), composite Simpson with
+    /// a numerical dx/dr: checks the φ-parameterised general integration for both tooth kinds.
+    fn brute(t: &ToothModel, phi_c: f64) -> f64 {
+        let g = t.gear;
+        let rc = g.radius_at_roll(phi_c);
+        let l = t.load(phi_c);
+        let (sb, cb) = l.beta.sin_cos();
+        let (r0, r1) = match g.kind {
+            GearKind::External => (g.base_radius.max(g.root_radius), rc),
+            GearKind::Internal => (rc, g.root_radius),
+        };
+        let xy = |r: f64| {
+            let p = g.half_tooth_angle(r);
+            (r * p.cos(), r * p.sin())
+        };
+        let n = 20_000;
+        let dr = (r1 - r0) / n as f64;
+        let mut sum = 0.0;
+        for i in 0..=n {
+            // Stay just inside [R_b, ...] for the derivative near the base circle.
+            let r = (r0 + i as f64 * dr).clamp(r0 + 1e-12, r1);
+            let w = if i == 0 || i == n {
+                1.0
+            } else if i % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
+            let e = 1e-9;
+            let (x, h) = xy(r);
+            let dxdr = ((xy((r + e).min(r1 + e)).0) - xy((r - e).max(g.base_radius)).0)
+                / ((r + e).min(r1 + e) - (r - e).max(g.base_radius));
+            let m = (x - l.x_c).abs() * cb - l.h_c * sb;
+            let tt = 2.0 * h;
+            let f = m * m * 12.0 / (tt * tt * tt) / t.youngs_modulus
+                + (1.2 * cb * cb / t.shear_modulus + sb * sb / t.youngs_modulus) / tt;
+            sum += w * f * dxdr.abs();
+        }
+        let mut c = sum * dr / 3.0;
+        if let Some((_, _, hb)) = t.straight {
+            c += t.combine(&t.straight_moments(2.0 * hb), &l).total();
+        }
+        c
+    }
+
+    #[test]
+    fn general_integration_matches_brute_force() {
+        let e = 2.068e11;
+        for (kind, z) in [
+            (GearKind::External, 30),
+            (GearKind::External, 60),
+            (GearKind::Internal, 70),
+        ] {
+            let g = GearGeometry::new(kind, z, 1.7e-3, 20f64.to_radians(), 1.0, 1.25);
+            let t = ToothModel::new(&g, e, 0.3);
+            let (lo, hi) = match kind {
+                GearKind::External => (t.phi_root().max(0.05), t.phi_tip()),
+                GearKind::Internal => (t.phi_tip(), t.phi_root()),
+            };
+            for k in 1..5 {
+                let phi = lo + (hi - lo) * k as f64 / 5.0;
+                let a = t.compliance(phi).total();
+                let b = brute(&t, phi);
+                assert!(
+                    (a - b).abs() / b < 1e-5,
+                    "{kind:?} Z={z} φ={phi}: {a} vs {b}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn crack_reduces_sections_and_tian_sign_conventions_hold() {
+        let g = GearGeometry::new(
+            GearKind::External,
+            30,
+            1.7e-3,
+            20f64.to_radians(),
+            1.0,
+            1.25,
+        );
+        let t = ToothModel::new(&g, 2.068e11, 0.3);
+        let phi = 0.5;
+        let h = t.compliance(phi).total();
+        let mut last = h;
+        for q in [0.2e-3, 0.6e-3, 1.0e-3, 1.4e-3] {
+            let hq = t.root_half_thickness() - q * 60f64.to_radians().sin();
+            let c = t.compliance_cracked(phi, hq).total();
+            assert!(c > last, "deeper crack must be more compliant");
+            last = c;
+        }
+        // Tian's α1 = tan α_c − α2 is the load angle β.
+        let l = t.load(phi);
+        assert!((l.beta - (phi - g.half_angle_at_base())).abs() < 1e-12);
+        // The load line crosses the centreline at R_b / cos β (physics.md §3, u_f).
+        assert!((l.x_cross - g.base_radius / l.beta.cos()).abs() < 1e-12);
+    }
+}
