@@ -526,7 +526,7 @@ pub fn modal_basis(model: &PlanetaryModel) -> Result<ModalBasis> {
             res[r] -= w2 * model.mass[r] * v[r];
         }
         let rel = res.norm() / (knorm * v.norm());
-        if !(rel < 1e-9) {
+        if rel.is_nan() || rel >= 1e-9 {
             return Err(Error::Numerical(format!(
                 "modal analysis: residual {rel:e} of mode {col} exceeds 1e-9"
             )));

@@ -279,16 +279,13 @@ impl OdeSystem for PlanetarySystem {
             f[ix] += om * m2 * v[iy];
             f[iy] -= om * m2 * v[ix];
         }
-        for i in 0..n {
-            f[i] *= self.minv[i];
+        for (fi, mi) in f.iter_mut().zip(&self.minv) {
+            *fi *= mi;
         }
         if let Some((phi, mphi)) = &self.phi0 {
-            let mut a = 0.0;
-            for i in 0..n {
-                a += mphi[i] * f[i];
-            }
-            for i in 0..n {
-                f[i] -= a * phi[i];
+            let a: f64 = mphi.iter().zip(f.iter()).map(|(m, x)| m * x).sum();
+            for (fi, p) in f.iter_mut().zip(phi) {
+                *fi -= a * p;
             }
         }
     }
@@ -581,7 +578,7 @@ fn run(prep: Prepared, gb: &Gearbox, op: &Operating, sim: &Simulation) -> Result
         .fold(gb.transmission_error, f64::max)
         .max(1e-9);
     for (d, series) in displacement.iter().enumerate() {
-        if let Some(x) = series.iter().find(|x| !(x.abs() < 1e4 * qmax)) {
+        if let Some(x) = series.iter().find(|x| x.is_nan() || x.abs() >= 1e4 * qmax) {
             return Err(Error::Numerical(format!(
                 "simulate ({name}): {} reached {x:e} m (static scale {qmax:e} m): diverging",
                 dof_names[d]

@@ -92,8 +92,8 @@ fn rigid_body_mode_is_kinematic() {
     for s in &m.bearings {
         assert!(s.dot(&phi).abs() < 1e-9 * peak);
     }
-    for d in 3..6 {
-        assert!(phi[d].abs() < 1e-9 * peak);
+    for v in &phi[3..6] {
+        assert!(v.abs() < 1e-9 * peak);
     }
     // u_s / u_c = cos α_s + cos α_r for the lumped model.
     let ratio = phi[8] / phi[2];
@@ -150,8 +150,10 @@ fn energy_conserved_without_damping_and_decays_with_it() {
         let gb = c.gearbox().unwrap();
         let op = c.operating().unwrap();
         let (ksp, krp) = (3.936e8, 7.283e8);
-        let sp = vec![Arc::new(MeshTable::constant(ksp).unwrap()); 4];
-        let rp = vec![Arc::new(MeshTable::constant(krp).unwrap()); 4];
+        let tsp = Arc::new(MeshTable::constant(ksp).unwrap());
+        let trp = Arc::new(MeshTable::constant(krp).unwrap());
+        let sp: Vec<_> = (0..4).map(|_| tsp.clone()).collect();
+        let rp: Vec<_> = (0..4).map(|_| trp.clone()).collect();
         let prep = prepare(&gb, &sp, &rp, &op, &c.simulation().unwrap()).unwrap();
         let model = PlanetaryModel::new(&gb, ksp, krp).unwrap();
         let basis = modal_basis(&model).unwrap();
@@ -161,8 +163,8 @@ fn energy_conserved_without_damping_and_decays_with_it() {
         // Start on a mix of elastic modes (M-orthogonal to the rigid-body mode).
         let mut y0 = vec![0.0; 2 * n];
         for i in [1usize, 5, 9, 14] {
-            for d in 0..n {
-                y0[d] += 1e-6 * basis.phi[(d, i)];
+            for (d, y) in y0.iter_mut().take(n).enumerate() {
+                *y += 1e-6 * basis.phi[(d, i)];
             }
         }
         let energy = |y: &[f64]| {
