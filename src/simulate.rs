@@ -32,6 +32,17 @@
 //! - **Start** from the static deflection under mean stiffness and mean torque (q̇ = 0);
 //!   integrate and discard `settle_s`.
 //!
+//! - **Outputs** are point samples of the continuous (dense-output) solution on the uniform
+//!   grid, accelerations from the RHS at the interpolated state. There is no anti-alias
+//!   filter: the elastic modes reach 21 kHz, so at the default 20 kHz the high-mode ringing that
+//!   every stiffness jump excites aliases into the band (the sensor model filters; the
+//!   literature tests sample at 49 kHz).
+//! - **Tolerances**: per-component atol = rtol × (|q_static,i| floored at 10% of the largest
+//!   static deflection and at the transmission-error amplitude), × ω_max for velocities.
+//!   Measured on chen2013 healthy (0.3 s): rtol 1e-6 takes ≈165k steps per simulated second,
+//!   1e-5 ≈107k (planet-1 radial RMS within 0.1% of 1e-6), 1e-4 ≈73k (within 0.7%); the
+//!   stability floor of the 21 kHz mode is ≈40k.
+//!
 //! The right-hand side does not allocate: all buffers live in [`PlanetarySystem`].
 
 use std::sync::Arc;
