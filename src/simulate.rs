@@ -247,8 +247,14 @@ impl OdeSystem for PlanetarySystem {
         let om = self.nominal.omega_c(t);
         let om2 = om * om;
         let torque = self.nominal.torque(t);
-        for i in 0..n {
-            f[i] = self.load[i] * torque + (om2 * self.centripetal[i] - self.support[i]) * q[i];
+        for ((((fi, l), c), k), qi) in f
+            .iter_mut()
+            .zip(&self.load)
+            .zip(&self.centripetal)
+            .zip(&self.support)
+            .zip(q)
+        {
+            *fi = l * torque + (om2 * c - k) * qi;
         }
         for b in &self.bearings {
             let d = b.dot(q);
@@ -279,10 +285,9 @@ impl OdeSystem for PlanetarySystem {
             self.d_last[j] = d;
         }
         // Modal damping (dense, symmetric: column k = row k).
-        for (k, &vk) in v.iter().enumerate() {
-            let col = &self.damping[k * n..(k + 1) * n];
-            for i in 0..n {
-                f[i] -= col[i] * vk;
+        for (col, &vk) in self.damping.chunks_exact(n).zip(v.iter()) {
+            for (fi, c) in f.iter_mut().zip(col) {
+                *fi -= c * vk;
             }
         }
         // Gyroscopic −Ω G q̇: (G q̇)_x = −2m ẏ, (G q̇)_y = 2m ẋ.
