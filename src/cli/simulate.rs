@@ -308,12 +308,14 @@ fn plot(path: &Path, r: &SimResult, fault: &str) -> Result<()> {
     let xs = r.dof("sun.x").unwrap_or(6);
     let ys = r.dof("sun.y").unwrap_or(7);
     let x = &r.displacement[zeta];
-    // Sun angle relative to the carrier ("equivalent coordinate system" of the paper), degrees.
+    // Sun angle relative to the carrier ("equivalent coordinate system" of the paper), degrees,
+    // measured from the instant sun tooth 0 meets planet 1 (whole turns removed at the start).
+    let turn0 = ((r.sun_angle[0] - r.carrier_angle[0]) / std::f64::consts::TAU).floor();
     let rel: Vec<f64> = r
         .sun_angle
         .iter()
         .zip(&r.carrier_angle)
-        .map(|(s, c)| (s - c - (r.sun_angle[0] - r.carrier_angle[0])).to_degrees())
+        .map(|(s, c)| (s - c - turn0 * std::f64::consts::TAU).to_degrees())
         .collect();
     let um = |v: f64| v * 1e6;
     // Spectrum (Hann window) of the radial displacement.
@@ -363,7 +365,7 @@ fn plot(path: &Path, r: &SimResult, fault: &str) -> Result<()> {
         )
         .map_err(|e| perr(&e))?;
     c.configure_mesh()
-        .x_desc("sun angle relative to carrier θ_s (deg)")
+        .x_desc("sun angle relative to carrier θ_s − θ_c (deg; 0 = sun tooth 0 at planet 1)")
         .y_desc("ζ₁ (µm)")
         .draw()
         .map_err(|e| perr(&e))?;
