@@ -32,6 +32,17 @@
 //! - **Start** from the static deflection under mean stiffness and mean torque (q̇ = 0);
 //!   integrate and discard `settle_s`.
 //!
+//! - **Outputs** are point samples of the continuous (dense-output) solution on the uniform
+//!   grid, accelerations from the RHS at the interpolated state. There is no anti-alias
+//!   filter: the elastic modes reach 21 kHz, so at the default 20 kHz the high-mode ringing that
+//!   every stiffness jump excites aliases into the band (the sensor model filters; the
+//!   literature tests sample at 49 kHz).
+//! - **Tolerances**: per-component atol = rtol × (|q_static,i| floored at 10% of the largest
+//!   static deflection and at the transmission-error amplitude), × ω_max for velocities.
+//!   Measured on chen2013 healthy (0.3 s): rtol 1e-6 takes ≈165k steps per simulated second,
+//!   1e-5 ≈107k (planet-1 radial RMS within 0.1% of 1e-6), 1e-4 ≈73k (within 0.7%); the
+//!   stability floor of the 21 kHz mode is ≈40k.
+//!
 //! The right-hand side does not allocate: all buffers live in [`PlanetarySystem`].
 
 use std::sync::Arc;
@@ -236,8 +247,14 @@ impl OdeSystem for PlanetarySystem {
         let om = self.nominal.omega_c(t);
         let om2 = om * om;
         let torque = self.nominal.torque(t);
-        for i in 0..n {
-            f[i] = self.load[i] * torque + (om2 * self.centripetal[i] - self.support[i]) * q[i];
+        for ((((fi, l), c), k), qi) in f
+            .iter_mut()
+            .zip(&self.load)
+            .zip(&self.centripetal)
+            .zip(&self.support)
+            .zip(q)
+        {
+            *fi = l * torque + (om2 * c - k) * qi;
         }
         for b in &self.bearings {
             let d = b.dot(q);
@@ -268,10 +285,9 @@ impl OdeSystem for PlanetarySystem {
             self.d_last[j] = d;
         }
         // Modal damping (dense, symmetric: column k = row k).
-        for (k, &vk) in v.iter().enumerate() {
-            let col = &self.damping[k * n..(k + 1) * n];
-            for i in 0..n {
-                f[i] -= col[i] * vk;
+        for (col, &vk) in self.damping.chunks_exact(n).zip(v.iter()) {
+            for (fi, c) in f.iter_mut().zip(col) {
+                *fi -= c * vk;
             }
         }
         // Gyroscopic −Ω G q̇: (G q̇)_x = −2m ẏ, (G q̇)_y = 2m ẋ.
@@ -279,16 +295,13 @@ impl OdeSystem for PlanetarySystem {
             f[ix] += om * m2 * v[iy];
             f[iy] -= om * m2 * v[ix];
         }
-        for i in 0..n {
-            f[i] *= self.minv[i];
+        for (fi, mi) in f.iter_mut().zip(&self.minv) {
+            *fi *= mi;
         }
         if let Some((phi, mphi)) = &self.phi0 {
-            let mut a = 0.0;
-            for i in 0..n {
-                a += mphi[i] * f[i];
-            }
-            for i in 0..n {
-                f[i] -= a * phi[i];
+            let a: f64 = mphi.iter().zip(f.iter()).map(|(m, x)| m * x).sum();
+            for (fi, p) in f.iter_mut().zip(phi) {
+                *fi -= a * p;
             }
         }
     }
@@ -581,7 +594,7 @@ fn run(prep: Prepared, gb: &Gearbox, op: &Operating, sim: &Simulation) -> Result
         .fold(gb.transmission_error, f64::max)
         .max(1e-9);
     for (d, series) in displacement.iter().enumerate() {
-        if let Some(x) = series.iter().find(|x| !(x.abs() < 1e4 * qmax)) {
+        if let Some(x) = series.iter().find(|x| x.is_nan() || x.abs() >= 1e4 * qmax) {
             return Err(Error::Numerical(format!(
                 "simulate ({name}): {} reached {x:e} m (static scale {qmax:e} m): diverging",
                 dof_names[d]
