@@ -111,9 +111,10 @@ fn generate_bad_input_exits_2_with_one_line_and_no_file() {
             vec![
                 good.clone(),
                 "--out".into(),
-                d.join("missing/dir/x.h5").display().to_string(),
+                // A folder that cannot be created: its parent is a regular file.
+                d.join("good.toml/sub/x.h5").display().to_string(),
             ],
-            "--out",
+            "cannot create directory",
         ),
         (
             vec![
@@ -147,28 +148,31 @@ fn generate_bad_input_exits_2_with_one_line_and_no_file() {
 }
 
 #[test]
-fn generate_without_physics_fails_cleanly() {
-    // Until the lead wires the physics source, a valid recipe stops before writing anything.
+fn generate_with_physics_writes_a_complete_audited_file() {
+    // The shipped quickstart recipe, shrunk to 4 runs of two 1024-sample windows, through the
+    // real physics pipeline; the output folder does not exist yet and is created.
     let dir = tempfile::tempdir().unwrap();
+    let text = include_str!("../datasets/quickstart.toml")
+        .replacen("runs = 24", "runs = 4", 1)
+        .replacen("window_length = 8192", "window_length = 1024", 1)
+        .replacen("settle_s = 0.1", "settle_s = 0.02", 1);
     let recipe = dir.path().join("r.toml");
-    std::fs::write(&recipe, RECIPE).unwrap();
-    let out = dir.path().join("out.h5");
+    std::fs::write(&recipe, text).unwrap();
+    let out = dir.path().join("out/quick.h5");
     let o = gearsynth(&[
         "generate",
         recipe.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
+        "--quiet",
     ]);
-    let e = stderr(&o);
-    if o.status.code() == Some(1) && e.contains("physics pipeline not wired") {
-        assert!(!out.exists());
-        assert_eq!(only_entries(dir.path()), ["r.toml"]);
-    } else {
-        // Physics wired: the file must then be complete and pass the audit.
-        assert_eq!(o.status.code(), Some(0), "{e}");
-        let i = gearsynth(&["inspect", out.to_str().unwrap()]);
-        assert_eq!(i.status.code(), Some(0), "{}", stderr(&i));
-    }
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(out.exists());
+    let i = gearsynth(&["inspect", out.to_str().unwrap(), "--json"]);
+    assert_eq!(i.status.code(), Some(0), "{}", stderr(&i));
+    let j: serde_json::Value = serde_json::from_slice(&i.stdout).unwrap();
+    assert_eq!(j["samples"].as_u64(), Some(8), "{j}");
+    assert_eq!(only_entries(&dir.path().join("out")), ["quick.h5"]);
 }
 
 #[test]

@@ -407,9 +407,21 @@ fn bad_output_path_and_shard_are_input_errors() {
     let dir = tempfile::tempdir().unwrap();
     let src = SyntheticSource::default();
     let r = recipe();
-    let missing = dir.path().join("no/such/dir/x.h5");
-    let e = generate(&r, &src, &missing, &GenerateOptions::default()).unwrap_err();
+    // A missing folder is created; one that cannot be (its parent is a file) is bad input.
+    let other = tempfile::tempdir().unwrap();
+    std::fs::write(other.path().join("afile"), b"x").unwrap();
+    let blocked = other.path().join("afile/sub/x.h5");
+    let e = generate(&r, &src, &blocked, &GenerateOptions::default()).unwrap_err();
     assert!(e.is_input() && e.to_string().contains("--out"), "{e}");
+    let created = other.path().join("new/sub/x.h5");
+    generate(
+        &r,
+        &SyntheticSource::default(),
+        &created,
+        &GenerateOptions::default(),
+    )
+    .unwrap();
+    assert!(created.exists());
     let e = generate(&r, &src, dir.path(), &GenerateOptions::default()).unwrap_err();
     assert!(e.is_input() && e.to_string().contains("directory"), "{e}");
     let e = generate(

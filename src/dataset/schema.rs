@@ -256,7 +256,23 @@ mod tests {
 
     #[test]
     fn bad_schema_is_refused() {
-        let bad = SCHEMA_TOML.replace("incipient_below = 0.05", "incipient_below = 0.5");
+        // Bins out of order (incipient_below above severe_from), whatever the shipped values.
+        let bad: String = SCHEMA_TOML
+            .lines()
+            .map(|l| {
+                if l.starts_with("incipient_below =") {
+                    "incipient_below = 0.9".to_string()
+                } else {
+                    l.to_string()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        assert_ne!(
+            bad.trim(),
+            SCHEMA_TOML.trim(),
+            "the schema must set incipient_below"
+        );
         assert!(LabelSchema::parse(&bad).is_err());
         let dup = format!(
             "{SCHEMA_TOML}\n[[field]]\nname = \"run_id\"\ndtype = \"u64\"\nunit = \"\"\ndescription = \"x\"\n"

@@ -1,0 +1,134 @@
+//! The physics pipeline end to end (stiffness → simulate → sensor → features → HDF5): the same
+//! recipe and seed give byte-identical signals for 1 or 2 threads and for 2 merged shards, the
+//! labels agree with the physics, and the file passes the audit.
+
+mod dataset_support;
+
+use std::path::{Path, PathBuf};
+
+use dataset_support::{read_f64, read_vibration};
+use gearsynth::dataset::merge::merge;
+use gearsynth::dataset::{generate, physics_source, GenerateOptions, Recipe, Shard};
+
+/// The quickstart recipe shrunk to 6 runs of two 1024-sample windows.
+fn tiny_recipe() -> Recipe {
+    let text = include_str!("../datasets/quickstart.toml")
+        .replacen("runs = 24", "runs = 6", 1)
+        .replacen("window_length = 8192", "window_length = 1024", 1)
+        .replacen("settle_s = 0.1", "settle_s = 0.02", 1);
+    assert!(text.contains("runs = 6") && text.contains("window_length = 1024"));
+    Recipe::parse(&text, "tiny-quickstart.toml").expect("tiny recipe is valid")
+}
+
+fn gen(recipe: &Recipe, dir: &Path, name: &str, threads: usize, shard: Option<Shard>) -> PathBuf {
+    let out = dir.join(name);
+    let source = physics_source(recipe).unwrap();
+    generate(
+        recipe,
+        source.as_ref(),
+        &out,
+        &GenerateOptions {
+            threads,
+            shard,
+            progress: None,
+        },
+    )
+    .unwrap();
+    out
+}
+
+#[test]
+fn physics_dataset_is_reproducible_across_threads_and_shards() {
+    let recipe = tiny_recipe();
+    let dir = tempfile::tempdir().unwrap();
+    let one = gen(&recipe, dir.path(), "one.h5", 1, None);
+    let two = gen(&recipe, dir.path(), "two.h5", 2, None);
+    let s0 = gen(
+        &recipe,
+        dir.path(),
+        "s0.h5",
+        1,
+        Some(Shard { index: 0, count: 2 }),
+    );
+    let s1 = gen(
+        &recipe,
+        dir.path(),
+        "s1.h5",
+        2,
+        Some(Shard { index: 1, count: 2 }),
+    );
+    let merged = dir.path().join("merged.h5");
+    merge(&[s0, s1], &merged, false).unwrap();
+
+    let v1 = read_vibration(&one);
+    assert_eq!(
+        v1.len(),
+        12 * 2 * 1024,
+        "12 windows × 2 channels × 1024 samples"
+    );
+    assert!(v1.iter().all(|x| x.is_finite()));
+    assert!(v1.iter().any(|&x| x != 0.0));
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&v1), bits(&read_vibration(&two)), "1 vs 2 threads");
+    assert_eq!(
+        bits(&v1),
+        bits(&read_vibration(&merged)),
+        "unsharded vs 2 shards merged"
+    );
+    for field in ["labels/severity", "labels/speed_rpm", "features/time"] {
+        let a = read_f64(&one, field);
+        let b = read_f64(&merged, field);
+        assert_eq!(a.len(), b.len(), "{field}");
+        assert!(
+            a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+            "{field} differs between unsharded and merged"
+        );
+    }
+}
+
+#[test]
+fn physics_labels_agree_with_the_physics() {
+    let recipe = tiny_recipe();
+    let dir = tempfile::tempdir().unwrap();
+    let out = gen(&recipe, dir.path(), "labels.h5", 2, None);
+    let comp = read_f64(&out, "labels/fault_component");
+    let sev = read_f64(&out, "labels/severity");
+    let q0 = read_f64(&out, "labels/q0_mm");
+    let class = read_f64(&out, "labels/severity_class");
+    assert_eq!(comp.len(), 12);
+    let mut faulted = 0;
+    for i in 0..comp.len() {
+        if comp[i] == 0.0 {
+            // Healthy: no crack, no stiffness loss, class healthy.
+            assert_eq!((sev[i], q0[i], class[i]), (0.0, 0.0, 0.0), "sample {i}");
+        } else {
+            faulted += 1;
+            // A crack of at least 0.1 mm lowers the minimum mesh stiffness, but never by half.
+            assert!(
+                sev[i] > 0.0 && sev[i] < 0.5,
+                "sample {i}: severity {}",
+                sev[i]
+            );
+            assert!(q0[i] >= 0.1 && class[i] >= 1.0, "sample {i}");
+        }
+    }
+    assert!(faulted > 0, "the tiny recipe must contain faulted runs");
+    // Recompute the severity label of each run from the stiffness stage directly.
+    for r in 0..recipe.runs {
+        let case = recipe.sample_run(r).unwrap();
+        let healthy = gearsynth::stiffness::fault_tables(&case.gearbox, None).unwrap();
+        let tables =
+            gearsynth::stiffness::fault_tables(&case.gearbox, case.fault.as_ref()).unwrap();
+        let s = gearsynth::pipeline::severity(&healthy, &tables, case.fault.as_ref());
+        for w in 0..2 {
+            let i = (r as usize) * 2 + w;
+            assert!(
+                (sev[i] - s).abs() <= 1e-6 * s.max(1e-9),
+                "run {r}: {} vs {s}",
+                sev[i]
+            );
+        }
+    }
+    let audit = gearsynth::dataset::inspect::inspect(&out).unwrap();
+    assert!(audit.audit_ok(), "split audit failed");
+}
