@@ -1,7 +1,13 @@
 //! All features of one sample: 1 s at 20 kHz, 4 channels, the paper's kinematics
 //! (1000 rpm sun, Z = 30/70/20, N = 4). Goal ≤ 2 ms with a reused `FeatureEngine`.
+//!
+//! Two measurements of the same call: `features_1s_20kHz_4ch` is criterion's wall-clock time;
+//! `features_1s_20kHz_4ch_cpu` is the calling thread's on-CPU time (first field of
+//! /proc/thread-self/schedstat, ns), which does not count the time the thread waits for a core
+//! on a shared, overloaded machine. On an idle machine the two agree.
 
 use std::f64::consts::PI;
+use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gearsynth::features::{FeatureConfig, FeatureEngine, FeatureInput};
@@ -46,6 +52,27 @@ fn bench_features(c: &mut Criterion) {
     c.bench_function("features_1s_20kHz_4ch", |b| {
         b.iter(|| eng.compute(std::hint::black_box(&input), None).unwrap())
     });
+    if thread_cpu_ns().is_some() {
+        c.bench_function("features_1s_20kHz_4ch_cpu", |b| {
+            b.iter_custom(|iters| {
+                let t0 = thread_cpu_ns().unwrap();
+                for _ in 0..iters {
+                    std::hint::black_box(eng.compute(std::hint::black_box(&input), None).unwrap());
+                }
+                Duration::from_nanos(thread_cpu_ns().unwrap() - t0)
+            })
+        });
+    }
+}
+
+/// On-CPU time of the calling thread (ns) from /proc/thread-self/schedstat, if available.
+fn thread_cpu_ns() -> Option<u64> {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()
 }
 
 criterion_group!(benches, bench_features);

@@ -2,6 +2,9 @@
 //! or from the sampling distribution of the estimator where noise is involved).
 
 use std::f64::consts::{PI, SQRT_2};
+use std::path::Path;
+
+use gearsynth::config::{ConfigFile, Gearbox};
 
 use gearsynth::features::indicators::IndicatorEngine;
 use gearsynth::features::sideband::{
@@ -10,8 +13,11 @@ use gearsynth::features::sideband::{
 use gearsynth::features::time::time_stats;
 use gearsynth::features::tsa::{order_sets, tsa, Domain, OrderSets};
 use gearsynth::features::{
-    group, Baseline, FeatureConfig, FeatureEngine, FeatureGroup, FeatureInput,
+    compute, compute_with, group, Baseline, FeatureConfig, FeatureEngine, FeatureGroup,
+    FeatureInput,
 };
+use gearsynth::sensor::{measure, SensorConfig};
+use gearsynth::signals::{IntegrationStats, SimResult};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -41,7 +47,11 @@ fn sine_statistics() {
     assert!(rel(s.rms, a / SQRT_2) < 1e-6, "rms {}", s.rms);
     assert!(rel(s.peak, a) < 1e-6);
     assert!(rel(s.peak_to_peak, 2.0 * a) < 1e-6);
-    assert!(rel(s.crest_factor, SQRT_2) < 1e-6, "crest {}", s.crest_factor);
+    assert!(
+        rel(s.crest_factor, SQRT_2) < 1e-6,
+        "crest {}",
+        s.crest_factor
+    );
     assert!(rel(s.kurtosis, 1.5) < 1e-6, "kurtosis {}", s.kurtosis);
     assert!(s.skewness.abs() < 1e-6);
     // E|sin| over whole periods of a finely sampled sine → 2/π (Riemann sum error ~1e-5).
@@ -54,11 +64,18 @@ fn sine_statistics() {
 #[test]
 fn gaussian_noise_statistics() {
     let n = 400_000;
-    let x: Vec<f32> = gaussian(n, 7).iter().map(|&v| (3.0 * v + 1.0) as f32).collect();
+    let x: Vec<f32> = gaussian(n, 7)
+        .iter()
+        .map(|&v| (3.0 * v + 1.0) as f32)
+        .collect();
     let s = time_stats(&x);
     let se_k = (24.0 / n as f64).sqrt();
     let se_s = (6.0 / n as f64).sqrt();
-    assert!((s.kurtosis - 3.0).abs() < 5.0 * se_k, "kurtosis {}", s.kurtosis);
+    assert!(
+        (s.kurtosis - 3.0).abs() < 5.0 * se_k,
+        "kurtosis {}",
+        s.kurtosis
+    );
     assert!(s.skewness.abs() < 5.0 * se_s, "skewness {}", s.skewness);
     // σ̂ has relative standard error 1/√(2n) = 0.0011.
     assert!((s.rms / 3.0 - 1.0).abs() < 5.0 / (2.0 * n as f64).sqrt());
@@ -133,8 +150,16 @@ fn am_envelope_peaks_at_modulation_frequency() {
     let mut eng = FeatureEngine::new(FeatureConfig::default()).unwrap();
     let env = eng.envelope_spectrum(&x, fs, fc);
     let k = env.argmax_in(1.0, 150.0).unwrap();
-    assert!((env.frequency(k) - fa).abs() < 1e-9, "peak at {}", env.frequency(k));
-    assert!((env.amplitude_at(fa) - m * a).abs() < 1e-4, "{}", env.amplitude_at(fa));
+    assert!(
+        (env.frequency(k) - fa).abs() < 1e-9,
+        "peak at {}",
+        env.frequency(k)
+    );
+    assert!(
+        (env.amplitude_at(fa) - m * a).abs() < 1e-4,
+        "{}",
+        env.amplitude_at(fa)
+    );
     assert!(env.amplitude_at(2.0 * fa) < 1e-4);
 }
 
@@ -197,7 +222,11 @@ fn fm4_gaussian_vs_impulse_and_fm0() {
         .map(|(m, d)| m + 0.05 * d)
         .collect();
     let ind = eng.analyze(&x, z, &sets, None);
-    assert!((ind.fm4 - 3.0).abs() < 5.0 * (24.0 / p as f64).sqrt(), "FM4 {}", ind.fm4);
+    assert!(
+        (ind.fm4 - 3.0).abs() < 5.0 * (24.0 / p as f64).sqrt(),
+        "FM4 {}",
+        ind.fm4
+    );
     // M6A of a Gaussian → 15, M8A → 105 (moments of the normal law); loose bounds (heavy
     // estimator variance).
     assert!((ind.m6a - 15.0).abs() < 5.0, "M6A {}", ind.m6a);
@@ -227,12 +256,30 @@ fn na4_uses_baseline_variance() {
     let sets = order_sets(Domain::PlanetSpin, 30, 70, z as u32, 4, p / 2 - 1);
     let mut eng = IndicatorEngine::new();
     let noise = gaussian(p, 3);
-    let healthy: Vec<f64> = mesh_tsa(p, z).iter().zip(&noise).map(|(m, d)| m + 0.1 * d).collect();
+    let healthy: Vec<f64> = mesh_tsa(p, z)
+        .iter()
+        .zip(&noise)
+        .map(|(m, d)| m + 0.1 * d)
+        .collect();
     let h = eng.analyze(&healthy, z, &sets, None);
-    let faulty: Vec<f64> = mesh_tsa(p, z).iter().zip(&noise).map(|(m, d)| m + 0.2 * d).collect();
+    let faulty: Vec<f64> = mesh_tsa(p, z)
+        .iter()
+        .zip(&noise)
+        .map(|(m, d)| m + 0.2 * d)
+        .collect();
     let own = eng.analyze(&faulty, z, &sets, None);
-    let f = eng.analyze(&faulty, z, &sets, Some((h.residual_variance, h.envelope_variance)));
-    assert!((f.na4 / own.na4 - 16.0).abs() < 1e-6, "{} vs {}", f.na4, own.na4);
+    let f = eng.analyze(
+        &faulty,
+        z,
+        &sets,
+        Some((h.residual_variance, h.envelope_variance)),
+    );
+    assert!(
+        (f.na4 / own.na4 - 16.0).abs() < 1e-6,
+        "{} vs {}",
+        f.na4,
+        own.na4
+    );
     assert!((own.residual_variance / h.residual_variance - 4.0).abs() < 1e-9);
 }
 
@@ -296,7 +343,17 @@ fn input(s: &Sample) -> FeatureInput<'_> {
 
 fn check_layout(groups: &[FeatureGroup]) {
     let names: Vec<&str> = groups.iter().map(|g| g.name.as_str()).collect();
-    assert_eq!(names, ["time", "severity", "spectrum", "sidebands", "envelope", "angle"]);
+    assert_eq!(
+        names,
+        [
+            "time",
+            "severity",
+            "spectrum",
+            "sidebands",
+            "envelope",
+            "angle"
+        ]
+    );
     for g in groups {
         let n = g.names.len();
         assert!(n > 0);
@@ -321,12 +378,20 @@ fn engine_end_to_end() {
     check_layout(&g0);
     let time = group(&g0, "time").unwrap();
     assert_eq!(time.values.len(), 40);
-    assert!(group(&g0, "severity").unwrap().values.iter().all(|v| v.is_nan()));
+    assert!(group(&g0, "severity")
+        .unwrap()
+        .values
+        .iter()
+        .all(|v| v.is_nan()));
     let again = eng.compute(&input(&healthy), None).unwrap();
     // Same schema and bit-identical values (NaN included) from the cached template.
     for (a, b) in g0.iter().zip(&again) {
         assert!(a.names == b.names && a.units == b.units && a.formulas == b.formulas);
-        let same = a.values.iter().zip(&b.values).all(|(x, y)| x.to_bits() == y.to_bits());
+        let same = a
+            .values
+            .iter()
+            .zip(&b.values)
+            .all(|(x, y)| x.to_bits() == y.to_bits());
         assert!(same, "group {} differs between calls", a.name);
     }
     let angle = group(&g0, "angle").unwrap();
@@ -337,7 +402,11 @@ fn engine_end_to_end() {
     let base = Baseline::new(&g0).unwrap();
     let self_rel = eng.compute(&input(&healthy), Some(&base)).unwrap();
     let sev = group(&self_rel, "severity").unwrap();
-    assert!(sev.values.iter().all(|&v| v.abs() < 1e-6), "{:?}", sev.values);
+    assert!(
+        sev.values.iter().all(|&v| v.abs() < 1e-6),
+        "{:?}",
+        sev.values
+    );
 
     let faulty = sample(3.0, 1);
     let g1 = eng.compute(&input(&faulty), Some(&base)).unwrap();
@@ -347,8 +416,14 @@ fn engine_end_to_end() {
     let a1 = group(&g1, "angle").unwrap();
     assert!(a1.get("acc0.sun.fm4").unwrap() > 2.0 * angle.get("acc0.sun.fm4").unwrap());
     assert!(a1.get("acc0.sun.na4").unwrap() > 10.0);
-    let e0 = group(&g0, "envelope").unwrap().get("acc0.env.f_ds").unwrap();
-    let e1 = group(&g1, "envelope").unwrap().get("acc0.env.f_ds").unwrap();
+    let e0 = group(&g0, "envelope")
+        .unwrap()
+        .get("acc0.env.f_ds")
+        .unwrap();
+    let e1 = group(&g1, "envelope")
+        .unwrap()
+        .get("acc0.env.f_ds")
+        .unwrap();
     assert!(e1 > 10.0 * e0, "{e1} vs {e0}");
     let sp = group(&g0, "spectrum").unwrap();
     assert!((sp.get("acc0.mesh_h1").unwrap() - 1.0).abs() < 1e-3);
@@ -378,5 +453,201 @@ fn bad_input_is_rejected() {
     let base = Baseline::new(&g).unwrap();
     let mut s2 = sample(0.0, 2);
     s2.names[0] = "other".into();
-    assert!(eng.compute(&input(&s2), Some(&base)).unwrap_err().is_input());
+    assert!(eng
+        .compute(&input(&s2), Some(&base))
+        .unwrap_err()
+        .is_input());
+}
+
+// ----------------------------------------------------------------------------------------
+// Pipeline contract: sensor::measure → features::compute
+// ----------------------------------------------------------------------------------------
+
+fn chen_gearbox() -> Gearbox {
+    ConfigFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/chen2013.toml"))
+        .unwrap()
+        .gearbox()
+        .unwrap()
+}
+
+/// A synthetic simulation of the paper's gearbox at 1000 rpm, 1 s at 20 kHz: rigid rotation
+/// (exact angles), ring-planet mesh forces of 3 kN static load plus a 200 N mesh-frequency
+/// ripple in the Parker & Lin phasing, a ring-body acceleration at f_m and a planet-1 radial
+/// acceleration at f_m. `fault` adds an f_ds-periodic ringing impulse to planet 1's mesh forces
+/// and radial acceleration.
+fn pipeline_sim(gb: &Gearbox, fault: f64) -> SimResult {
+    let (fs, n) = (20_000.0, 20_000usize);
+    let kin = gb.kinematics(1000.0);
+    let mut dof_names = Vec::new();
+    for m in ["carrier", "ring", "sun"] {
+        for c in ["x", "y", "u"] {
+            dof_names.push(format!("{m}.{c}"));
+        }
+    }
+    for p in 1..=gb.planets {
+        for c in ["zeta", "eta", "u"] {
+            dof_names.push(format!("planet{p}.{c}"));
+        }
+    }
+    let mut mesh_names = Vec::new();
+    for kind in ["sun", "ring"] {
+        for p in 1..=gb.planets {
+            mesh_names.push(format!("{kind}-planet{p}"));
+        }
+    }
+    let (nd, nm) = (dof_names.len(), mesh_names.len());
+    let t = |i: usize| i as f64 / fs;
+    let carrier_angle: Vec<f64> = (0..n).map(|i| 2.0 * PI * kin.f_c * t(i)).collect();
+    let sun_angle: Vec<f64> = (0..n).map(|i| 2.0 * PI * kin.f_s * t(i)).collect();
+    let zr = gb.ring.teeth as f64;
+    let mut mesh_force = vec![vec![0.0; n]; nm];
+    for p in 0..gb.planets {
+        let gamma = (-zr * gb.planet_angles[p] / (2.0 * PI)).rem_euclid(1.0);
+        for mi in [p, gb.planets + p] {
+            mesh_force[mi] = (0..n)
+                .map(|i| {
+                    let ph = 2.0 * PI * (kin.f_m * t(i) - gamma);
+                    let imp = if p == 0 {
+                        let u = (t(i) * kin.f_ds).fract();
+                        fault * 2000.0 * (-u * 300.0).exp() * (2.0 * PI * 2500.0 * t(i)).sin()
+                    } else {
+                        0.0
+                    };
+                    3000.0 + 200.0 * ph.cos() + imp
+                })
+                .collect();
+        }
+    }
+    let mut acceleration = vec![vec![0.0; n]; nd];
+    let rx = dof_names.iter().position(|d| d == "ring.x").unwrap();
+    acceleration[rx] = (0..n)
+        .map(|i| 0.5 * (2.0 * PI * kin.f_m * t(i)).sin())
+        .collect();
+    // Planet 1's radial acceleration, read by the virtual rotating-frame channel.
+    let z1 = dof_names.iter().position(|d| d == "planet1.zeta").unwrap();
+    acceleration[z1] = (0..n)
+        .map(|i| {
+            let u = (t(i) * kin.f_ds).fract();
+            0.3 * (2.0 * PI * kin.f_m * t(i)).cos()
+                + fault * (-u * 300.0).exp() * (2.0 * PI * 2500.0 * t(i)).sin()
+        })
+        .collect();
+    SimResult {
+        sampling_rate_hz: fs,
+        t0: 0.0,
+        dof_names,
+        displacement: vec![vec![0.0; n]; nd],
+        velocity: vec![vec![0.0; n]; nd],
+        acceleration,
+        mesh_names,
+        mesh_force,
+        mesh_stiffness: vec![vec![4e8; n]; nm],
+        carrier_angle,
+        sun_angle,
+        planet_angles: gb.planet_angles.clone(),
+        kinematics: kin,
+        stats: IntegrationStats::default(),
+    }
+}
+
+/// End to end through the contract `features::compute(&Measurement, &SimResult, &Gearbox,
+/// Option<&Baseline>)`: the default sensor chain (noise, band limits, ADC) on a synthetic run,
+/// then all groups. Checks the group names and shapes, the channel prefixes, finiteness of every
+/// value (with a baseline, the severities too), that the per-thread cached engine gives the same
+/// values as a fresh one, and that the f_ds fault raises the sun-domain FM4 and the f_ds envelope
+/// line.
+#[test]
+fn measure_then_compute_end_to_end() {
+    let gb = chen_gearbox();
+    let cfg = SensorConfig::default();
+    let healthy_sim = pipeline_sim(&gb, 0.0);
+    let meas = measure(&healthy_sim, &gb, &cfg, 7).unwrap();
+    let g0 = compute(&meas, &healthy_sim, &gb, None).unwrap();
+    check_layout(&g0);
+    let nch = meas.channels.len();
+    let time = group(&g0, "time").unwrap();
+    assert_eq!(time.values.len(), 10 * nch);
+    for (c, ch) in meas.channel_names.iter().enumerate() {
+        assert_eq!(time.names[10 * c], format!("{ch}.mean"));
+        assert_eq!(time.units[10 * c + 1], meas.units[c]);
+    }
+    assert_eq!(group(&g0, "severity").unwrap().values.len(), 8 * nch);
+    assert_eq!(group(&g0, "envelope").unwrap().values.len(), 8 * nch);
+    assert_eq!(group(&g0, "angle").unwrap().values.len(), 6 + 27 * nch);
+    for g in &g0 {
+        if g.name != "severity" {
+            let bad: Vec<_> = g
+                .names
+                .iter()
+                .zip(&g.values)
+                .filter(|(_, v)| !v.is_finite())
+                .collect();
+            assert!(bad.is_empty(), "non-finite in {}: {bad:?}", g.name);
+        }
+    }
+    assert_eq!(
+        group(&g0, "angle").unwrap().get("carrier.revolutions"),
+        Some(4.0)
+    );
+
+    // The cached per-thread engine agrees bit for bit with a fresh engine.
+    let mut fresh = FeatureEngine::new(FeatureConfig::default()).unwrap();
+    let g0b = compute_with(&mut fresh, &meas, &healthy_sim, &gb, None).unwrap();
+    for (a, b) in g0.iter().zip(&g0b) {
+        assert_eq!(a.names, b.names);
+        assert!(a
+            .values
+            .iter()
+            .zip(&b.values)
+            .all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
+
+    // Faulty run of the same seed against the healthy baseline.
+    let base = Baseline::new(&g0).unwrap();
+    let faulty_sim = pipeline_sim(&gb, 1.0);
+    let meas1 = measure(&faulty_sim, &gb, &cfg, 7).unwrap();
+    let g1 = compute(&meas1, &faulty_sim, &gb, Some(&base)).unwrap();
+    check_layout(&g1);
+    for g in &g1 {
+        assert!(
+            g.values.iter().all(|v| v.is_finite()),
+            "non-finite in {} with a baseline",
+            g.name
+        );
+    }
+    let ch = &meas.channel_names[0];
+    let a0 = group(&g0, "angle").unwrap();
+    let a1 = group(&g1, "angle").unwrap();
+    let fm4 = |g: &FeatureGroup| g.get(&format!("{ch}.sun.fm4")).unwrap();
+    assert!(fm4(a1) > 1.5 * fm4(a0), "{} vs {}", fm4(a1), fm4(a0));
+    let env = |g: &[FeatureGroup]| {
+        group(g, "envelope")
+            .unwrap()
+            .get(&format!("{ch}.env.f_ds"))
+            .unwrap()
+    };
+    assert!(env(&g1) > 5.0 * env(&g0), "{} vs {}", env(&g1), env(&g0));
+}
+
+/// A measurement at half the simulation rate is synchronised by interpolating the angles (same
+/// revolutions counted); one that outlasts the simulation is refused as an input error.
+#[test]
+fn compute_resamples_angles_and_rejects_long_measurements() {
+    let gb = chen_gearbox();
+    let sim = pipeline_sim(&gb, 0.0);
+    let meas = measure(&sim, &gb, &SensorConfig::default(), 3).unwrap();
+    let mut half = meas.clone();
+    half.sampling_rate_hz = 10_000.0;
+    half.channels = meas
+        .channels
+        .iter()
+        .map(|c| c.iter().step_by(2).copied().collect())
+        .collect();
+    let g = compute(&half, &sim, &gb, None).unwrap();
+    let angle = group(&g, "angle").unwrap();
+    assert_eq!(angle.get("carrier.revolutions"), Some(4.0));
+    assert_eq!(angle.get("sun.revolutions"), Some(11.0));
+    let mut long = meas.clone();
+    long.channels.iter_mut().for_each(|c| c.push(0.0));
+    assert!(compute(&long, &sim, &gb, None).unwrap_err().is_input());
 }

@@ -23,6 +23,7 @@ use realfft::num_complex::Complex;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::{Fft, FftPlanner};
 
+use super::spectrum::modulus;
 use super::tsa::OrderSets;
 
 /// Names of the angle-domain indicators, in the order of [`AngleIndicators::to_array`].
@@ -107,22 +108,35 @@ impl AngleIndicators {
     }
 }
 
-/// Central moments (mean, m2, m3, m4, m6, m8) with m_k = (1/n) Σ (x − x̄)^k.
+/// Central moments (mean, m2, m3, m4, m6, m8) with m_k = (1/n) Σ (x − x̄)^k (two passes; the
+/// sums run on four independent lanes so they vectorise).
 pub fn central_moments(x: &[f64]) -> (f64, f64, f64, f64, f64, f64) {
+    const L: usize = 4;
     let n = x.len() as f64;
     let mean = x.iter().sum::<f64>() / n;
-    let (mut m2, mut m3, mut m4, mut m6, mut m8) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for &v in x {
+    let mut acc = [[0.0f64; L]; 5];
+    let mut add = |k: usize, v: f64| {
         let d = v - mean;
         let d2 = d * d;
         let d4 = d2 * d2;
-        m2 += d2;
-        m3 += d2 * d;
-        m4 += d4;
-        m6 += d4 * d2;
-        m8 += d4 * d4;
+        acc[0][k] += d2;
+        acc[1][k] += d2 * d;
+        acc[2][k] += d4;
+        acc[3][k] += d4 * d2;
+        acc[4][k] += d4 * d4;
+    };
+    let chunks = x.chunks_exact(L);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for k in 0..L {
+            add(k, c[k]);
+        }
     }
-    (mean, m2 / n, m3 / n, m4 / n, m6 / n, m8 / n)
+    for (k, &v) in tail.iter().enumerate() {
+        add(k, v);
+    }
+    let m = |j: usize| acc[j].iter().sum::<f64>() / n;
+    (mean, m(0), m(1), m(2), m(3), m(4))
 }
 
 fn ratio(a: f64, b: f64) -> f64 {
@@ -246,7 +260,7 @@ impl IndicatorEngine {
         let amp_scale = 2.0 / p as f64;
         let mesh_sum: f64 = (0..m)
             .filter(|&o| self.mask_mesh[o])
-            .map(|o| self.spec[o].norm() * amp_scale)
+            .map(|o| modulus(self.spec[o]) * amp_scale)
             .sum();
         let fm0 = ratio(hi - lo, mesh_sum);
 
@@ -295,7 +309,9 @@ impl IndicatorEngine {
         let o_hi = ((3 * z).div_ceil(2)).saturating_sub(1).min(m - 1);
         let (e2, e4) = if z >= 2 && o_hi >= o_lo {
             let band = o_hi - o_lo + 1;
-            let e = (8 * band).next_power_of_two().clamp(64, p.next_power_of_two().max(64));
+            let e = (8 * band)
+                .next_power_of_two()
+                .clamp(64, p.next_power_of_two().max(64));
             self.env.clear();
             self.env.resize(e, Complex::new(0.0, 0.0));
             for o in o_lo..=o_hi {
@@ -307,7 +323,7 @@ impl IndicatorEngine {
                 .resize(ifft.get_inplace_scratch_len(), Complex::new(0.0, 0.0));
             ifft.process_with_scratch(&mut self.env, &mut self.scratch);
             self.envr.clear();
-            self.envr.extend(self.env.iter().map(|c| c.norm()));
+            self.envr.extend(self.env.iter().map(|&c| modulus(c)));
             let (_, e2, _, e4, _, _) = central_moments(&self.envr);
             (e2, e4)
         } else {
@@ -334,7 +350,9 @@ mod tests {
 
     #[test]
     fn moments_of_square_wave() {
-        let x: Vec<f64> = (0..100).map(|i| if i % 2 == 0 { 2.0 } else { 0.0 }).collect();
+        let x: Vec<f64> = (0..100)
+            .map(|i| if i % 2 == 0 { 2.0 } else { 0.0 })
+            .collect();
         let (m, m2, m3, m4, m6, m8) = central_moments(&x);
         assert_eq!((m, m2, m3, m4, m6, m8), (1.0, 1.0, 0.0, 1.0, 1.0, 1.0));
     }

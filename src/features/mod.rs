@@ -21,8 +21,10 @@
 //! measured from the model angles (f_s = Δθ_s / 2πT), so ramps and fluctuations use their average;
 //! the angle-domain features are exact for any speed profile.
 //!
-//! Adapter from a sensor `Measurement` (the sensor module owns that type):
-//! `compute_parts(m.sampling_rate_hz, &m.channel_names, &m.units, &m.channels, sim, gb, baseline)`.
+//! Entry points: [`compute`] (the pipeline contract: a sensor [`Measurement`] plus the
+//! [`SimResult`] that produced it, on a per-thread cached engine), [`compute_with`] (an explicit
+//! engine), [`compute_parts`] (plain slices) and [`FeatureEngine::compute`] (a [`FeatureInput`]
+//! with the angles already on the channel grid).
 
 pub mod indicators;
 pub mod sideband;
@@ -30,6 +32,8 @@ pub mod spectrum;
 pub mod time;
 pub mod tsa;
 
+use std::borrow::Cow;
+use std::cell::RefCell;
 use std::sync::Arc;
 
 use realfft::num_complex::Complex;
@@ -40,6 +44,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::Gearbox;
 use crate::error::{check_range, Error, Result};
 use crate::kinematics::Kinematics;
+use crate::sensor::Measurement;
 use crate::signals::SimResult;
 
 use indicators::{AngleIndicators, IndicatorEngine, INDICATOR_FORMULAS, INDICATOR_NAMES};
@@ -47,7 +52,9 @@ use sideband::{
     carrier_order_amplitude, mesh_harmonic, sideband_energy_ratio, sideband_index,
     sideband_level_factor, sideband_pair, surviving_orders_around,
 };
-use spectrum::{envelope_band, envelope_grid_len, hann_amplitude_from_fft, AmplitudeSpectrum};
+use spectrum::{
+    envelope_band, envelope_grid_len, hann_amplitude_from_fft, modulus, AmplitudeSpectrum,
+};
 use time::{
     relative_severity, time_stats, SEVERITY_STATS, TIME_STAT_FORMULAS, TIME_STAT_NAMES,
     TIME_STAT_REFERENCE,
@@ -215,13 +222,7 @@ impl FeatureInput<'_> {
 
     /// Validate shapes and values (`Error::Input` naming the field).
     pub fn validate(&self) -> Result<()> {
-        check_range(
-            "sampling_rate_hz",
-            self.sampling_rate_hz,
-            1.0,
-            1e7,
-            "Hz",
-        )?;
+        check_range("sampling_rate_hz", self.sampling_rate_hz, 1.0, 1e7, "Hz")?;
         let nch = self.channels.len();
         if nch == 0 {
             return Err(Error::input("channels", "must hold at least one channel"));
@@ -259,7 +260,10 @@ impl FeatureInput<'_> {
                 ),
             ));
         }
-        if self.planets == 0 || self.sun_teeth == 0 || self.ring_teeth == 0 || self.planet_teeth == 0
+        if self.planets == 0
+            || self.sun_teeth == 0
+            || self.ring_teeth == 0
+            || self.planet_teeth == 0
         {
             return Err(Error::input(
                 "planets",
@@ -319,7 +323,8 @@ const REF_SPECTRUM: &str = "Hann amplitude spectrum, picking rule of gearsynth::
 const REF_PLANET_PASS: &str = "McFadden & Smith 1985, J. Sound Vib. 101(1); physics.md §7";
 const REF_SIDEBAND: &str =
     "Lebold et al. 2000 (SLF, sideband index); Hanson et al. 2007 (SER); Chen & Shao 2013 Sec. 4.2";
-const REF_ENVELOPE: &str = "Envelope (Hilbert via FFT, band f_m(1±b)); McFadden & Smith 1984; Randall 2011 Ch. 5";
+const REF_ENVELOPE: &str =
+    "Envelope (Hilbert via FFT, band f_m(1±b)); McFadden & Smith 1984; Randall 2011 Ch. 5";
 const REF_SEVERITY: &str = "Chen & Shao 2013, J. Vib. Acoust. 135:031004, Eq. 25";
 
 struct Meta {
@@ -365,7 +370,14 @@ const G_SPEC: usize = 2;
 const G_SB: usize = 3;
 const G_ENV: usize = 4;
 const G_ANGLE: usize = 5;
-const GROUP_NAMES: [&str; 6] = ["time", "severity", "spectrum", "sidebands", "envelope", "angle"];
+const GROUP_NAMES: [&str; 6] = [
+    "time",
+    "severity",
+    "spectrum",
+    "sidebands",
+    "envelope",
+    "angle",
+];
 
 #[derive(Debug, Clone, PartialEq)]
 struct TemplateKey {
@@ -473,7 +485,7 @@ impl FeatureEngine {
             .resize(ifft.get_inplace_scratch_len(), Complex::new(0.0, 0.0));
         ifft.process_with_scratch(&mut self.env, &mut self.scratch);
         self.envr.clear();
-        self.envr.extend(self.env.iter().map(|c| c.norm()));
+        self.envr.extend(self.env.iter().map(|&c| modulus(c)));
         let mean = self.envr.iter().sum::<f64>() / m as f64;
         self.envr.iter_mut().for_each(|v| *v -= mean);
         let fwd: Arc<dyn RealToComplex<f64>> = self.real.plan_fft_forward(m);
@@ -576,7 +588,16 @@ impl FeatureEngine {
         let sets: Vec<_> = Domain::ALL
             .iter()
             .zip(&self.resamplers)
-            .map(|(&d, r)| order_sets(d, zs, zr, zp, np, (r.points_per_rev() / 2).saturating_sub(1)))
+            .map(|(&d, r)| {
+                order_sets(
+                    d,
+                    zs,
+                    zr,
+                    zp,
+                    np,
+                    (r.points_per_rev() / 2).saturating_sub(1),
+                )
+            })
             .collect();
 
         let baseline_idx = match baseline {
@@ -586,7 +607,11 @@ impl FeatureEngine {
 
         let cfg = self.config.clone();
         let f_m = kin.f_m;
-        let families = [("fe", kin.f_e, "f_e"), ("fdp", kin.f_dp, "f_dp"), ("fc", kin.f_c, "f_c")];
+        let families = [
+            ("fe", kin.f_e, "f_e"),
+            ("fdp", kin.f_dp, "f_dp"),
+            ("fc", kin.f_c, "f_c"),
+        ];
         let env_targets = [
             ("f_ds", kin.f_ds),
             ("2f_ds", 2.0 * kin.f_ds),
@@ -625,9 +650,10 @@ impl FeatureEngine {
             // --- Eq. 25
             for &s in &SEVERITY_STATS {
                 let r = match (&baseline_idx, baseline) {
-                    (Some(_), Some(b)) => {
-                        relative_severity(tv[s], b.time.values[c * TIME_STAT_NAMES.len() + s] as f64)
-                    }
+                    (Some(_), Some(b)) => relative_severity(
+                        tv[s],
+                        b.time.values[c * TIME_STAT_NAMES.len() + s] as f64,
+                    ),
                     _ => f64::NAN,
                 };
                 out.push(G_SEV, r, || {
@@ -821,7 +847,9 @@ impl FeatureEngine {
                     _ => {
                         return Err(Error::input(
                             "baseline",
-                            format!("the healthy features lack {ch}.{dn} residual/envelope variances"),
+                            format!(
+                                "the healthy features lack {ch}.{dn} residual/envelope variances"
+                            ),
                         ))
                     }
                 }
@@ -833,10 +861,23 @@ impl FeatureEngine {
 
 /// Angles of a simulation on the channel time grid (sample i at t = i / fs from the start of
 /// the simulation output), by linear interpolation; borrowed when the grids coincide.
-fn aligned_angles(sim: &SimResult, fs: f64, n: usize) -> Result<(Vec<f64>, Vec<f64>)> {
+fn aligned_angles(sim: &SimResult, fs: f64, n: usize) -> Result<(Cow<'_, [f64]>, Cow<'_, [f64]>)> {
     let m = sim.len();
+    if sim.carrier_angle.len() != m || sim.sun_angle.len() != m {
+        return Err(Error::input(
+            "sim.carrier_angle",
+            format!(
+                "the simulation must hold one carrier and one sun angle per sample ({m}), got {} and {}",
+                sim.carrier_angle.len(),
+                sim.sun_angle.len()
+            ),
+        ));
+    }
     if (fs - sim.sampling_rate_hz).abs() <= 1e-9 * fs && n <= m {
-        return Ok((sim.carrier_angle[..n].to_vec(), sim.sun_angle[..n].to_vec()));
+        return Ok((
+            Cow::Borrowed(&sim.carrier_angle[..n]),
+            Cow::Borrowed(&sim.sun_angle[..n]),
+        ));
     }
     let ratio = sim.sampling_rate_hz / fs;
     let last = (n.saturating_sub(1)) as f64 * ratio;
@@ -854,15 +895,21 @@ fn aligned_angles(sim: &SimResult, fs: f64, n: usize) -> Result<(Vec<f64>, Vec<f
         let f = t - i as f64;
         a[i] + f * (a[i + 1] - a[i])
     };
-    let ca = (0..n).map(|i| interp(&sim.carrier_angle, i as f64 * ratio)).collect();
-    let sa = (0..n).map(|i| interp(&sim.sun_angle, i as f64 * ratio)).collect();
-    Ok((ca, sa))
+    let ca = (0..n)
+        .map(|i| interp(&sim.carrier_angle, i as f64 * ratio))
+        .collect();
+    let sa = (0..n)
+        .map(|i| interp(&sim.sun_angle, i as f64 * ratio))
+        .collect();
+    Ok((Cow::Owned(ca), Cow::Owned(sa)))
 }
 
-/// One-shot feature computation from sensor channels plus the simulation that produced them
-/// (angles, teeth, planets). Builds a fresh [`FeatureEngine`] with the default configuration;
-/// datasets should keep one engine per thread instead.
-pub fn compute_parts(
+/// Features from sensor channels given as slices plus the simulation that produced them
+/// (angles, sampled on the channel grid or interpolated onto it) and its gearbox (teeth,
+/// planets), on a given engine.
+#[allow(clippy::too_many_arguments)]
+pub fn compute_parts_with(
+    engine: &mut FeatureEngine,
     sampling_rate_hz: f64,
     channel_names: &[String],
     units: &[String],
@@ -871,6 +918,7 @@ pub fn compute_parts(
     gb: &Gearbox,
     baseline: Option<&Baseline>,
 ) -> Result<Vec<FeatureGroup>> {
+    check_range("sampling_rate_hz", sampling_rate_hz, 1.0, 1e7, "Hz")?;
     let n = channels.first().map_or(0, |c| c.len());
     let (ca, sa) = aligned_angles(sim, sampling_rate_hz, n)?;
     let input = FeatureInput {
@@ -885,5 +933,79 @@ pub fn compute_parts(
         ring_teeth: gb.ring.teeth,
         planet_teeth: gb.planet.teeth,
     };
-    FeatureEngine::new(FeatureConfig::default())?.compute(&input, baseline)
+    engine.compute(&input, baseline)
+}
+
+/// One-shot feature computation from plain slices (see [`compute_parts_with`]) on a fresh
+/// engine with the default configuration.
+pub fn compute_parts(
+    sampling_rate_hz: f64,
+    channel_names: &[String],
+    units: &[String],
+    channels: &[Vec<f32>],
+    sim: &SimResult,
+    gb: &Gearbox,
+    baseline: Option<&Baseline>,
+) -> Result<Vec<FeatureGroup>> {
+    let mut engine = FeatureEngine::new(FeatureConfig::default())?;
+    compute_parts_with(
+        &mut engine,
+        sampling_rate_hz,
+        channel_names,
+        units,
+        channels,
+        sim,
+        gb,
+        baseline,
+    )
+}
+
+/// All feature groups of one measured sample on a given engine (see [`compute`]).
+pub fn compute_with(
+    engine: &mut FeatureEngine,
+    meas: &Measurement,
+    sim: &SimResult,
+    gb: &Gearbox,
+    baseline: Option<&Baseline>,
+) -> Result<Vec<FeatureGroup>> {
+    compute_parts_with(
+        engine,
+        meas.sampling_rate_hz,
+        &meas.channel_names,
+        &meas.units,
+        &meas.channels,
+        sim,
+        gb,
+        baseline,
+    )
+}
+
+thread_local! {
+    static ENGINE: RefCell<Option<FeatureEngine>> = const { RefCell::new(None) };
+}
+
+/// All feature groups of one measured sample (the pipeline contract): the sensor channels of
+/// `meas`, synchronised with the exact carrier and sun angles of `sim` (sample i of the
+/// measurement at t = i / f_s of the simulation output; interpolated when the rates differ),
+/// the teeth and planets of `gb`, and the optional healthy [`Baseline`] (Eq. 25, NA4, NB4).
+/// The tachometer channel is not used: the model's angles are exact.
+///
+/// Uses one [`FeatureEngine`] with the default [`FeatureConfig`] per thread, kept between
+/// calls, so FFT plans, work buffers and the feature schema are made once per thread and
+/// record layout (rayon workers each get their own). Groups: `time`, `severity`, `spectrum`,
+/// `sidebands`, `envelope`, `angle` (module doc); each holds one row for this sample.
+pub fn compute(
+    meas: &Measurement,
+    sim: &SimResult,
+    gb: &Gearbox,
+    baseline: Option<&Baseline>,
+) -> Result<Vec<FeatureGroup>> {
+    ENGINE.with(|cell| {
+        let mut slot = cell.borrow_mut();
+        let engine = match slot.as_mut() {
+            Some(e) => e,
+            None => slot.insert(FeatureEngine::new(FeatureConfig::default())?),
+        };
+        compute_with(engine, meas, sim, gb, baseline)
+    })
 }

@@ -89,6 +89,13 @@ pub fn hann_response(delta: f64) -> f64 {
     }
 }
 
+/// Modulus |c| = sqrt(re² + im²) without `hypot`'s overflow guard (libm `hypot` is several
+/// times slower; the guard only matters for |c| > 1e154, far beyond any physical amplitude).
+#[inline]
+pub fn modulus(c: Complex<f64>) -> f64 {
+    (c.re * c.re + c.im * c.im).sqrt()
+}
+
 /// Fill `amp` (length n/2 + 1) with the Hann amplitude spectrum of a length-`n` record from its
 /// unwindowed real FFT `x` (bins 0..=n/2), via Y_k = ½X_k − ¼X_{k−1} − ¼X_{k+1} (periodic Hann,
 /// Hermitian extension at the ends).
@@ -111,7 +118,7 @@ pub fn hann_amplitude_from_fft(x: &[Complex<f64>], n: usize, amp: &mut [f64]) {
         let ki = k as isize;
         let y = x[k] * 0.5 - (at(ki - 1) + at(ki + 1)) * 0.25;
         let edge = k == 0 || (n % 2 == 0 && k == m - 1);
-        *a = y.norm() * if edge { scale * 0.5 } else { scale };
+        *a = modulus(y) * if edge { scale * 0.5 } else { scale };
     }
 }
 

@@ -86,7 +86,8 @@ impl TimeStats {
 
 /// Time statistics of a record (two passes, f64 accumulation; no allocation).
 ///
-/// An empty record gives NaN everywhere; a constant one gives RMS = 0 and NaN ratios.
+/// An empty record gives NaN everywhere; a constant one gives RMS = 0 and NaN ratios; a NaN
+/// sample gives a NaN mean and moments.
 pub fn time_stats(x: &[f32]) -> TimeStats {
     let n = x.len() as f64;
     if x.is_empty() {
@@ -104,25 +105,57 @@ pub fn time_stats(x: &[f32]) -> TimeStats {
             clearance_factor: nan,
         };
     }
-    let (mut sum, mut lo, mut hi) = (0.0f64, f64::INFINITY, f64::NEG_INFINITY);
-    for &v in x {
-        let v = v as f64;
-        sum += v;
-        lo = lo.min(v);
-        hi = hi.max(v);
+    // Both passes run on L independent lanes (summed at the end) so the compiler can vectorise
+    // them; the f32 extremes are exact, the sums are accumulated in f64.
+    const L: usize = 8;
+    let chunks = x.chunks_exact(L);
+    let tail = chunks.remainder();
+    let (mut sum, mut lo, mut hi) = ([0.0f64; L], [f32::INFINITY; L], [f32::NEG_INFINITY; L]);
+    for c in chunks.clone() {
+        for k in 0..L {
+            let v = c[k];
+            sum[k] += v as f64;
+            lo[k] = if v < lo[k] { v } else { lo[k] };
+            hi[k] = if v > hi[k] { v } else { hi[k] };
+        }
     }
-    let mean = sum / n;
-    let (mut m2, mut m3, mut m4, mut mabs, mut msqrt) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for &v in x {
+    for (k, &v) in tail.iter().enumerate() {
+        sum[k] += v as f64;
+        lo[k] = lo[k].min(v);
+        hi[k] = hi[k].max(v);
+    }
+    let mean = sum.iter().sum::<f64>() / n;
+    // A NaN sample makes the mean NaN (the extremes skip it), which callers test.
+    let lo = lo.iter().fold(f32::INFINITY, |a, &b| a.min(b)) as f64;
+    let hi = hi.iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b)) as f64;
+    let (mut m2, mut m3, mut m4, mut mabs, mut msqrt) = (
+        [0.0f64; L],
+        [0.0f64; L],
+        [0.0f64; L],
+        [0.0f64; L],
+        [0.0f64; L],
+    );
+    let mut acc = |k: usize, v: f32| {
         let d = v as f64 - mean;
         let d2 = d * d;
-        m2 += d2;
-        m3 += d2 * d;
-        m4 += d2 * d2;
+        m2[k] += d2;
+        m3[k] += d2 * d;
+        m4[k] += d2 * d2;
         let a = d.abs();
-        mabs += a;
-        msqrt += a.sqrt();
+        mabs[k] += a;
+        msqrt[k] += a.sqrt();
+    };
+    for c in chunks {
+        for k in 0..L {
+            acc(k, c[k]);
+        }
     }
+    for (k, &v) in tail.iter().enumerate() {
+        acc(k, v);
+    }
+    let total = |a: [f64; L]| a.iter().sum::<f64>();
+    let (mut m2, mut m3, mut m4, mut mabs, mut msqrt) =
+        (total(m2), total(m3), total(m4), total(mabs), total(msqrt));
     m2 /= n;
     m3 /= n;
     m4 /= n;
@@ -162,10 +195,19 @@ mod tests {
     #[test]
     fn square_wave_statistics() {
         // ±1 square wave: every factor is 1, kurtosis 1.
-        let x: Vec<f32> = (0..1000).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        let x: Vec<f32> = (0..1000)
+            .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
         let s = time_stats(&x);
         assert!(s.mean.abs() < 1e-12);
-        for v in [s.rms, s.peak, s.crest_factor, s.kurtosis, s.shape_factor, s.impulse_factor] {
+        for v in [
+            s.rms,
+            s.peak,
+            s.crest_factor,
+            s.kurtosis,
+            s.shape_factor,
+            s.impulse_factor,
+        ] {
             assert!((v - 1.0).abs() < 1e-12, "{v}");
         }
         assert!((s.peak_to_peak - 2.0).abs() < 1e-12);

@@ -14,7 +14,7 @@
 //! revolution), so the angle grid is at least as fine as the time grid (no aliasing of the
 //! band-limited record into the orders); R = ⌊(φ(t_{n−2}) − φ(t_1)) / 2π⌋ whole revolutions,
 //! starting at φ_0 = φ(t_1). The time t(φ) is found by inverting the Catmull-Rom (Keys a = −½)
-//! cubic through the angle samples with two Newton steps, and the channel is read at t(φ) with
+//! cubic through the angle samples with up to two Newton steps, and the channel is read at t(φ) with
 //! the same cubic. The resampling positions and weights are built once per domain and record and
 //! reused for every channel.
 
@@ -76,7 +76,11 @@ pub struct AngleResampler {
     points_per_rev: usize,
     revolutions: usize,
     idx: Vec<u32>,
-    w: Vec<[f64; 4]>,
+    /// Keys weights per grid point, stored as f32 (the channels are f32; the weights' rounding
+    /// error, ~6e-8 relative, is below the data's own) to halve the plan's memory traffic.
+    w: Vec<[f32; 4]>,
+    /// The (sign-normalised) angle record, reused between builds.
+    phi: Vec<f64>,
 }
 
 #[inline]
@@ -88,17 +92,6 @@ fn keys(t: f64) -> [f64; 4] {
         0.5 * (3.0 * t3 - 5.0 * t2 + 2.0),
         0.5 * (-3.0 * t3 + 4.0 * t2 + t),
         0.5 * (t3 - t2),
-    ]
-}
-
-#[inline]
-fn keys_deriv(t: f64) -> [f64; 4] {
-    let t2 = t * t;
-    [
-        0.5 * (-3.0 * t2 + 4.0 * t - 1.0),
-        0.5 * (9.0 * t2 - 10.0 * t),
-        0.5 * (-9.0 * t2 + 8.0 * t + 1.0),
-        0.5 * (3.0 * t2 - 2.0 * t),
     ]
 }
 
@@ -120,6 +113,12 @@ impl AngleResampler {
 
     /// Build the plan for `n` samples of the angle `angle(i)` (rad; monotonic, either sense).
     /// `points_per_rev = None` picks the default grid (module doc). Reuses its buffers.
+    ///
+    /// On each sample interval [i, i+1] the Catmull-Rom cubic through φ_{i−1..i+2} is written
+    /// as φ(t) = c0 + c1 t + c2 t² + c3 t³ (t ∈ [0, 1]), with c0 = φ_i, c1 = (φ_{i+1} − φ_{i−1})/2,
+    /// c2 = φ_{i−1} − 5φ_i/2 + 2φ_{i+1} − φ_{i+2}/2, c3 = (−φ_{i−1} + 3φ_i − 3φ_{i+1} + φ_{i+2})/2
+    /// (the same cubic as the Keys weights), so the (at most two) Newton steps per grid point
+    /// cost a few flops; the coefficients change only when the grid point moves to the next interval.
     pub fn build(&mut self, n: usize, angle: impl Fn(usize) -> f64, points_per_rev: Option<usize>) {
         self.idx.clear();
         self.w.clear();
@@ -129,9 +128,11 @@ impl AngleResampler {
             return;
         }
         let s = if angle(n - 1) >= angle(0) { 1.0 } else { -1.0 };
-        let a = |i: usize| s * angle(i);
-        let phi0 = a(1);
-        let span = a(n - 2) - phi0;
+        self.phi.clear();
+        self.phi.extend((0..n).map(|i| s * angle(i)));
+        let a = &self.phi[..];
+        let phi0 = a[1];
+        let span = a[n - 2] - phi0;
         if !(span.is_finite() && span > 0.0) {
             return;
         }
@@ -147,30 +148,50 @@ impl AngleResampler {
         self.idx.reserve(total);
         self.w.reserve(total);
         let dphi = 2.0 * PI / ppr as f64;
+        let coeffs = |i: usize| {
+            let (p0, p1, p2, p3) = (a[i - 1], a[i], a[i + 1], a[i + 2]);
+            [
+                p1,
+                0.5 * (p2 - p0),
+                p0 - 2.5 * p1 + 2.0 * p2 - 0.5 * p3,
+                0.5 * (-p0 + 3.0 * p1 - 3.0 * p2 + p3),
+            ]
+        };
         let mut i = 1usize;
+        let mut c = coeffs(i);
+        let mut next = a[i + 1];
         for j in 0..total {
             let phi = phi0 + dphi * j as f64;
-            while i < n - 3 && a(i + 1) <= phi {
-                i += 1;
+            if next <= phi && i < n - 3 {
+                while i < n - 3 && a[i + 1] <= phi {
+                    i += 1;
+                }
+                c = coeffs(i);
+                next = a[i + 1];
             }
-            let p = [a(i - 1), a(i), a(i + 1), a(i + 2)];
-            let step = p[2] - p[1];
+            let step = next - c[0];
             let mut t = if step > 0.0 {
-                ((phi - p[1]) / step).clamp(0.0, 1.0)
+                ((phi - c[0]) / step).clamp(0.0, 1.0)
             } else {
                 0.0
             };
+            // At most two Newton steps, each only while the angle residual exceeds 1e-10 of
+            // the interval (at constant speed the linear guess is already the root).
+            let tol = 1e-10 * step.abs();
             for _ in 0..2 {
-                let w = keys(t);
-                let dw = keys_deriv(t);
-                let f: f64 = (0..4).map(|k| w[k] * p[k]).sum::<f64>() - phi;
-                let df: f64 = (0..4).map(|k| dw[k] * p[k]).sum();
+                let f = ((c[3] * t + c[2]) * t + c[1]) * t + c[0] - phi;
+                if f.abs() <= tol {
+                    break;
+                }
+                let df = (3.0 * c[3] * t + 2.0 * c[2]) * t + c[1];
                 if df > 0.0 {
                     t = (t - f / df).clamp(0.0, 1.0);
                 }
             }
             self.idx.push((i - 1) as u32);
-            self.w.push(keys(t));
+            let k = keys(t);
+            self.w
+                .push([k[0] as f32, k[1] as f32, k[2] as f32, k[3] as f32]);
         }
     }
 
@@ -189,10 +210,7 @@ impl AngleResampler {
             let w = &self.w[r * p..(r + 1) * p];
             for ((o, &i0), w) in out.iter_mut().zip(idx).zip(w) {
                 let s = &x[i0 as usize..i0 as usize + 4];
-                *o += w[0] * s[0] as f64
-                    + w[1] * s[1] as f64
-                    + w[2] * s[2] as f64
-                    + w[3] * s[3] as f64;
+                *o += (w[0] * s[0] + w[1] * s[1] + w[2] * s[2] + w[3] * s[3]) as f64;
             }
         }
         let inv = 1.0 / self.revolutions as f64;
