@@ -128,8 +128,8 @@ pub fn central_moments(x: &[f64]) -> (f64, f64, f64, f64, f64, f64) {
     let chunks = x.chunks_exact(L);
     let tail = chunks.remainder();
     for c in chunks {
-        for k in 0..L {
-            add(k, c[k]);
+        for (k, &v) in c.iter().enumerate() {
+            add(k, v);
         }
     }
     for (k, &v) in tail.iter().enumerate() {

@@ -402,7 +402,7 @@ pub struct FeatureEngine {
     env_spec: Vec<Complex<f64>>,
     env_amp: AmplitudeSpectrum,
     resamplers: [AngleResampler; 3],
-    tsa_buf: Vec<f64>,
+    tsa_bufs: [Vec<f64>; 3],
     indicators: IndicatorEngine,
     template: Option<(TemplateKey, Vec<FeatureGroup>)>,
 }
@@ -432,7 +432,7 @@ impl FeatureEngine {
             env_spec: Vec::new(),
             env_amp: AmplitudeSpectrum::default(),
             resamplers: Default::default(),
-            tsa_buf: Vec::new(),
+            tsa_bufs: Default::default(),
             indicators: IndicatorEngine::new(),
             template: None,
         })
@@ -538,14 +538,14 @@ impl FeatureEngine {
             input.planet_teeth,
             input.planets,
         );
-        let key = TemplateKey {
-            names: input.channel_names.to_vec(),
-            units: input.units.to_vec(),
-            teeth: (zs, zr, zp),
-            planets: np,
+        let same_layout = |k: &TemplateKey| {
+            k.names == input.channel_names
+                && k.units == input.units
+                && k.teeth == (zs, zr, zp)
+                && k.planets == np
         };
         let mut out = match &self.template {
-            Some((k, groups)) if *k == key => Out {
+            Some((k, groups)) if same_layout(k) => Out {
                 naming: false,
                 groups: groups.clone(),
             },
@@ -623,6 +623,12 @@ impl FeatureEngine {
             ("2f_c", 2.0 * kin.f_c),
         ];
         let env_max = env_targets.iter().map(|t| t.1).fold(0.0, f64::max);
+
+        // TSAs of every channel, one pass over each domain's plan.
+        let mut tsa_ok = [false; 3];
+        for (d, ok) in tsa_ok.iter_mut().enumerate() {
+            *ok = self.resamplers[d].average_all(input.channels, &mut self.tsa_bufs[d]);
+        }
 
         for (c, x) in input.channels.iter().enumerate() {
             let ch = input.channel_names[c].as_str();
@@ -771,11 +777,10 @@ impl FeatureEngine {
             // --- angle domain
             for (d, dom) in Domain::ALL.iter().enumerate() {
                 let p = self.resamplers[d].points_per_rev();
-                self.tsa_buf.resize(p, 0.0);
-                let ind = if self.resamplers[d].average(x, &mut self.tsa_buf) {
+                let ind = if tsa_ok[d] {
                     let reference = baseline_idx.as_ref().map(|idx| idx[c * 3 + d]);
                     self.indicators.analyze(
-                        &self.tsa_buf,
+                        &self.tsa_bufs[d][c * p..(c + 1) * p],
                         dom.mesh_order(zs, zr, zp),
                         &sets[d],
                         reference,
@@ -785,14 +790,13 @@ impl FeatureEngine {
                 };
                 let dn = dom.name();
                 for (i, &v) in ind.to_array().iter().enumerate() {
-                    let u = if i >= 7 {
-                        format!("({unit})^2")
-                    } else {
-                        "1".to_string()
-                    };
                     out.push(G_ANGLE, v, || Meta {
                         name: format!("{ch}.{dn}.{}", INDICATOR_NAMES[i]),
-                        unit: u,
+                        unit: if i >= 7 {
+                            format!("({unit})^2")
+                        } else {
+                            "1".to_string()
+                        },
                         formula: format!("{} [TSA over the {dn} angle]", INDICATOR_FORMULAS[i]),
                         reference: indicators::INDICATOR_REFERENCE,
                     });
@@ -809,6 +813,12 @@ impl FeatureEngine {
                     ..g.clone()
                 })
                 .collect();
+            let key = TemplateKey {
+                names: input.channel_names.to_vec(),
+                units: input.units.to_vec(),
+                teeth: (zs, zr, zp),
+                planets: np,
+            };
             self.template = Some((key, template));
         }
         debug_assert!(out.groups.iter().all(|g| g.values.len() == g.names.len()));
@@ -859,9 +869,12 @@ impl FeatureEngine {
     }
 }
 
+/// Carrier and sun angles on the channel grid, borrowed or interpolated.
+type AnglePair<'a> = (Cow<'a, [f64]>, Cow<'a, [f64]>);
+
 /// Angles of a simulation on the channel time grid (sample i at t = i / fs from the start of
 /// the simulation output), by linear interpolation; borrowed when the grids coincide.
-fn aligned_angles(sim: &SimResult, fs: f64, n: usize) -> Result<(Cow<'_, [f64]>, Cow<'_, [f64]>)> {
+fn aligned_angles(sim: &SimResult, fs: f64, n: usize) -> Result<AnglePair<'_>> {
     let m = sim.len();
     if sim.carrier_angle.len() != m || sim.sun_angle.len() != m {
         return Err(Error::input(

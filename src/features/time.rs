@@ -146,8 +146,8 @@ pub fn time_stats(x: &[f32]) -> TimeStats {
         msqrt[k] += a.sqrt();
     };
     for c in chunks {
-        for k in 0..L {
-            acc(k, c[k]);
+        for (k, &v) in c.iter().enumerate() {
+            acc(k, v);
         }
     }
     for (k, &v) in tail.iter().enumerate() {
