@@ -403,6 +403,7 @@ pub struct FeatureEngine {
     env_amp: AmplitudeSpectrum,
     resamplers: [AngleResampler; 3],
     tsa_bufs: [Vec<f64>; 3],
+    tsa_scratch: Vec<f64>,
     indicators: IndicatorEngine,
     template: Option<(TemplateKey, Vec<FeatureGroup>)>,
 }
@@ -433,6 +434,7 @@ impl FeatureEngine {
             env_amp: AmplitudeSpectrum::default(),
             resamplers: Default::default(),
             tsa_bufs: Default::default(),
+            tsa_scratch: Vec::new(),
             indicators: IndicatorEngine::new(),
             template: None,
         })
@@ -627,7 +629,11 @@ impl FeatureEngine {
         // TSAs of every channel, one pass over each domain's plan.
         let mut tsa_ok = [false; 3];
         for (d, ok) in tsa_ok.iter_mut().enumerate() {
-            *ok = self.resamplers[d].average_all(input.channels, &mut self.tsa_bufs[d]);
+            *ok = self.resamplers[d].average_all(
+                input.channels,
+                &mut self.tsa_bufs[d],
+                &mut self.tsa_scratch,
+            );
         }
 
         for (c, x) in input.channels.iter().enumerate() {

@@ -114,11 +114,24 @@ pub fn hann_amplitude_from_fft(x: &[Complex<f64>], n: usize, amp: &mut [f64]) {
         }
     };
     let scale = 4.0 / n as f64; // 2 / Σw with Σw = n/2
-    for (k, a) in amp.iter_mut().enumerate() {
+    let edge_bin = |k: usize| {
         let ki = k as isize;
         let y = x[k] * 0.5 - (at(ki - 1) + at(ki + 1)) * 0.25;
         let edge = k == 0 || (n % 2 == 0 && k == m - 1);
-        *a = modulus(y) * if edge { scale * 0.5 } else { scale };
+        modulus(y) * if edge { scale * 0.5 } else { scale }
+    };
+    if m < 3 {
+        for (k, a) in amp.iter_mut().enumerate() {
+            *a = edge_bin(k);
+        }
+        return;
+    }
+    amp[0] = edge_bin(0);
+    amp[m - 1] = edge_bin(m - 1);
+    // Interior bins: both neighbours are stored bins.
+    for (a, w) in amp[1..m - 1].iter_mut().zip(x.windows(3)) {
+        let y = w[1] * 0.5 - (w[0] + w[2]) * 0.25;
+        *a = modulus(y) * scale;
     }
 }
 

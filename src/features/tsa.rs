@@ -220,30 +220,37 @@ impl AngleResampler {
     /// Average every channel of `xs` (each the length of the angle record) in one pass over the
     /// plan, into `out` (resized to `xs.len() × P`, channel c at `out[c P .. (c + 1) P]`): the
     /// same values as [`average`](Self::average) per channel, with the plan read once instead
-    /// of once per channel. Returns false and fills NaN when the plan holds no whole revolution.
-    pub fn average_all(&self, xs: &[Vec<f32>], out: &mut Vec<f64>) -> bool {
+    /// of once per channel. The sums run point-major in `scratch` (contiguous writes) and are
+    /// transposed at the end. Returns false and fills NaN when the plan holds no whole
+    /// revolution.
+    pub fn average_all(&self, xs: &[Vec<f32>], out: &mut Vec<f64>, scratch: &mut Vec<f64>) -> bool {
         let p = self.points_per_rev;
         let nch = xs.len();
         out.clear();
-        if self.revolutions == 0 {
+        if self.revolutions == 0 || nch == 0 {
             out.resize(nch * p, f64::NAN);
             return false;
         }
-        out.resize(nch * p, 0.0);
+        scratch.clear();
+        scratch.resize(nch * p, 0.0);
         for r in 0..self.revolutions {
             let idx = &self.idx[r * p..(r + 1) * p];
             let w = &self.w[r * p..(r + 1) * p];
-            for (j, (&i0, w)) in idx.iter().zip(w).enumerate() {
+            for ((row, &i0), w) in scratch.chunks_exact_mut(nch).zip(idx).zip(w) {
                 let i0 = i0 as usize;
-                for (c, x) in xs.iter().enumerate() {
+                for (o, x) in row.iter_mut().zip(xs) {
                     let s = &x[i0..i0 + 4];
-                    out[c * p + j] +=
-                        (w[0] * s[0] + w[1] * s[1] + w[2] * s[2] + w[3] * s[3]) as f64;
+                    *o += (w[0] * s[0] + w[1] * s[1] + w[2] * s[2] + w[3] * s[3]) as f64;
                 }
             }
         }
         let inv = 1.0 / self.revolutions as f64;
-        out.iter_mut().for_each(|v| *v *= inv);
+        out.resize(nch * p, 0.0);
+        for (j, row) in scratch.chunks_exact(nch).enumerate() {
+            for (c, &v) in row.iter().enumerate() {
+                out[c * p + j] = v * inv;
+            }
+        }
         true
     }
 }
