@@ -2,6 +2,9 @@
 //! or from the sampling distribution of the estimator where noise is involved).
 
 use std::f64::consts::{PI, SQRT_2};
+use std::path::Path;
+
+use gearsynth::config::{ConfigFile, Gearbox};
 
 use gearsynth::features::indicators::IndicatorEngine;
 use gearsynth::features::sideband::{
@@ -10,8 +13,11 @@ use gearsynth::features::sideband::{
 use gearsynth::features::time::time_stats;
 use gearsynth::features::tsa::{order_sets, tsa, Domain, OrderSets};
 use gearsynth::features::{
-    group, Baseline, FeatureConfig, FeatureEngine, FeatureGroup, FeatureInput,
+    compute, compute_with, group, Baseline, FeatureConfig, FeatureEngine, FeatureGroup,
+    FeatureInput,
 };
+use gearsynth::sensor::{measure, SensorConfig};
+use gearsynth::signals::{IntegrationStats, SimResult};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -451,4 +457,197 @@ fn bad_input_is_rejected() {
         .compute(&input(&s2), Some(&base))
         .unwrap_err()
         .is_input());
+}
+
+// ----------------------------------------------------------------------------------------
+// Pipeline contract: sensor::measure → features::compute
+// ----------------------------------------------------------------------------------------
+
+fn chen_gearbox() -> Gearbox {
+    ConfigFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/chen2013.toml"))
+        .unwrap()
+        .gearbox()
+        .unwrap()
+}
+
+/// A synthetic simulation of the paper's gearbox at 1000 rpm, 1 s at 20 kHz: rigid rotation
+/// (exact angles), ring-planet mesh forces of 3 kN static load plus a 200 N mesh-frequency
+/// ripple in the Parker & Lin phasing, a ring-body acceleration at f_m and a planet-1 radial
+/// acceleration at f_m. `fault` adds an f_ds-periodic ringing impulse to planet 1's mesh forces
+/// and radial acceleration.
+fn pipeline_sim(gb: &Gearbox, fault: f64) -> SimResult {
+    let (fs, n) = (20_000.0, 20_000usize);
+    let kin = gb.kinematics(1000.0);
+    let mut dof_names = Vec::new();
+    for m in ["carrier", "ring", "sun"] {
+        for c in ["x", "y", "u"] {
+            dof_names.push(format!("{m}.{c}"));
+        }
+    }
+    for p in 1..=gb.planets {
+        for c in ["zeta", "eta", "u"] {
+            dof_names.push(format!("planet{p}.{c}"));
+        }
+    }
+    let mut mesh_names = Vec::new();
+    for kind in ["sun", "ring"] {
+        for p in 1..=gb.planets {
+            mesh_names.push(format!("{kind}-planet{p}"));
+        }
+    }
+    let (nd, nm) = (dof_names.len(), mesh_names.len());
+    let t = |i: usize| i as f64 / fs;
+    let carrier_angle: Vec<f64> = (0..n).map(|i| 2.0 * PI * kin.f_c * t(i)).collect();
+    let sun_angle: Vec<f64> = (0..n).map(|i| 2.0 * PI * kin.f_s * t(i)).collect();
+    let zr = gb.ring.teeth as f64;
+    let mut mesh_force = vec![vec![0.0; n]; nm];
+    for p in 0..gb.planets {
+        let gamma = (-zr * gb.planet_angles[p] / (2.0 * PI)).rem_euclid(1.0);
+        for mi in [p, gb.planets + p] {
+            mesh_force[mi] = (0..n)
+                .map(|i| {
+                    let ph = 2.0 * PI * (kin.f_m * t(i) - gamma);
+                    let imp = if p == 0 {
+                        let u = (t(i) * kin.f_ds).fract();
+                        fault * 2000.0 * (-u * 300.0).exp() * (2.0 * PI * 2500.0 * t(i)).sin()
+                    } else {
+                        0.0
+                    };
+                    3000.0 + 200.0 * ph.cos() + imp
+                })
+                .collect();
+        }
+    }
+    let mut acceleration = vec![vec![0.0; n]; nd];
+    let rx = dof_names.iter().position(|d| d == "ring.x").unwrap();
+    acceleration[rx] = (0..n)
+        .map(|i| 0.5 * (2.0 * PI * kin.f_m * t(i)).sin())
+        .collect();
+    // Planet 1's radial acceleration, read by the virtual rotating-frame channel.
+    let z1 = dof_names.iter().position(|d| d == "planet1.zeta").unwrap();
+    acceleration[z1] = (0..n)
+        .map(|i| {
+            let u = (t(i) * kin.f_ds).fract();
+            0.3 * (2.0 * PI * kin.f_m * t(i)).cos()
+                + fault * (-u * 300.0).exp() * (2.0 * PI * 2500.0 * t(i)).sin()
+        })
+        .collect();
+    SimResult {
+        sampling_rate_hz: fs,
+        t0: 0.0,
+        dof_names,
+        displacement: vec![vec![0.0; n]; nd],
+        velocity: vec![vec![0.0; n]; nd],
+        acceleration,
+        mesh_names,
+        mesh_force,
+        mesh_stiffness: vec![vec![4e8; n]; nm],
+        carrier_angle,
+        sun_angle,
+        planet_angles: gb.planet_angles.clone(),
+        kinematics: kin,
+        stats: IntegrationStats::default(),
+    }
+}
+
+/// End to end through the contract `features::compute(&Measurement, &SimResult, &Gearbox,
+/// Option<&Baseline>)`: the default sensor chain (noise, band limits, ADC) on a synthetic run,
+/// then all groups. Checks the group names and shapes, the channel prefixes, finiteness of every
+/// value (with a baseline, the severities too), that the per-thread cached engine gives the same
+/// values as a fresh one, and that the f_ds fault raises the sun-domain FM4 and the f_ds envelope
+/// line.
+#[test]
+fn measure_then_compute_end_to_end() {
+    let gb = chen_gearbox();
+    let cfg = SensorConfig::default();
+    let healthy_sim = pipeline_sim(&gb, 0.0);
+    let meas = measure(&healthy_sim, &gb, &cfg, 7).unwrap();
+    let g0 = compute(&meas, &healthy_sim, &gb, None).unwrap();
+    check_layout(&g0);
+    let nch = meas.channels.len();
+    let time = group(&g0, "time").unwrap();
+    assert_eq!(time.values.len(), 10 * nch);
+    for (c, ch) in meas.channel_names.iter().enumerate() {
+        assert_eq!(time.names[10 * c], format!("{ch}.mean"));
+        assert_eq!(time.units[10 * c + 1], meas.units[c]);
+    }
+    assert_eq!(group(&g0, "severity").unwrap().values.len(), 8 * nch);
+    assert_eq!(group(&g0, "envelope").unwrap().values.len(), 8 * nch);
+    assert_eq!(group(&g0, "angle").unwrap().values.len(), 6 + 27 * nch);
+    for g in &g0 {
+        if g.name != "severity" {
+            let bad: Vec<_> = g
+                .names
+                .iter()
+                .zip(&g.values)
+                .filter(|(_, v)| !v.is_finite())
+                .collect();
+            assert!(bad.is_empty(), "non-finite in {}: {bad:?}", g.name);
+        }
+    }
+    assert_eq!(
+        group(&g0, "angle").unwrap().get("carrier.revolutions"),
+        Some(4.0)
+    );
+
+    // The cached per-thread engine agrees bit for bit with a fresh engine.
+    let mut fresh = FeatureEngine::new(FeatureConfig::default()).unwrap();
+    let g0b = compute_with(&mut fresh, &meas, &healthy_sim, &gb, None).unwrap();
+    for (a, b) in g0.iter().zip(&g0b) {
+        assert_eq!(a.names, b.names);
+        assert!(a
+            .values
+            .iter()
+            .zip(&b.values)
+            .all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
+
+    // Faulty run of the same seed against the healthy baseline.
+    let base = Baseline::new(&g0).unwrap();
+    let faulty_sim = pipeline_sim(&gb, 1.0);
+    let meas1 = measure(&faulty_sim, &gb, &cfg, 7).unwrap();
+    let g1 = compute(&meas1, &faulty_sim, &gb, Some(&base)).unwrap();
+    check_layout(&g1);
+    for g in &g1 {
+        assert!(
+            g.values.iter().all(|v| v.is_finite()),
+            "non-finite in {} with a baseline",
+            g.name
+        );
+    }
+    let ch = &meas.channel_names[0];
+    let a0 = group(&g0, "angle").unwrap();
+    let a1 = group(&g1, "angle").unwrap();
+    let fm4 = |g: &FeatureGroup| g.get(&format!("{ch}.sun.fm4")).unwrap();
+    assert!(fm4(a1) > 1.5 * fm4(a0), "{} vs {}", fm4(a1), fm4(a0));
+    let env = |g: &[FeatureGroup]| {
+        group(g, "envelope")
+            .unwrap()
+            .get(&format!("{ch}.env.f_ds"))
+            .unwrap()
+    };
+    assert!(env(&g1) > 5.0 * env(&g0), "{} vs {}", env(&g1), env(&g0));
+}
+
+/// A measurement at half the simulation rate is synchronised by interpolating the angles (same
+/// revolutions counted); one that outlasts the simulation is refused as an input error.
+#[test]
+fn compute_resamples_angles_and_rejects_long_measurements() {
+    let gb = chen_gearbox();
+    let sim = pipeline_sim(&gb, 0.0);
+    let meas = measure(&sim, &gb, &SensorConfig::default(), 3).unwrap();
+    let mut half = meas.clone();
+    half.sampling_rate_hz = 10_000.0;
+    half.channels = meas
+        .channels
+        .iter()
+        .map(|c| c.iter().step_by(2).copied().collect())
+        .collect();
+    let g = compute(&half, &sim, &gb, None).unwrap();
+    let angle = group(&g, "angle").unwrap();
+    assert_eq!(angle.get("carrier.revolutions"), Some(4.0));
+    assert_eq!(angle.get("sun.revolutions"), Some(11.0));
+    let mut long = meas.clone();
+    long.channels.iter_mut().for_each(|c| c.push(0.0));
+    assert!(compute(&long, &sim, &gb, None).unwrap_err().is_input());
 }

@@ -21,8 +21,10 @@
 //! measured from the model angles (f_s = Δθ_s / 2πT), so ramps and fluctuations use their average;
 //! the angle-domain features are exact for any speed profile.
 //!
-//! Adapter from a sensor `Measurement` (the sensor module owns that type):
-//! `compute_parts(m.sampling_rate_hz, &m.channel_names, &m.units, &m.channels, sim, gb, baseline)`.
+//! Entry points: [`compute`] (the pipeline contract: a sensor [`Measurement`] plus the
+//! [`SimResult`] that produced it, on a per-thread cached engine), [`compute_with`] (an explicit
+//! engine), [`compute_parts`] (plain slices) and [`FeatureEngine::compute`] (a [`FeatureInput`]
+//! with the angles already on the channel grid).
 
 pub mod indicators;
 pub mod sideband;
@@ -30,6 +32,8 @@ pub mod spectrum;
 pub mod time;
 pub mod tsa;
 
+use std::borrow::Cow;
+use std::cell::RefCell;
 use std::sync::Arc;
 
 use realfft::num_complex::Complex;
@@ -40,6 +44,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::Gearbox;
 use crate::error::{check_range, Error, Result};
 use crate::kinematics::Kinematics;
+use crate::sensor::Measurement;
 use crate::signals::SimResult;
 
 use indicators::{AngleIndicators, IndicatorEngine, INDICATOR_FORMULAS, INDICATOR_NAMES};
@@ -47,7 +52,9 @@ use sideband::{
     carrier_order_amplitude, mesh_harmonic, sideband_energy_ratio, sideband_index,
     sideband_level_factor, sideband_pair, surviving_orders_around,
 };
-use spectrum::{envelope_band, envelope_grid_len, hann_amplitude_from_fft, AmplitudeSpectrum};
+use spectrum::{
+    envelope_band, envelope_grid_len, hann_amplitude_from_fft, modulus, AmplitudeSpectrum,
+};
 use time::{
     relative_severity, time_stats, SEVERITY_STATS, TIME_STAT_FORMULAS, TIME_STAT_NAMES,
     TIME_STAT_REFERENCE,
@@ -395,7 +402,8 @@ pub struct FeatureEngine {
     env_spec: Vec<Complex<f64>>,
     env_amp: AmplitudeSpectrum,
     resamplers: [AngleResampler; 3],
-    tsa_buf: Vec<f64>,
+    tsa_bufs: [Vec<f64>; 3],
+    tsa_scratch: Vec<f64>,
     indicators: IndicatorEngine,
     template: Option<(TemplateKey, Vec<FeatureGroup>)>,
 }
@@ -425,7 +433,8 @@ impl FeatureEngine {
             env_spec: Vec::new(),
             env_amp: AmplitudeSpectrum::default(),
             resamplers: Default::default(),
-            tsa_buf: Vec::new(),
+            tsa_bufs: Default::default(),
+            tsa_scratch: Vec::new(),
             indicators: IndicatorEngine::new(),
             template: None,
         })
@@ -478,7 +487,7 @@ impl FeatureEngine {
             .resize(ifft.get_inplace_scratch_len(), Complex::new(0.0, 0.0));
         ifft.process_with_scratch(&mut self.env, &mut self.scratch);
         self.envr.clear();
-        self.envr.extend(self.env.iter().map(|c| c.norm()));
+        self.envr.extend(self.env.iter().map(|&c| modulus(c)));
         let mean = self.envr.iter().sum::<f64>() / m as f64;
         self.envr.iter_mut().for_each(|v| *v -= mean);
         let fwd: Arc<dyn RealToComplex<f64>> = self.real.plan_fft_forward(m);
@@ -531,14 +540,14 @@ impl FeatureEngine {
             input.planet_teeth,
             input.planets,
         );
-        let key = TemplateKey {
-            names: input.channel_names.to_vec(),
-            units: input.units.to_vec(),
-            teeth: (zs, zr, zp),
-            planets: np,
+        let same_layout = |k: &TemplateKey| {
+            k.names == input.channel_names
+                && k.units == input.units
+                && k.teeth == (zs, zr, zp)
+                && k.planets == np
         };
         let mut out = match &self.template {
-            Some((k, groups)) if *k == key => Out {
+            Some((k, groups)) if same_layout(k) => Out {
                 naming: false,
                 groups: groups.clone(),
             },
@@ -616,6 +625,16 @@ impl FeatureEngine {
             ("2f_c", 2.0 * kin.f_c),
         ];
         let env_max = env_targets.iter().map(|t| t.1).fold(0.0, f64::max);
+
+        // TSAs of every channel, one pass over each domain's plan.
+        let mut tsa_ok = [false; 3];
+        for (d, ok) in tsa_ok.iter_mut().enumerate() {
+            *ok = self.resamplers[d].average_all(
+                input.channels,
+                &mut self.tsa_bufs[d],
+                &mut self.tsa_scratch,
+            );
+        }
 
         for (c, x) in input.channels.iter().enumerate() {
             let ch = input.channel_names[c].as_str();
@@ -764,11 +783,10 @@ impl FeatureEngine {
             // --- angle domain
             for (d, dom) in Domain::ALL.iter().enumerate() {
                 let p = self.resamplers[d].points_per_rev();
-                self.tsa_buf.resize(p, 0.0);
-                let ind = if self.resamplers[d].average(x, &mut self.tsa_buf) {
+                let ind = if tsa_ok[d] {
                     let reference = baseline_idx.as_ref().map(|idx| idx[c * 3 + d]);
                     self.indicators.analyze(
-                        &self.tsa_buf,
+                        &self.tsa_bufs[d][c * p..(c + 1) * p],
                         dom.mesh_order(zs, zr, zp),
                         &sets[d],
                         reference,
@@ -778,14 +796,13 @@ impl FeatureEngine {
                 };
                 let dn = dom.name();
                 for (i, &v) in ind.to_array().iter().enumerate() {
-                    let u = if i >= 7 {
-                        format!("({unit})^2")
-                    } else {
-                        "1".to_string()
-                    };
                     out.push(G_ANGLE, v, || Meta {
                         name: format!("{ch}.{dn}.{}", INDICATOR_NAMES[i]),
-                        unit: u,
+                        unit: if i >= 7 {
+                            format!("({unit})^2")
+                        } else {
+                            "1".to_string()
+                        },
                         formula: format!("{} [TSA over the {dn} angle]", INDICATOR_FORMULAS[i]),
                         reference: indicators::INDICATOR_REFERENCE,
                     });
@@ -802,6 +819,12 @@ impl FeatureEngine {
                     ..g.clone()
                 })
                 .collect();
+            let key = TemplateKey {
+                names: input.channel_names.to_vec(),
+                units: input.units.to_vec(),
+                teeth: (zs, zr, zp),
+                planets: np,
+            };
             self.template = Some((key, template));
         }
         debug_assert!(out.groups.iter().all(|g| g.values.len() == g.names.len()));
@@ -852,12 +875,28 @@ impl FeatureEngine {
     }
 }
 
+/// Carrier and sun angles on the channel grid, borrowed or interpolated.
+type AnglePair<'a> = (Cow<'a, [f64]>, Cow<'a, [f64]>);
+
 /// Angles of a simulation on the channel time grid (sample i at t = i / fs from the start of
 /// the simulation output), by linear interpolation; borrowed when the grids coincide.
-fn aligned_angles(sim: &SimResult, fs: f64, n: usize) -> Result<(Vec<f64>, Vec<f64>)> {
+fn aligned_angles(sim: &SimResult, fs: f64, n: usize) -> Result<AnglePair<'_>> {
     let m = sim.len();
+    if sim.carrier_angle.len() != m || sim.sun_angle.len() != m {
+        return Err(Error::input(
+            "sim.carrier_angle",
+            format!(
+                "the simulation must hold one carrier and one sun angle per sample ({m}), got {} and {}",
+                sim.carrier_angle.len(),
+                sim.sun_angle.len()
+            ),
+        ));
+    }
     if (fs - sim.sampling_rate_hz).abs() <= 1e-9 * fs && n <= m {
-        return Ok((sim.carrier_angle[..n].to_vec(), sim.sun_angle[..n].to_vec()));
+        return Ok((
+            Cow::Borrowed(&sim.carrier_angle[..n]),
+            Cow::Borrowed(&sim.sun_angle[..n]),
+        ));
     }
     let ratio = sim.sampling_rate_hz / fs;
     let last = (n.saturating_sub(1)) as f64 * ratio;
@@ -881,13 +920,15 @@ fn aligned_angles(sim: &SimResult, fs: f64, n: usize) -> Result<(Vec<f64>, Vec<f
     let sa = (0..n)
         .map(|i| interp(&sim.sun_angle, i as f64 * ratio))
         .collect();
-    Ok((ca, sa))
+    Ok((Cow::Owned(ca), Cow::Owned(sa)))
 }
 
-/// One-shot feature computation from sensor channels plus the simulation that produced them
-/// (angles, teeth, planets). Builds a fresh [`FeatureEngine`] with the default configuration;
-/// datasets should keep one engine per thread instead.
-pub fn compute_parts(
+/// Features from sensor channels given as slices plus the simulation that produced them
+/// (angles, sampled on the channel grid or interpolated onto it) and its gearbox (teeth,
+/// planets), on a given engine.
+#[allow(clippy::too_many_arguments)]
+pub fn compute_parts_with(
+    engine: &mut FeatureEngine,
     sampling_rate_hz: f64,
     channel_names: &[String],
     units: &[String],
@@ -896,6 +937,7 @@ pub fn compute_parts(
     gb: &Gearbox,
     baseline: Option<&Baseline>,
 ) -> Result<Vec<FeatureGroup>> {
+    check_range("sampling_rate_hz", sampling_rate_hz, 1.0, 1e7, "Hz")?;
     let n = channels.first().map_or(0, |c| c.len());
     let (ca, sa) = aligned_angles(sim, sampling_rate_hz, n)?;
     let input = FeatureInput {
@@ -910,5 +952,79 @@ pub fn compute_parts(
         ring_teeth: gb.ring.teeth,
         planet_teeth: gb.planet.teeth,
     };
-    FeatureEngine::new(FeatureConfig::default())?.compute(&input, baseline)
+    engine.compute(&input, baseline)
+}
+
+/// One-shot feature computation from plain slices (see [`compute_parts_with`]) on a fresh
+/// engine with the default configuration.
+pub fn compute_parts(
+    sampling_rate_hz: f64,
+    channel_names: &[String],
+    units: &[String],
+    channels: &[Vec<f32>],
+    sim: &SimResult,
+    gb: &Gearbox,
+    baseline: Option<&Baseline>,
+) -> Result<Vec<FeatureGroup>> {
+    let mut engine = FeatureEngine::new(FeatureConfig::default())?;
+    compute_parts_with(
+        &mut engine,
+        sampling_rate_hz,
+        channel_names,
+        units,
+        channels,
+        sim,
+        gb,
+        baseline,
+    )
+}
+
+/// All feature groups of one measured sample on a given engine (see [`compute`]).
+pub fn compute_with(
+    engine: &mut FeatureEngine,
+    meas: &Measurement,
+    sim: &SimResult,
+    gb: &Gearbox,
+    baseline: Option<&Baseline>,
+) -> Result<Vec<FeatureGroup>> {
+    compute_parts_with(
+        engine,
+        meas.sampling_rate_hz,
+        &meas.channel_names,
+        &meas.units,
+        &meas.channels,
+        sim,
+        gb,
+        baseline,
+    )
+}
+
+thread_local! {
+    static ENGINE: RefCell<Option<FeatureEngine>> = const { RefCell::new(None) };
+}
+
+/// All feature groups of one measured sample (the pipeline contract): the sensor channels of
+/// `meas`, synchronised with the exact carrier and sun angles of `sim` (sample i of the
+/// measurement at t = i / f_s of the simulation output; interpolated when the rates differ),
+/// the teeth and planets of `gb`, and the optional healthy [`Baseline`] (Eq. 25, NA4, NB4).
+/// The tachometer channel is not used: the model's angles are exact.
+///
+/// Uses one [`FeatureEngine`] with the default [`FeatureConfig`] per thread, kept between
+/// calls, so FFT plans, work buffers and the feature schema are made once per thread and
+/// record layout (rayon workers each get their own). Groups: `time`, `severity`, `spectrum`,
+/// `sidebands`, `envelope`, `angle` (module doc); each holds one row for this sample.
+pub fn compute(
+    meas: &Measurement,
+    sim: &SimResult,
+    gb: &Gearbox,
+    baseline: Option<&Baseline>,
+) -> Result<Vec<FeatureGroup>> {
+    ENGINE.with(|cell| {
+        let mut slot = cell.borrow_mut();
+        let engine = match slot.as_mut() {
+            Some(e) => e,
+            None => slot.insert(FeatureEngine::new(FeatureConfig::default())?),
+        };
+        compute_with(engine, meas, sim, gb, baseline)
+    })
 }
