@@ -15,6 +15,7 @@
 //! Units: SI inside (m, kg, s, N, rad); mm, degrees, rpm and µm only at the edges (configs,
 //! command line, labels documented with their units).
 
+pub mod antialias;
 pub mod cli;
 pub mod config;
 pub mod dataset;

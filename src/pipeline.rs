@@ -6,7 +6,8 @@
 //! Per run:
 //! 1. mesh-stiffness tables of the unit's gearbox for its fault ([`stiffness::fault_tables`],
 //!    cached per gearbox × crack), and the healthy ones for the severity label;
-//! 2. one simulation covering every window ([`simulate::simulate_with_tables`]);
+//! 2. one simulation covering every window, band-limited before decimation to the output
+//!    rate ([`antialias::simulate`]: 4× oversampled integration output, linear-phase FIR);
 //! 3. the sensor model with the run's noise seed ([`sensor::measure`]);
 //! 4. for a faulted run, the paired healthy run of the same unit, operating condition and
 //!    noise seed (physics.md §9, Chen & Shao 2013 Eq. 25), which is the baseline of the
@@ -20,6 +21,7 @@ use std::cell::RefCell;
 
 use serde::Deserialize;
 
+use crate::antialias::{self, AntiAlias};
 use crate::config::{CrackSite, Fault};
 use crate::dataset::recipe::{Recipe, RunCase};
 use crate::dataset::source::{FeatureRow, RunOutput, SampleSource, Window};
@@ -27,7 +29,6 @@ use crate::error::{Error, Result};
 use crate::features::{Baseline, FeatureConfig, FeatureEngine, FeatureGroup, FeatureInput};
 use crate::sensor::{self, Measurement, SensorConfig};
 use crate::signals::SimResult;
-use crate::simulate;
 use crate::stiffness::{self, FaultTables};
 
 thread_local! {
@@ -72,12 +73,12 @@ impl PhysicsSource {
     }
 
     fn measure(&self, case: &RunCase, tables: &FaultTables) -> Result<(SimResult, Measurement)> {
-        let sim = simulate::simulate_with_tables(
+        let sim = antialias::simulate(
             &case.gearbox,
-            &tables.sun_planet,
-            &tables.ring_planet,
+            tables,
             &case.operating,
             &case.simulation,
+            &AntiAlias::default(),
         )
         .map_err(|e| match e {
             Error::Numerical(m) => Error::Numerical(format!("run {}: {m}", case.run_id)),

@@ -48,6 +48,11 @@ pub struct SimulateArgs {
     /// Print a JSON summary.
     #[arg(long)]
     pub json: bool,
+    /// Oversampling of the integration output before the anti-alias filter and decimation
+    /// (1..=16; 1 gives raw point samples of the continuous solution, which alias the 11–21 kHz
+    /// modes at a 20 kHz rate). See `gearsynth::antialias`.
+    #[arg(long, default_value_t = 4)]
+    pub oversampling: usize,
 }
 
 /// Time statistics of Chen & Shao (2013) Eqs. 22–24.
@@ -135,7 +140,18 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         }
     }
     let start = std::time::Instant::now();
-    let res = crate::simulate::simulate_fault(&gb, fault.as_ref(), &op, &sim)?;
+    let aa = crate::antialias::AntiAlias {
+        oversampling: args.oversampling,
+        ..Default::default()
+    };
+    aa.validate().map_err(|_| {
+        Error::input(
+            "--oversampling",
+            format!("must be an integer in [1, 16], got {}", args.oversampling),
+        )
+    })?;
+    let tables = crate::stiffness::fault_tables(&gb, fault.as_ref())?;
+    let res = crate::antialias::simulate(&gb, &tables, &op, &sim, &aa)?;
     let wall = start.elapsed().as_secs_f64();
     if let Some(out) = &args.out {
         write_atomic(out, |tmp| write_h5(tmp, &res, &args.fault, &src, &op))?;

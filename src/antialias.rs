@@ -1,0 +1,276 @@
+//! Band-limited simulation output: integrate onto an oversampled grid, low-pass, decimate.
+//!
+//! The integrator's dense output gives point samples of the continuous solution. The lumped
+//! model has modes up to ~21 kHz (Chen & Shao 2013 Table 3) and every contact change makes them
+//! ring, so point samples at a 20 kHz output rate alias that ringing into the band (21 005 Hz
+//! appears at 1 005 Hz, 19 701 Hz at 299 Hz). A real acquisition chain removes it before the
+//! ADC. This module does the same: the model is sampled at R·f_s (R = `oversampling`), each
+//! signal is filtered by a linear-phase FIR low-pass and every R-th sample is kept.
+//!
+//! FIR: windowed sinc (Kaiser window, β = 5.65, ≈ 60 dB stop-band; Kaiser 1974) of
+//! `2·half + 1` taps, h_j = (2 f_c/f_in) sinc(2 f_c j/f_in) w_j, normalised to unit DC gain,
+//! cut-off f_c = `cutoff_fraction`·f_s (default 0.45 f_s: −6 dB at 9 kHz for f_s = 20 kHz,
+//! pass band to ≈ 0.4 f_s). Only the kept outputs are computed (polyphase in effect):
+//! y[k] = Σ_j h_j x[kR + half − j] on a fine record padded by `half` samples on each side, so
+//! the output is exactly time-aligned with the point samples (zero phase) and free of edge
+//! transients. Angles and mesh stiffnesses are states, not measured signals: they are picked,
+//! not filtered.
+//!
+//! The padding shortens the settling interval by `half`/(R f_s) (at most a few ms) and
+//! lengthens the integrated duration by 2·`half`/(R f_s); a speed ramp defined over the
+//! duration is stretched by the same ratio (≤ 0.5% for a 1 s record).
+
+use std::f64::consts::PI;
+
+use crate::config::{Gearbox, Operating, Simulation};
+use crate::error::{Error, Result};
+use crate::signals::SimResult;
+use crate::simulate;
+use crate::stiffness::FaultTables;
+
+/// Anti-aliasing settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AntiAlias {
+    /// Oversampling factor R of the integration output (1 disables anti-aliasing), 1..=16.
+    pub oversampling: usize,
+    /// FIR half length in fine samples (taps = 2·half + 1), 8..=512.
+    pub half_taps: usize,
+    /// −6 dB cut-off as a fraction of the output rate, (0, 0.5).
+    pub cutoff_fraction: f64,
+}
+
+impl Default for AntiAlias {
+    /// R = 4, 97 taps, f_c = 0.45 f_s: the 11.5–21 kHz modes of the paper's set are attenuated
+    /// by ≈ 30 dB (11.5 kHz) to ≥ 60 dB (≥ 13 kHz) before decimation to 20 kHz.
+    fn default() -> Self {
+        Self {
+            oversampling: 4,
+            half_taps: 48,
+            cutoff_fraction: 0.45,
+        }
+    }
+}
+
+impl AntiAlias {
+    /// Validate the settings (`Error::Input` naming the field and range).
+    pub fn validate(&self) -> Result<()> {
+        if !(1..=16).contains(&self.oversampling) {
+            return Err(Error::input(
+                "antialias.oversampling",
+                format!("must be an integer in [1, 16], got {}", self.oversampling),
+            ));
+        }
+        if !(8..=512).contains(&self.half_taps) {
+            return Err(Error::input(
+                "antialias.half_taps",
+                format!("must be an integer in [8, 512], got {}", self.half_taps),
+            ));
+        }
+        if !(self.cutoff_fraction > 0.0 && self.cutoff_fraction < 0.5) {
+            return Err(Error::input(
+                "antialias.cutoff_fraction",
+                format!("must be in (0, 0.5), got {}", self.cutoff_fraction),
+            ));
+        }
+        Ok(())
+    }
+
+    /// FIR taps h_{−half..=half} (index 0 ↔ j = −half) of the Kaiser-windowed sinc low-pass at
+    /// f_c/f_in = `cutoff_fraction`/R, normalised to Σh = 1.
+    pub fn taps(&self) -> Vec<f64> {
+        let half = self.half_taps as isize;
+        let fc = self.cutoff_fraction / self.oversampling as f64; // cycles per fine sample
+        let beta = 5.65;
+        let i0b = bessel_i0(beta);
+        let mut h: Vec<f64> = (-half..=half)
+            .map(|j| {
+                let x = j as f64;
+                let sinc = if j == 0 {
+                    2.0 * fc
+                } else {
+                    (2.0 * PI * fc * x).sin() / (PI * x)
+                };
+                let r = x / half as f64;
+                sinc * bessel_i0(beta * (1.0 - r * r).max(0.0).sqrt()) / i0b
+            })
+            .collect();
+        let s: f64 = h.iter().sum();
+        for v in &mut h {
+            *v /= s;
+        }
+        h
+    }
+
+    /// Magnitude response |H(f)| of the FIR at frequency `f_hz` for an output rate `fs_hz`.
+    pub fn magnitude(&self, f_hz: f64, fs_hz: f64) -> f64 {
+        let f_in = fs_hz * self.oversampling as f64;
+        let h = self.taps();
+        let half = self.half_taps as f64;
+        // Zero-phase: H(f) = Σ h_j cos(2π f (j − half)/f_in).
+        h.iter()
+            .enumerate()
+            .map(|(i, &v)| v * (2.0 * PI * f_hz * (i as f64 - half) / f_in).cos())
+            .sum::<f64>()
+            .abs()
+    }
+}
+
+/// Modified Bessel function of the first kind, order 0 (power series; |x| ≤ 20 here).
+fn bessel_i0(x: f64) -> f64 {
+    let (mut sum, mut term, y) = (1.0, 1.0, 0.25 * x * x);
+    for k in 1..60 {
+        term *= y / (k * k) as f64;
+        sum += term;
+        if term < 1e-17 * sum {
+            break;
+        }
+    }
+    sum
+}
+
+/// Decimate one fine signal: y[k] = Σ_j h_j x[kR + half − j + half_offset] for k < n.
+fn fir_decimate(x: &[f64], h: &[f64], r: usize, start: usize, n: usize) -> Vec<f64> {
+    let half = h.len() / 2;
+    (0..n)
+        .map(|k| {
+            let c = start + k * r; // centre sample in the fine record
+            let w = &x[c - half..=c + half];
+            w.iter().zip(h).map(|(a, b)| a * b).sum()
+        })
+        .collect()
+}
+
+/// Simulate one run with band-limited output (see the module doc): the same contract as
+/// [`simulate::simulate`], but every displacement, velocity, acceleration and mesh-force signal
+/// is anti-aliased before decimation to `sim.sampling_rate_hz`.
+pub fn simulate(
+    gb: &Gearbox,
+    tables: &FaultTables,
+    op: &Operating,
+    sim: &Simulation,
+    aa: &AntiAlias,
+) -> Result<SimResult> {
+    aa.validate()?;
+    if aa.oversampling == 1 {
+        return simulate::simulate(gb, tables, op, sim);
+    }
+    let r = aa.oversampling;
+    let half = aa.half_taps;
+    let fs = sim.sampling_rate_hz;
+    let f_in = fs * r as f64;
+    let n_out = ((sim.duration_s * fs).round() as usize).max(1);
+    // Left padding: as much of `half` as the settling interval allows.
+    let left = half.min((sim.settle_s * f_in).floor() as usize);
+    let n_fine = left + (n_out - 1) * r + half + 1;
+    let fine_sim = Simulation {
+        sampling_rate_hz: f_in,
+        duration_s: n_fine as f64 / f_in,
+        settle_s: sim.settle_s - left as f64 / f_in,
+        rtol: sim.rtol,
+    };
+    let fine = simulate::simulate(gb, tables, op, &fine_sim)?;
+    if fine.len() < n_fine {
+        return Err(Error::Numerical(format!(
+            "anti-aliasing: simulation returned {} samples, {n_fine} needed",
+            fine.len()
+        )));
+    }
+    let h = aa.taps();
+    // A left pad shorter than `half` (little or no settling) is completed by holding the first
+    // sample; with the default settle_s this never happens.
+    let extra = half - left;
+    let filt = |x: &[f64]| -> Vec<f64> {
+        if extra == 0 {
+            fir_decimate(x, &h, r, left, n_out)
+        } else {
+            let mut padded = vec![x[0]; extra];
+            padded.extend_from_slice(x);
+            fir_decimate(&padded, &h, r, half, n_out)
+        }
+    };
+    let pick = |x: &[f64]| -> Vec<f64> { (0..n_out).map(|k| x[left + k * r]).collect() };
+    let filt_all = |v: &[Vec<f64>]| v.iter().map(|x| filt(x)).collect::<Vec<_>>();
+    Ok(SimResult {
+        sampling_rate_hz: fs,
+        t0: fine.t0 + left as f64 / f_in,
+        dof_names: fine.dof_names.clone(),
+        displacement: filt_all(&fine.displacement),
+        velocity: filt_all(&fine.velocity),
+        acceleration: filt_all(&fine.acceleration),
+        mesh_names: fine.mesh_names.clone(),
+        mesh_force: filt_all(&fine.mesh_force),
+        mesh_stiffness: fine.mesh_stiffness.iter().map(|x| pick(x)).collect(),
+        carrier_angle: pick(&fine.carrier_angle),
+        sun_angle: pick(&fine.sun_angle),
+        planet_angles: fine.planet_angles.clone(),
+        kinematics: fine.kinematics,
+        stats: fine.stats,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fir_passes_the_band_and_stops_the_high_modes() {
+        let aa = AntiAlias::default();
+        let fs = 20_000.0;
+        assert!((aa.magnitude(0.0, fs) - 1.0).abs() < 1e-12);
+        // Pass band: mesh harmonics up to 0.35 f_s within 0.1 dB.
+        for f in [350.0, 1400.0, 3500.0, 7000.0] {
+            let m = aa.magnitude(f, fs);
+            assert!((m - 1.0).abs() < 0.012, "{f} Hz: {m}");
+        }
+        // The paper's modes above 13 kHz (Table 3) at least 55 dB down.
+        for f in [13_273.0, 16_278.0, 18_115.0, 19_701.0, 21_005.0, 30_000.0] {
+            let m = aa.magnitude(f, fs);
+            assert!(m < 10f64.powf(-55.0 / 20.0), "{f} Hz: {m}");
+        }
+        assert!(aa.magnitude(11_485.0, fs) < 0.1);
+    }
+
+    #[test]
+    fn decimation_is_time_aligned_and_removes_aliases() {
+        // 1 kHz in band plus 19.7 kHz ringing sampled at 80 kHz: after decimation to 20 kHz the
+        // 1 kHz tone is kept in phase and the 300 Hz alias is gone.
+        let aa = AntiAlias::default();
+        let (fs, r) = (20_000.0, 4);
+        let f_in = fs * r as f64;
+        let n_out = 2000;
+        let n_fine = aa.half_taps + (n_out - 1) * r + aa.half_taps + 1;
+        let x: Vec<f64> = (0..n_fine)
+            .map(|i| {
+                let t = (i as f64 - aa.half_taps as f64) / f_in;
+                (2.0 * PI * 1000.0 * t).sin() + 0.5 * (2.0 * PI * 19_701.0 * t).sin()
+            })
+            .collect();
+        let y = fir_decimate(&x, &aa.taps(), r, aa.half_taps, n_out);
+        let mut err: f64 = 0.0;
+        for (k, v) in y.iter().enumerate() {
+            let t = k as f64 / fs;
+            err = err.max((v - (2.0 * PI * 1000.0 * t).sin()).abs());
+        }
+        assert!(err < 2e-3, "max deviation from the in-band tone {err}");
+    }
+
+    #[test]
+    fn bad_settings_are_refused() {
+        for aa in [
+            AntiAlias {
+                oversampling: 0,
+                ..Default::default()
+            },
+            AntiAlias {
+                half_taps: 2,
+                ..Default::default()
+            },
+            AntiAlias {
+                cutoff_fraction: 0.6,
+                ..Default::default()
+            },
+        ] {
+            assert!(aa.validate().unwrap_err().is_input());
+        }
+    }
+}
