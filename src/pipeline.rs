@@ -24,7 +24,7 @@ use serde::Deserialize;
 use crate::antialias::{self, AntiAlias};
 use crate::config::{CrackSite, Fault};
 use crate::dataset::recipe::{Recipe, RunCase};
-use crate::dataset::source::{FeatureRow, RunOutput, SampleSource, Window};
+use crate::dataset::source::{RunOutput, SampleSource, Window};
 use crate::error::{Error, Result};
 use crate::features::{Baseline, FeatureConfig, FeatureEngine, FeatureGroup, FeatureInput};
 use crate::sensor::{self, Measurement, SensorConfig};
@@ -186,17 +186,7 @@ impl SampleSource for PhysicsSource {
                 Window {
                     vibration,
                     tach: meas.tach.as_ref().map(|t| t[start..start + len].to_vec()),
-                    features: groups
-                        .into_iter()
-                        .map(|g| FeatureRow {
-                            name: g.name,
-                            names: g.names,
-                            units: g.units,
-                            formulas: g.formulas,
-                            references: g.references,
-                            values: g.values,
-                        })
-                        .collect(),
+                    features: groups,
                     meta: vec![],
                 }
             })

@@ -18,12 +18,11 @@
 //! (Chen & Shao Figs. 8–9 style), its spectrum and the sun-centre orbit (Figs. 10, 12).
 
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 
-use hdf5::types::VarLenUnicode;
 use serde::Serialize;
 
 use crate::config::ConfigFile;
+use crate::dataset::h5::{attr_num, attr_str, attr_strs};
 use crate::error::{check_range, Error, Result};
 use crate::signals::SimResult;
 
@@ -126,12 +125,16 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     ] {
         if let Some(p) = p {
             let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
+            // Like `generate`: a missing output folder is created, one that cannot be is bad
+            // input.
             if let Some(d) = dir {
                 if !d.is_dir() {
-                    return Err(Error::input(
-                        flag,
-                        format!("directory {} does not exist", d.display()),
-                    ));
+                    std::fs::create_dir_all(d).map_err(|e| {
+                        Error::input(
+                            flag,
+                            format!("cannot create directory {}: {e}", d.display()),
+                        )
+                    })?;
                 }
             }
             if flag == "--plot" && p.extension().and_then(|e| e.to_str()) != Some(ext) {
@@ -199,32 +202,6 @@ fn write_atomic(path: &Path, f: impl FnOnce(&Path) -> Result<()>) -> Result<()> 
     r
 }
 
-fn vlu(s: &str) -> Result<VarLenUnicode> {
-    VarLenUnicode::from_str(s).map_err(|e| Error::Hdf5(format!("string '{s}': {e}")))
-}
-
-fn attr_str(loc: &hdf5::Location, name: &str, v: &str) -> Result<()> {
-    let a = loc.new_attr::<VarLenUnicode>().shape(()).create(name)?;
-    a.as_writer().write_scalar(&vlu(v)?)?;
-    Ok(())
-}
-
-fn attr_strs(loc: &hdf5::Location, name: &str, v: &[String]) -> Result<()> {
-    let v = v.iter().map(|s| vlu(s)).collect::<Result<Vec<_>>>()?;
-    let a = loc
-        .new_attr::<VarLenUnicode>()
-        .shape(v.len())
-        .create(name)?;
-    a.as_writer().write_raw(&v)?;
-    Ok(())
-}
-
-fn attr_f64(loc: &hdf5::Location, name: &str, v: f64) -> Result<()> {
-    let a = loc.new_attr::<f64>().shape(()).create(name)?;
-    a.as_writer().write_scalar(&v)?;
-    Ok(())
-}
-
 fn write_h5(
     path: &Path,
     r: &SimResult,
@@ -240,9 +217,9 @@ fn write_h5(
     )?;
     attr_str(&f, "config", config)?;
     attr_str(&f, "fault", fault)?;
-    attr_f64(&f, "speed_rpm", op.speed_rpm)?;
-    attr_f64(&f, "torque_nm", op.torque_nm)?;
-    attr_f64(&f, "mesh_frequency_hz", r.kinematics.f_m)?;
+    attr_num(&f, "speed_rpm", op.speed_rpm)?;
+    attr_num(&f, "torque_nm", op.torque_nm)?;
+    attr_num(&f, "mesh_frequency_hz", r.kinematics.f_m)?;
     attr_str(
         &f,
         "frame",
@@ -269,8 +246,8 @@ fn write_h5(
             .deflate(4)
             .create(name)?;
         attr_str(&d, "units", units)?;
-        attr_f64(&d, "sampling_rate_hz", r.sampling_rate_hz)?;
-        attr_f64(&d, "t0_s", r.t0)?;
+        attr_num(&d, "sampling_rate_hz", r.sampling_rate_hz)?;
+        attr_num(&d, "t0_s", r.t0)?;
         attr_strs(&d, names_attr, names)?;
         Ok(())
     };
@@ -312,7 +289,7 @@ fn write_h5(
             .with_data(v.as_slice())
             .create(name)?;
         attr_str(&d, "units", "rad")?;
-        attr_f64(&d, "sampling_rate_hz", r.sampling_rate_hz)?;
+        attr_num(&d, "sampling_rate_hz", r.sampling_rate_hz)?;
     }
     Ok(())
 }

@@ -7,25 +7,10 @@
 use crate::dataset::recipe::{Recipe, RunCase};
 use crate::error::Result;
 
-/// One feature group of one window: the row of `/features/<name>` for that sample.
-///
-/// Mirrors the features stage's `FeatureGroup` (name, names, units, formulas, references,
-/// values = one row).
-#[derive(Debug, Clone, PartialEq)]
-pub struct FeatureRow {
-    /// Group name (dataset under /features).
-    pub name: String,
-    /// Feature names (columns).
-    pub names: Vec<String>,
-    /// Units, one per feature.
-    pub units: Vec<String>,
-    /// Formulas, one per feature.
-    pub formulas: Vec<String>,
-    /// References, one per feature.
-    pub references: Vec<String>,
-    /// Values of this window, one per feature.
-    pub values: Vec<f32>,
-}
+/// One feature group of one window: the row of `/features/<name>` for that sample (name,
+/// names, units, formulas, references and the values of this window), exactly the features
+/// stage's [`FeatureGroup`](crate::features::FeatureGroup).
+pub use crate::features::FeatureGroup as FeatureRow;
 
 /// One window (one dataset sample) of a run.
 #[derive(Debug, Clone, PartialEq)]
