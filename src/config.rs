@@ -305,6 +305,10 @@ pub struct ConfigFile {
     /// Named crack groups, e.g. `[cracks.crack2]` with cases `A`, `B`, `C`, `D`, `H`.
     #[serde(default)]
     pub cracks: BTreeMap<String, BTreeMap<String, CrackSection>>,
+    /// Optional `[sensors]` table for `simulate --sensors` (the sensor stage's keys and
+    /// defaults: `sensor::SensorConfig`); validated by the sensor stage.
+    #[serde(default)]
+    pub sensors: Option<toml::Value>,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -928,6 +932,9 @@ impl ConfigFile {
         Gearbox::from_section(&self.gearbox)?;
         Operating::from_section(&self.operating)?;
         Simulation::from_section(&self.simulation)?;
+        if let Some(v) = &self.sensors {
+            crate::pipeline::sensor_config(v)?;
+        }
         for (group, cases) in &self.cracks {
             for (case, c) in cases {
                 Crack::from_mm_deg(

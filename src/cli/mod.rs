@@ -8,6 +8,7 @@ pub mod generate;
 pub mod inspect;
 pub mod merge;
 pub mod modes;
+pub mod sensor_out;
 pub mod simulate;
 pub mod stiffness;
 

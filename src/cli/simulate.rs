@@ -52,6 +52,18 @@ pub struct SimulateArgs {
     /// modes at a 20 kHz rate). See `gearsynth::antialias`.
     #[arg(long, default_value_t = 4)]
     pub oversampling: usize,
+    /// Also run the fixed-sensor model (the config's `[sensors]` table, defaults otherwise) and
+    /// compute every feature: channels and features go to --out (/sensors, /features) and to
+    /// the --json summary.
+    #[arg(long)]
+    pub sensors: bool,
+    /// Seed of the sensor noise (with --sensors).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// PNG plot of the first fixed-sensor channel, its spectrum in carrier orders and a zoom on
+    /// the mesh order (implies --sensors).
+    #[arg(long)]
+    pub sensor_plot: Option<PathBuf>,
 }
 
 /// Time statistics of Chen & Shao (2013) Eqs. 22–24.
@@ -99,6 +111,9 @@ struct Summary<'a> {
     rhs_evals_per_simulated_s: f64,
     wall_time_s: f64,
     out: Option<String>,
+    /// Sensor channels and features (with --sensors).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    sensors: Option<super::sensor_out::SensorSummary>,
 }
 
 /// Run `gearsynth simulate`.
@@ -119,9 +134,16 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             "is required (or ask for --json / --plot)",
         ));
     }
+    let want_sensors = args.sensors || args.sensor_plot.is_some();
+    let sensor_cfg = if want_sensors {
+        Some(super::sensor_out::sensor_config(cfg.sensors.as_ref()).map_err(|e| e.in_file(&src))?)
+    } else {
+        None
+    };
     for (flag, p, ext) in [
         ("--out", args.out.as_ref(), "h5"),
         ("--plot", args.plot.as_ref(), "png"),
+        ("--sensor-plot", args.sensor_plot.as_ref(), "png"),
     ] {
         if let Some(p) = p {
             let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
@@ -137,7 +159,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
                     })?;
                 }
             }
-            if flag == "--plot" && p.extension().and_then(|e| e.to_str()) != Some(ext) {
+            if flag != "--out" && p.extension().and_then(|e| e.to_str()) != Some(ext) {
                 return Err(Error::input(flag, format!("must name a .{ext} file")));
             }
         }
@@ -156,11 +178,24 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let tables = crate::stiffness::fault_tables(&gb, fault.as_ref())?;
     let res = crate::antialias::simulate(&gb, &tables, &op, &sim, &aa)?;
     let wall = start.elapsed().as_secs_f64();
+    let sensed = match &sensor_cfg {
+        Some(c) => Some(super::sensor_out::measure(&res, &gb, c, args.seed)?),
+        None => None,
+    };
     if let Some(out) = &args.out {
-        write_atomic(out, |tmp| write_h5(tmp, &res, &args.fault, &src, &op))?;
+        write_atomic(out, |tmp| {
+            write_h5(tmp, &res, &args.fault, &src, &op)?;
+            if let Some(s) = &sensed {
+                s.write_h5(&hdf5::File::append(tmp)?)?;
+            }
+            Ok(())
+        })?;
     }
     if let Some(p) = &args.plot {
         write_atomic(p, |tmp| plot(tmp, &res, &args.fault))?;
+    }
+    if let (Some(p), Some(s)) = (&args.sensor_plot, &sensed) {
+        write_atomic(p, |tmp| s.plot(tmp, &res, &gb, &args.fault))?;
     }
     if args.json {
         let zeta = res.dof("planet1.zeta").unwrap_or(9);
@@ -177,6 +212,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
                 / (res.t0 + res.len() as f64 / res.sampling_rate_hz),
             wall_time_s: wall,
             out: args.out.as_ref().map(|p| p.display().to_string()),
+            sensors: sensed.as_ref().map(|s| s.summary()),
         };
         println!("{}", serde_json::to_string_pretty(&s).expect("summary"));
     }

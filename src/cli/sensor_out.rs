@@ -1,0 +1,243 @@
+//! `gearsynth simulate --sensors`: run the fixed-sensor model and the features on a simulated
+//! run, and write, plot and summarise them (I/O side of the CLI; the stages themselves are
+//! `sensor::measure` and `features::compute`).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use plotters::prelude::*;
+use serde::Serialize;
+
+use crate::config::Gearbox;
+use crate::dataset::h5::{attr_num, attr_nums, attr_str, attr_strs};
+use crate::error::{Error, Result};
+use crate::features::{self, FeatureEngine, FeatureGroup};
+use crate::sensor::{self, Measurement, SensorConfig};
+use crate::signals::SimResult;
+
+/// Sensor channels and their features for one run.
+pub struct SensorRun {
+    /// What the sensors recorded.
+    pub measurement: Measurement,
+    /// Feature groups of the whole record (one row).
+    pub features: Vec<FeatureGroup>,
+}
+
+/// Measure `res` with `cfg` (noise seed `seed`) and compute every feature of the record.
+pub fn measure(res: &SimResult, gb: &Gearbox, cfg: &SensorConfig, seed: u64) -> Result<SensorRun> {
+    let measurement = sensor::measure(res, gb, cfg, seed)?;
+    let features = features::compute(&measurement, res, gb, None)?;
+    Ok(SensorRun {
+        measurement,
+        features,
+    })
+}
+
+/// JSON summary: per channel RMS, kurtosis, crest factor and realised SNR, and every feature as
+/// `group → name → value`.
+#[derive(Debug, Serialize)]
+pub struct SensorSummary {
+    /// Per channel.
+    pub channels: BTreeMap<String, ChannelSummary>,
+    /// Feature values by group and name (NaN written as null).
+    pub features: BTreeMap<String, BTreeMap<String, Option<f32>>>,
+}
+
+/// Per-channel statistics.
+#[derive(Debug, Serialize)]
+pub struct ChannelSummary {
+    /// Unit.
+    pub unit: String,
+    /// RMS (mean removed), Chen & Shao (2013) Eq. 22.
+    pub rms: f64,
+    /// Kurtosis (non-excess), Eq. 23.
+    pub kurtosis: f64,
+    /// Crest factor max|x − x̄|/RMS, Eq. 24.
+    pub crest_factor: f64,
+    /// Realised SNR (dB).
+    pub snr_db: f64,
+}
+
+impl SensorRun {
+    /// The JSON summary.
+    pub fn summary(&self) -> SensorSummary {
+        let m = &self.measurement;
+        let channels = m
+            .channel_names
+            .iter()
+            .enumerate()
+            .map(|(c, name)| {
+                let x: Vec<f64> = m.channels[c].iter().map(|&v| v as f64).collect();
+                let t = super::simulate::time_stats(&x);
+                (
+                    name.clone(),
+                    ChannelSummary {
+                        unit: m.units[c].clone(),
+                        rms: t.rms,
+                        kurtosis: t.kurtosis,
+                        crest_factor: t.crest_factor,
+                        snr_db: m.snr_db[c],
+                    },
+                )
+            })
+            .collect();
+        let features = self
+            .features
+            .iter()
+            .map(|g| {
+                (
+                    g.name.clone(),
+                    g.names
+                        .iter()
+                        .zip(&g.values)
+                        .map(|(n, &v)| (n.clone(), v.is_finite().then_some(v)))
+                        .collect(),
+                )
+            })
+            .collect();
+        SensorSummary { channels, features }
+    }
+
+    /// Append `/sensors/vibration` [n_channels, n] (attrs channels, units, snr_db,
+    /// sampling_rate_hz), `/sensors/tach` and `/features/<group>` [1, n_features] (attrs names,
+    /// units, formula, reference) to an open simulate output file.
+    pub fn write_h5(&self, f: &hdf5::File) -> Result<()> {
+        let m = &self.measurement;
+        let g = f.create_group("sensors")?;
+        let n = m.channels.first().map_or(0, |c| c.len());
+        let flat: Vec<f32> = m.channels.iter().flatten().copied().collect();
+        let ds = g
+            .new_dataset::<f32>()
+            .shape((m.channels.len(), n))
+            .create("vibration")?;
+        ds.write_raw(&flat)?;
+        attr_strs(&ds, "channels", &m.channel_names)?;
+        attr_strs(&ds, "units", &m.units)?;
+        attr_nums(&ds, "snr_db", &m.snr_db)?;
+        attr_num(&ds, "sampling_rate_hz", m.sampling_rate_hz)?;
+        if let Some(t) = &m.tach {
+            let ds = g.new_dataset::<f32>().shape(t.len()).create("tach")?;
+            ds.write_raw(t)?;
+            attr_str(&ds, "units", "V")?;
+        }
+        let fg = f.create_group("features")?;
+        for grp in &self.features {
+            let ds = fg
+                .new_dataset::<f32>()
+                .shape((1, grp.values.len()))
+                .create(grp.name.as_str())?;
+            ds.write_raw(&grp.values)?;
+            attr_strs(&ds, "names", &grp.names)?;
+            attr_strs(&ds, "units", &grp.units)?;
+            attr_strs(&ds, "formula", &grp.formulas)?;
+            attr_strs(&ds, "reference", &grp.references)?;
+        }
+        Ok(())
+    }
+
+    /// PNG: the first fixed-sensor channel over carrier revolutions (the planet-pass modulation:
+    /// N bursts per carrier revolution), its spectrum in carrier orders, and a zoom on the
+    /// mesh order Z_r where equal spacing leaves orders Z_r ± k with (k ≡ −Z_r mod N)
+    /// (physics.md §7: 68 and 72 for the paper's set, not 70).
+    pub fn plot(&self, path: &Path, res: &SimResult, gb: &Gearbox, fault: &str) -> Result<()> {
+        let perr = |e: &dyn std::fmt::Display| Error::Io(std::io::Error::other(e.to_string()));
+        let m = &self.measurement;
+        let x = &m.channels[0];
+        let name = &m.channel_names[0];
+        let unit = &m.units[0];
+        let n = x.len();
+        let fs = m.sampling_rate_hz;
+        let c0 = res.carrier_angle[0];
+        let revs: Vec<f64> = res.carrier_angle[..n]
+            .iter()
+            .map(|a| (a - c0) / std::f64::consts::TAU)
+            .collect();
+        let mut engine = FeatureEngine::new(Default::default())?;
+        let spec = engine.amplitude_spectrum(x, fs);
+        let f_c = res.kinematics.f_c;
+        let zr = gb.ring.teeth as f64;
+        let order_max = (3.5 * zr).min(0.5 * fs / f_c);
+        let pts: Vec<(f64, f64)> = (1..spec.amp.len())
+            .map(|k| (spec.frequency(k) / f_c, spec.amp[k]))
+            .take_while(|(o, _)| *o <= order_max)
+            .collect();
+        let zoom: Vec<(f64, f64)> = pts
+            .iter()
+            .copied()
+            .filter(|(o, _)| (*o - zr).abs() <= 12.0)
+            .collect();
+        let root = BitMapBackend::new(path, (1400, 1000)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| perr(&e))?;
+        let (top, bottom) = root.split_vertically(450);
+        let (bl, br) = bottom.split_horizontally(800);
+        let (lo, hi) = x
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v as f64), b.max(v as f64))
+            });
+        let pad = 0.05 * (hi - lo).max(1e-12);
+        let mut c = ChartBuilder::on(&top)
+            .caption(
+                format!("fixed sensor {name} — {fault} ({} planets)", gb.planets),
+                ("sans-serif", 22),
+            )
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..*revs.last().unwrap_or(&1.0), (lo - pad)..(hi + pad))
+            .map_err(|e| perr(&e))?;
+        c.configure_mesh()
+            .x_desc("carrier revolutions (planet passes at multiples of 1/N)")
+            .y_desc(format!("{name} ({unit})"))
+            .draw()
+            .map_err(|e| perr(&e))?;
+        c.draw_series(LineSeries::new(
+            revs.iter().zip(x).map(|(&r, &v)| (r, v as f64)),
+            &BLUE,
+        ))
+        .map_err(|e| perr(&e))?;
+        for (area, data, title) in [
+            (
+                &bl,
+                &pts,
+                "amplitude spectrum (Hann) in carrier orders".to_string(),
+            ),
+            (
+                &br,
+                &zoom,
+                format!("around the mesh order Z_r = {}", gb.ring.teeth),
+            ),
+        ] {
+            let (o0, o1) = (
+                data.first().map_or(0.0, |p| p.0),
+                data.last().map_or(1.0, |p| p.0),
+            );
+            let amax = data.iter().map(|p| p.1).fold(1e-30, f64::max);
+            let mut c = ChartBuilder::on(area)
+                .caption(title, ("sans-serif", 20))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(70)
+                .build_cartesian_2d(o0..o1, 0.0..amax * 1.05)
+                .map_err(|e| perr(&e))?;
+            c.configure_mesh()
+                .x_desc("order of the carrier rotation f / f_c")
+                .y_desc(format!("amplitude ({unit})"))
+                .draw()
+                .map_err(|e| perr(&e))?;
+            c.draw_series(LineSeries::new(data.iter().copied(), &RED))
+                .map_err(|e| perr(&e))?;
+        }
+        root.present().map_err(|e| perr(&e))?;
+        Ok(())
+    }
+}
+
+/// The sensor configuration of a config file's optional `[sensors]` table (defaults when
+/// absent); errors name `sensors.<field>`.
+pub fn sensor_config(value: Option<&toml::Value>) -> Result<SensorConfig> {
+    match value {
+        Some(v) => crate::pipeline::sensor_config(v),
+        None => Ok(SensorConfig::default()),
+    }
+}

@@ -1,0 +1,98 @@
+//! `gearsynth simulate --sensors`: fixed-sensor channels and their features from the command
+//! line (issue 4), and bad `[sensors]` input refused with the field named.
+
+use std::process::Command;
+
+fn gearsynth(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_gearsynth"))
+        .args(args)
+        .output()
+        .expect("run gearsynth")
+}
+
+const CHEN: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/chen2013.toml");
+
+#[test]
+fn simulate_emits_sensor_channels_and_features() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run.h5");
+    let png = dir.path().join("sensor.png");
+    let o = gearsynth(&[
+        "simulate",
+        "--config",
+        CHEN,
+        "--fault",
+        "sun:crack2.Ds",
+        "--duration",
+        "0.2",
+        "--out",
+        out.to_str().unwrap(),
+        "--sensor-plot",
+        png.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let acc = &j["sensors"]["channels"]["acc1"];
+    // Default sensor: white noise at 30 dB SNR (sensor::NoiseConfig).
+    assert!(
+        (acc["snr_db"].as_f64().unwrap() - 30.0).abs() < 0.5,
+        "{acc}"
+    );
+    assert!(acc["rms"].as_f64().unwrap() > 0.0);
+    for g in [
+        "time",
+        "spectrum",
+        "sidebands",
+        "envelope",
+        "angle",
+        "severity",
+    ] {
+        assert!(
+            j["sensors"]["features"][g].is_object(),
+            "feature group {g} missing"
+        );
+    }
+    assert!(
+        j["sensors"]["features"]["time"]["acc1.crest_factor"]
+            .as_f64()
+            .unwrap()
+            > 1.0
+    );
+    let f = hdf5::File::open(&out).unwrap();
+    let v = f.dataset("sensors/vibration").unwrap();
+    assert_eq!(v.shape(), vec![2, 4000]);
+    assert_eq!(f.dataset("features/time").unwrap().shape()[0], 1);
+    assert!(std::fs::metadata(&png).unwrap().len() > 10_000);
+}
+
+#[test]
+fn bad_sensor_table_is_refused_with_its_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("c.toml");
+    let text = std::fs::read_to_string(CHEN).unwrap()
+        + "\n[sensors]\nnoise = { mode = \"snr\", snr_db = 500.0 }\n";
+    std::fs::write(&cfg, text).unwrap();
+    let out = dir.path().join("x.h5");
+    let o = gearsynth(&[
+        "simulate",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--sensors",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("sensors.noise.snr_db") && e.contains("c.toml"),
+        "{e}"
+    );
+    assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+    assert!(!out.exists());
+}
