@@ -112,7 +112,11 @@ impl Nominal {
     /// Sun torque T_s(t) (N·m).
     #[inline]
     fn torque(&self, t: f64) -> f64 {
-        self.torque.torque(t)
+        if self.torque.amplitude_nm == 0.0 {
+            self.torque.mean_nm
+        } else {
+            self.torque.torque(t)
+        }
     }
     /// Time at which θ_s − θ_c reaches `phi` (rad).
     fn time_at_rel(&self, phi: f64) -> f64 {
@@ -155,6 +159,75 @@ fn segment(table: &MeshTable, h: f64) -> (f64, f64) {
 /// Margin (mesh cycles) that keeps a clamped lookup strictly inside its smooth piece.
 const PIECE_MARGIN: f64 = 1e-9;
 
+/// A rank-one spring k v vᵀ whose vector v lives on one central member's 3-block (`c`) and one
+/// planet's 3-block (`p`): δ = c·q_central + p·q_planet. Every spring of the model has this
+/// shape (planet bearings: carrier–planet; meshes: sun– or ring–planet), so the time loop works
+/// on contiguous 3-blocks instead of gathering 6 indexed entries.
+#[derive(Debug, Clone, Copy, Default)]
+struct BlockSpring {
+    c: [f64; 3],
+    p: [f64; 3],
+}
+
+impl BlockSpring {
+    /// Split `s` into its `central` member block and planet `planet` block; any entry outside
+    /// them is an error (the model layout changed).
+    fn from_spring(s: &Spring, central: usize, planet: usize) -> Result<Self> {
+        let mut b = Self::default();
+        for (&i, &v) in s.idx.iter().zip(&s.val) {
+            if v == 0.0 {
+                continue;
+            }
+            if (dof(central, 0)..=dof(central, 2)).contains(&i) {
+                b.c[i - dof(central, 0)] += v;
+            } else if (dof(3 + planet, 0)..=dof(3 + planet, 2)).contains(&i) {
+                b.p[i - dof(3 + planet, 0)] += v;
+            } else {
+                return Err(Error::Numerical(format!(
+                    "simulate: spring of planet {} has an entry on DOF {i} outside its member blocks",
+                    planet + 1
+                )));
+            }
+        }
+        Ok(b)
+    }
+
+    /// δ = c·q_c + p·q_p.
+    #[inline(always)]
+    fn dot(&self, qc: &[f64; 3], qp: &[f64; 3]) -> f64 {
+        self.c[0] * qc[0]
+            + self.c[1] * qc[1]
+            + self.c[2] * qc[2]
+            + self.p[0] * qp[0]
+            + self.p[1] * qp[1]
+            + self.p[2] * qp[2]
+    }
+
+    /// f_c += s c, f_p += s p.
+    #[inline(always)]
+    fn axpy(&self, s: f64, fc: &mut [f64; 3], fp: &mut [f64; 3]) {
+        for k in 0..3 {
+            fc[k] += s * self.c[k];
+            fp[k] += s * self.p[k];
+        }
+    }
+}
+
+/// The springs of one planet: bearing radial and tangential (carrier block), sun mesh, ring mesh.
+#[derive(Debug, Clone, Copy, Default)]
+struct PlanetSprings {
+    radial: BlockSpring,
+    tangential: BlockSpring,
+    sun: BlockSpring,
+    ring: BlockSpring,
+}
+
+#[inline(always)]
+fn block(q: &[f64], member: usize) -> [f64; 3] {
+    let b = &q[dof(member, 0)..dof(member, 0) + 3];
+    [b[0], b[1], b[2]]
+}
+
 /// The first-order system y' = f(t, y) of the planetary model (see the module doc).
 #[derive(Debug, Clone)]
 pub struct PlanetarySystem {
@@ -182,6 +255,20 @@ pub struct PlanetarySystem {
     hvib_car: f64,
     hvib_static: f64,
     zs_over_2pi: f64,
+    /// Per-planet springs in block form (time loop).
+    planet_springs: Vec<PlanetSprings>,
+    /// Acceleration per N·m of sun torque, M⁻¹ T (m/s² per N·m).
+    load_acc: Vec<f64>,
+    /// K_b,ii / m_i (1/s²).
+    support_acc: Vec<f64>,
+    /// K_Ω,ii / m_i (1 on x/y, 0 on u).
+    centripetal_acc: Vec<f64>,
+    /// M⁻¹ C, column-major (column k = M⁻¹ C e_k) (1/s).
+    damping_acc: Vec<f64>,
+    /// (i_x, i_y, 2m/m_x, 2m/m_y): (M⁻¹ G q̇)_x = −g_x ẏ, (M⁻¹ G q̇)_y = g_y ẋ.
+    gyro_acc: Vec<(usize, usize, f64, f64)>,
+    /// Force accumulator of the springs (N), length n.
+    force: Vec<f64>,
     /// Stiffness and deflection of each mesh at the last RHS call.
     k_last: Vec<f64>,
     d_last: Vec<f64>,
@@ -233,13 +320,26 @@ impl PlanetarySystem {
     }
 }
 
-impl OdeSystem for PlanetarySystem {
-    fn dim(&self) -> usize {
-        2 * self.n
+impl PlanetarySystem {
+    /// Stiffness of mesh j at the true coordinate `h_true + offset_j`, clamped into the smooth
+    /// piece selected by `h_ref + offset_j` (module doc).
+    #[inline(always)]
+    fn mesh_k(&mut self, j: usize, h_ref: f64, h_true: f64) -> f64 {
+        let off = self.offsets[j];
+        let hr = h_ref + off;
+        let (lo, hi) = self.seg[j];
+        if !(hr >= lo && hr < hi) {
+            self.seg[j] = segment(&self.tables[j], hr);
+        }
+        let (lo, hi) = self.seg[j];
+        let hl = (h_true + off).clamp(lo + PIECE_MARGIN, hi - PIECE_MARGIN);
+        self.tables[j].eval(hl)
     }
 
-    fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
-        self.rhs_calls += 1;
+    /// The right-hand side written directly from the generic sparse springs (6 indexed entries
+    /// each), dense C and the final M⁻¹ scaling: the reference the block-form [`OdeSystem::rhs`]
+    /// is tested against (and slower: ≈2× on chen2013).
+    pub fn rhs_reference(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
         let n = self.n;
         let (q, v) = y.split_at(n);
         let (dq, f) = dydt.split_at_mut(n);
@@ -302,6 +402,94 @@ impl OdeSystem for PlanetarySystem {
             let a: f64 = mphi.iter().zip(f.iter()).map(|(m, x)| m * x).sum();
             for (fi, p) in f.iter_mut().zip(phi) {
                 *fi -= a * p;
+            }
+        }
+    }
+}
+
+impl OdeSystem for PlanetarySystem {
+    fn dim(&self) -> usize {
+        2 * self.n
+    }
+
+    /// Block form of the module-doc equation, accelerations directly:
+    /// q̈ = M⁻¹(T + Σ springs) + (Ω_c² K_Ω − K_b) M⁻¹ q − M⁻¹C q̇ − Ω_c M⁻¹G q̇, then the
+    /// rigid-body projection. Same terms as
+    /// [`PlanetarySystem::rhs_reference`] (tested equal to rounding).
+    fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+        self.rhs_calls += 1;
+        let n = self.n;
+        let np = self.planet_springs.len();
+        let (q, v) = y.split_at(n);
+        let (dq, a) = dydt.split_at_mut(n);
+        let (q, v, a) = (&q[..n], &v[..n], &mut a[..n]);
+        dq.copy_from_slice(v);
+        let om = self.nominal.omega_c(t);
+        let om2 = om * om;
+        let torque = self.nominal.torque(t);
+        // Mesh coordinates.
+        let hn = self.nominal.rel(t) * self.zs_over_2pi;
+        let hvib = self.zs_over_2pi
+            * (self.hvib_sun * q[dof(SUN, 2)] - self.hvib_car * q[dof(CARRIER, 2)]);
+        let h_true = hn + hvib;
+        let h_ref = hn + self.hvib_static;
+        let (s2, c2) = (TWO_PI * h_true).sin_cos();
+        // Springs, planet by planet, on 3-blocks.
+        let qc = block(q, CARRIER);
+        let qr = block(q, RING);
+        let qs = block(q, SUN);
+        let (mut fc, mut fr, mut fs) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+        let kp = self.k_p;
+        for p in 0..np {
+            let ps = self.planet_springs[p];
+            let qp = block(q, 3 + p);
+            let mut fp = [0.0; 3];
+            let d = ps.radial.dot(&qc, &qp);
+            ps.radial.axpy(-kp * d, &mut fc, &mut fp);
+            let d = ps.tangential.dot(&qc, &qp);
+            ps.tangential.axpy(-kp * d, &mut fc, &mut fp);
+            for (j, spring, qm, fm) in [
+                (p, &ps.sun, &qs, &mut fs),
+                (np + p, &ps.ring, &qr, &mut fr),
+            ] {
+                let k = self.mesh_k(j, h_ref, h_true);
+                let e = self.e0 * (c2 * self.cos_off[j] - s2 * self.sin_off[j]);
+                let d = spring.dot(qm, &qp) - e;
+                spring.axpy(-k * d, fm, &mut fp);
+                self.k_last[j] = k;
+                self.d_last[j] = d;
+            }
+            self.force[dof(3 + p, 0)..dof(3 + p, 0) + 3].copy_from_slice(&fp);
+        }
+        self.force[dof(CARRIER, 0)..dof(CARRIER, 0) + 3].copy_from_slice(&fc);
+        self.force[dof(RING, 0)..dof(RING, 0) + 3].copy_from_slice(&fr);
+        self.force[dof(SUN, 0)..dof(SUN, 0) + 3].copy_from_slice(&fs);
+        // Diagonal terms and M⁻¹.
+        for (((((ai, &f), &mi), &l), (&c, &k)), &qi) in a
+            .iter_mut()
+            .zip(&self.force[..n])
+            .zip(&self.minv[..n])
+            .zip(&self.load_acc[..n])
+            .zip(self.centripetal_acc[..n].iter().zip(&self.support_acc[..n]))
+            .zip(q)
+        {
+            *ai = mi * f + l * torque + (om2 * c - k) * qi;
+        }
+        // Modal damping −M⁻¹C q̇ (dense, column-major).
+        for (col, &vk) in self.damping_acc.chunks_exact(n).zip(v) {
+            for (ai, &c) in a.iter_mut().zip(col) {
+                *ai -= c * vk;
+            }
+        }
+        // Gyroscopic −Ω M⁻¹G q̇.
+        for &(ix, iy, gx, gy) in &self.gyro_acc {
+            a[ix] += om * gx * v[iy];
+            a[iy] -= om * gy * v[ix];
+        }
+        if let Some((phi, mphi)) = &self.phi0 {
+            let s: f64 = mphi.iter().zip(a.iter()).map(|(m, x)| m * x).sum();
+            for (ai, p) in a.iter_mut().zip(phi) {
+                *ai -= s * p;
             }
         }
     }
@@ -414,9 +602,36 @@ pub fn prepare(
     let hvib_static = zs_over_2pi * (q_static[dof(SUN, 2)] / r_s - q_static[dof(CARRIER, 2)] / r_c);
     let tables: Vec<Arc<MeshTable>> = sun_planet.iter().chain(ring_planet).cloned().collect();
     let nm = tables.len();
+    let minv: Vec<f64> = model.mass.iter().map(|m| 1.0 / m).collect();
+    let mut planet_springs = Vec::with_capacity(np);
+    for p in 0..np {
+        planet_springs.push(PlanetSprings {
+            radial: BlockSpring::from_spring(&model.bearings[2 * p], CARRIER, p)?,
+            tangential: BlockSpring::from_spring(&model.bearings[2 * p + 1], CARRIER, p)?,
+            sun: BlockSpring::from_spring(&model.meshes[p].v, SUN, p)?,
+            ring: BlockSpring::from_spring(&model.meshes[np + p].v, RING, p)?,
+        });
+    }
+    let mut damping_acc = vec![0.0; n * n];
+    for k in 0..n {
+        for i in 0..n {
+            damping_acc[k * n + i] = damping[i * n + k] * minv[i];
+        }
+    }
     let system = PlanetarySystem {
+        planet_springs,
+        load_acc: load.iter().zip(&minv).map(|(l, m)| l * m).collect(),
+        support_acc: model.support.iter().zip(&minv).map(|(k, m)| k * m).collect(),
+        centripetal_acc: model.centripetal.iter().zip(&minv).map(|(c, m)| c * m).collect(),
+        damping_acc,
+        gyro_acc: model
+            .gyro
+            .iter()
+            .map(|&(ix, iy, m2)| (ix, iy, m2 * minv[ix], m2 * minv[iy]))
+            .collect(),
+        force: vec![0.0; n],
         n,
-        minv: model.mass.iter().map(|m| 1.0 / m).collect(),
+        minv,
         support: model.support.clone(),
         centripetal: model.centripetal.clone(),
         gyro: model.gyro.clone(),
@@ -670,5 +885,54 @@ mod tests {
         let w_last = (r2.sun_angle[n - 1] - r2.sun_angle[n - 2]) * sim.sampling_rate_hz;
         assert!((w_first * 60.0 / TWO_PI - 1000.0).abs() < 30.0, "{w_first}");
         assert!((w_last * 60.0 / TWO_PI - 1500.0).abs() < 30.0, "{w_last}");
+    }
+
+    /// The block-form RHS equals the generic sparse-spring reference to rounding, with jumping
+    /// tables, transmission error, sinusoidal speed and torque fluctuation all active.
+    #[test]
+    fn block_rhs_matches_reference() {
+        let c = chen();
+        let gb = c.gearbox().unwrap();
+        let mut op = c.operating().unwrap();
+        op.speed_profile = SpeedProfileKind::Sinusoidal;
+        op.speed_fluctuation_rpm = 50.0;
+        op.speed_fluctuation_hz = 3.0;
+        op.torque_fluctuation_nm = 40.0;
+        op.torque_fluctuation_hz = 7.0;
+        let sim = c.simulation().unwrap();
+        let sp: Vec<_> = (0..4).map(|_| square(4.6e8, 3.2e8, 1.6)).collect();
+        let rp: Vec<_> = (0..4).map(|_| square(8.0e8, 4.5e8, 1.9)).collect();
+        let prep = prepare(&gb, &sp, &rp, &op, &sim).unwrap();
+        let (mut fast, mut slow) = (prep.system.clone(), prep.system.clone());
+        let dim = fast.state_dim();
+        let (mut d1, mut d2) = (vec![0.0; dim], vec![0.0; dim]);
+        for trial in 0..50 {
+            let t = 0.0123 + 7.7e-5 * trial as f64;
+            let y: Vec<f64> = (0..dim)
+                .map(|i| {
+                    let w = ((i * 31 + trial * 17) as f64 * 0.731).sin();
+                    if i < dim / 2 {
+                        prep.y0[i] + 2e-6 * w
+                    } else {
+                        0.05 * w
+                    }
+                })
+                .collect();
+            fast.rhs(t, &y, &mut d1);
+            slow.rhs_reference(t, &y, &mut d2);
+            let scale = d2.iter().map(|x| x.abs()).fold(0.0, f64::max);
+            for i in 0..dim {
+                assert!(
+                    (d1[i] - d2[i]).abs() <= 1e-12 * scale,
+                    "trial {trial} component {i}: {} vs {}",
+                    d1[i],
+                    d2[i]
+                );
+            }
+            assert_eq!(fast.k_last, slow.k_last);
+            for j in 0..8 {
+                assert!((fast.d_last[j] - slow.d_last[j]).abs() <= 1e-15);
+            }
+        }
     }
 }
