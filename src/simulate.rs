@@ -156,6 +156,18 @@ fn segment(table: &MeshTable, h: f64) -> (f64, f64) {
     (lo, hi)
 }
 
+/// Whether the running CPU supports AVX2 (always false off x86-64).
+fn cpu_has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// Margin (mesh cycles) that keeps a clamped lookup strictly inside its smooth piece.
 const PIECE_MARGIN: f64 = 1e-9;
 
@@ -269,6 +281,8 @@ pub struct PlanetarySystem {
     gyro_acc: Vec<(usize, usize, f64, f64)>,
     /// Force accumulator of the springs (N), length n.
     force: Vec<f64>,
+    /// Use the AVX2 build of the RHS (x86-64 CPU feature detected at construction).
+    avx2: bool,
     /// Stiffness and deflection of each mesh at the last RHS call.
     k_last: Vec<f64>,
     d_last: Vec<f64>,
@@ -412,11 +426,38 @@ impl OdeSystem for PlanetarySystem {
         2 * self.n
     }
 
+    /// Block form of the module-doc equation (see [`PlanetarySystem::rhs_block`]); on x86-64
+    /// CPUs with AVX2 the same code is compiled for 4-wide vectors (chosen once at
+    /// construction). Strict IEEE arithmetic in both (no FMA contraction), so both give the
+    /// same numbers.
+    fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is set only when the CPU reports AVX2 (see `prepare`).
+            unsafe { self.rhs_avx2(t, y, dydt) };
+            return;
+        }
+        self.rhs_block(t, y, dydt)
+    }
+}
+
+impl PlanetarySystem {
+    /// [`PlanetarySystem::rhs_block`] compiled with AVX2 enabled.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn rhs_avx2(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+        self.rhs_block(t, y, dydt)
+    }
+
     /// Block form of the module-doc equation, accelerations directly:
     /// q̈ = M⁻¹(T + Σ springs) + (Ω_c² K_Ω − K_b) M⁻¹ q − M⁻¹C q̇ − Ω_c M⁻¹G q̇, then the
     /// rigid-body projection. Same terms as
     /// [`PlanetarySystem::rhs_reference`] (tested equal to rounding).
-    fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+    #[inline(always)]
+    fn rhs_block(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
         self.rhs_calls += 1;
         let n = self.n;
         let np = self.planet_springs.len();
@@ -630,6 +671,7 @@ pub fn prepare(
             .map(|&(ix, iy, m2)| (ix, iy, m2 * minv[ix], m2 * minv[iy]))
             .collect(),
         force: vec![0.0; n],
+        avx2: cpu_has_avx2(),
         n,
         minv,
         support: model.support.clone(),
@@ -930,9 +972,143 @@ mod tests {
                 );
             }
             assert_eq!(fast.k_last, slow.k_last);
+            // The AVX2 and the baseline builds of the block RHS agree bit for bit.
+            let mut base = fast.clone();
+            base.avx2 = false;
+            let mut d3 = vec![0.0; dim];
+            base.rhs(t, &y, &mut d3);
+            assert_eq!(d1, d3);
             for j in 0..8 {
                 assert!((fast.d_last[j] - slow.d_last[j]).abs() <= 1e-15);
             }
         }
+    }
+
+    /// Amplitude spectrum (Hann window, single-sided, amplitude-corrected) of `x` sampled at fs.
+    fn spectrum(x: &[f64]) -> Vec<f64> {
+        use realfft::RealFftPlanner;
+        let n = x.len();
+        let mut buf: Vec<f64> = x
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v * (0.5 - 0.5 * (TWO_PI * i as f64 / n as f64).cos()))
+            .collect();
+        let fft = RealFftPlanner::<f64>::new().plan_fft_forward(n);
+        let mut out = fft.make_output_vec();
+        fft.process(&mut buf, &mut out).unwrap();
+        out.iter().map(|c| 4.0 * c.norm() / n as f64).collect()
+    }
+
+    /// Peak amplitude within ±1 bin of f.
+    fn peak(spec: &[f64], df: f64, f: f64) -> f64 {
+        let i = (f / df).round() as usize;
+        spec[i.saturating_sub(1)..(i + 2).min(spec.len())]
+            .iter()
+            .cloned()
+            .fold(0.0, f64::max)
+    }
+
+    /// Relative RMS of (x − r) over the spectral bins below f_hi (Hz), relative to r there.
+    fn band_error(x: &[f64], r: &[f64], fs: f64, f_hi: f64) -> f64 {
+        let d: Vec<f64> = x.iter().zip(r).map(|(a, b)| a - b).collect();
+        let (sd, sr) = (spectrum(&d), spectrum(r));
+        let df = fs / x.len() as f64;
+        let m = ((f_hi / df) as usize).min(sd.len());
+        let e: f64 = sd[..m].iter().map(|v| v * v).sum();
+        let p: f64 = sr[..m].iter().map(|v| v * v).sum();
+        (e / p).sqrt()
+    }
+
+    /// Accuracy of the integrator tolerance against a tight reference (rtol 1e-9), chen2013 with
+    /// the sun crack crack2.Ds, 1000 rpm, 0.5 s after 0.1 s settling, output at 40 kHz (so the
+    /// 11–21 kHz modes are resolved) and decimated to the 20 kHz production grid (aliased, as the
+    /// sensor receives it). Metrics on planet-1 radial acceleration: RMS, amplitudes at m·f_m
+    /// (m = 1..3) and the sidebands m·f_m ± k·f_ds (k = 1, 2), relative error of the waveform
+    /// below 8 kHz and over the whole band. The evidence behind `config::default_rtol`.
+    /// Run: `cargo test --release --lib rtol_accuracy -- --ignored --nocapture`.
+    #[test]
+    #[ignore = "accuracy study, ~1 min in release"]
+    fn rtol_accuracy() {
+        let c = chen();
+        let gb = c.gearbox().unwrap();
+        let op = c.operating().unwrap();
+        let fault = c.fault("sun:crack2.Ds").unwrap();
+        let tables = crate::stiffness::fault_tables(&gb, fault.as_ref()).unwrap();
+        let kin = gb.kinematics(op.speed_rpm);
+        let run = |rtol: f64| {
+            let sim = Simulation {
+                sampling_rate_hz: 40_000.0,
+                duration_s: 0.5,
+                settle_s: 0.1,
+                rtol,
+            };
+            let r = simulate(&gb, &tables, &op, &sim).unwrap();
+            let i = r.dof_names.iter().position(|d| d == "planet1.zeta").unwrap();
+            (r.acceleration[i].clone(), r.stats)
+        };
+        let (aref, sref) = run(1e-9);
+        let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
+        let dec = |x: &[f64]| x.iter().step_by(2).cloned().collect::<Vec<f64>>();
+        let fs = 40_000.0;
+        let df = fs / aref.len() as f64;
+        let spec_ref = spectrum(&aref);
+        let mut lines: Vec<(String, f64)> = Vec::new();
+        for m in 1..=3 {
+            let fm = m as f64 * kin.f_m;
+            lines.push((format!("{m}f_m"), fm));
+            for k in [-2i32, -1, 1, 2] {
+                lines.push((format!("{m}f_m{:+}f_ds", k), fm + k as f64 * kin.f_ds));
+            }
+        }
+        println!(
+            "reference rtol 1e-9: {} steps, {} RHS ({:.0} steps per simulated s); f_m {:.2} Hz, f_ds {:.3} Hz",
+            sref.steps,
+            sref.rhs_evals,
+            sref.steps as f64 / 0.6,
+            kin.f_m,
+            kin.f_ds
+        );
+        let mut worst_default = 0.0f64;
+        for rtol in [1e-7, 1e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3] {
+            let (a, st) = run(rtol);
+            let rms_err = rms(&a) / rms(&aref) - 1.0;
+            let spec = spectrum(&a);
+            let mut worst_line = 0.0f64;
+            let mut worst_name = String::new();
+            let a_fm = peak(&spec_ref, df, kin.f_m);
+            let mut worst_rel_fm = 0.0f64;
+            for (name, f) in &lines {
+                let (x, r) = (peak(&spec, df, *f), peak(&spec_ref, df, *f));
+                let e = (x - r).abs() / r;
+                if e > worst_line {
+                    worst_line = e;
+                    worst_name = name.clone();
+                }
+                worst_rel_fm = worst_rel_fm.max((x - r).abs() / a_fm);
+            }
+            let b8 = band_error(&a, &aref, fs, 8000.0);
+            let ball = band_error(&a, &aref, fs, fs / 2.0);
+            let b8_20 = band_error(&dec(&a), &dec(&aref), fs / 2.0, 8000.0);
+            println!(
+                "rtol {rtol:.0e}: {:>7.0} steps/s, {:>8.0} RHS/s, rejected {:>5}; RMS {:+.2e}; \
+                 lines: worst {:.2e} ({worst_name}), worst/|A(f_m)| {:.2e}; \
+                 waveform error <8 kHz {:.2e} (40 kHz grid) {:.2e} (20 kHz grid, aliased), full band {:.2e}",
+                st.steps as f64 / 0.6,
+                st.rhs_evals as f64 / 0.6,
+                st.rejected,
+                rms_err,
+                worst_line,
+                worst_rel_fm,
+                b8,
+                b8_20,
+                ball
+            );
+            if rtol == crate::config::SimulationSection::default().rtol {
+                worst_default = rms_err.abs().max(worst_rel_fm).max(b8_20);
+            }
+        }
+        // The default tolerance keeps RMS, line amplitudes (relative to the f_m line) and the
+        // in-band waveform within 1 % of the reference.
+        assert!(worst_default < 0.01, "default rtol error {worst_default}");
     }
 }
