@@ -282,6 +282,8 @@ pub struct Dopri5 {
     yout: Vec<f64>,
     t: f64,
     h_next: f64,
+    /// Run the stage loops from the AVX2 build (CPU feature detected in `new`).
+    avx2: bool,
 }
 
 /// Outcome of one attempted step.
@@ -318,6 +320,10 @@ impl Dopri5 {
             yout: z(),
             t: f64::NAN,
             h_next: f64::NAN,
+            #[cfg(target_arch = "x86_64")]
+            avx2: std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(not(target_arch = "x86_64"))]
+            avx2: false,
         })
     }
 
@@ -621,9 +627,44 @@ impl Dopri5 {
         Ok(stats)
     }
 
+    /// One Dormand–Prince step (see [`Dopri5::step_body`]); on x86-64 CPUs with AVX2 the stage
+    /// loops run from a 4-wide build of the same code (strict IEEE arithmetic, no FMA
+    /// contraction: identical numbers on every CPU).
+    fn step<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, t: f64, h: f64, t_hi: f64) -> Trial {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is set only when the CPU reports AVX2 (see `new`).
+            return unsafe { self.step_avx2(sys, t, h, t_hi) };
+        }
+        self.step_body(sys, t, h, t_hi)
+    }
+
+    /// [`Dopri5::step_body`] compiled with AVX2 enabled.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn step_avx2<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        t_hi: f64,
+    ) -> Trial {
+        self.step_body(sys, t, h, t_hi)
+    }
+
     /// One Dormand–Prince step of size h from (t, y, k1 = f(t, y)); fills k2..k7 and y1.
     /// `t_hi` is the sample time of the stages with c = 1 (t + h, or just left of a break).
-    fn step<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, t: f64, h: f64, t_hi: f64) -> Trial {
+    #[inline(always)]
+    fn step_body<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        t_hi: f64,
+    ) -> Trial {
         let n = self.dim;
         // Re-slicing every buffer to exactly n lets the compiler drop the bounds checks.
         let y = &self.y[..n];

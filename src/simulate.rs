@@ -168,6 +168,52 @@ fn cpu_has_avx2() -> bool {
     }
 }
 
+/// (sin 2πx, cos 2πx) for any real x (cycles), inline and branch-free, to ≈ 1e-15 absolute.
+///
+/// Reduction: x − round(x) ∈ [−½, ½], then quarter turns n = round(4r) and θ = 2π(r − n/4) ∈
+/// [−π/4, π/4]; sin θ, cos θ from their Taylor series to θ¹⁵/θ¹⁴ (truncation
+/// < (π/4)¹⁶/16! ≈ 4e-16); the quarter turns rotate (sin, cos) exactly. Replaces the libm call
+/// (≈ 1/7 of the RHS time) for the transmission-error phase; same code on every CPU build.
+#[inline(always)]
+fn sin_cos_cycles(x: f64) -> (f64, f64) {
+    let r = x - x.round();
+    let nq = (4.0 * r).round();
+    let th = TWO_PI * (r - 0.25 * nq);
+    let t2 = th * th;
+    // Horner in θ²: sin θ = θ (1 − θ²/3! (1 − θ²/(4·5) (1 − …))), cos likewise.
+    let s = th
+        * (1.0
+            - t2 / 6.0
+                * (1.0
+                    - t2 / 20.0
+                        * (1.0
+                            - t2 / 42.0
+                                * (1.0
+                                    - t2 / 72.0
+                                        * (1.0
+                                            - t2 / 110.0
+                                                * (1.0
+                                                    - t2 / 156.0 * (1.0 - t2 / 210.0)))))));
+    let c = 1.0
+        - t2 / 2.0
+            * (1.0
+                - t2 / 12.0
+                    * (1.0
+                        - t2 / 30.0
+                            * (1.0
+                                - t2 / 56.0
+                                    * (1.0
+                                        - t2 / 90.0
+                                            * (1.0 - t2 / 132.0 * (1.0 - t2 / 182.0))))));
+    // nq ∈ {−2, −1, 0, 1, 2}: rotate by nq quarter turns.
+    match (nq as i64).rem_euclid(4) {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
 /// Margin (mesh cycles) that keeps a clamped lookup strictly inside its smooth piece.
 const PIECE_MARGIN: f64 = 1e-9;
 
@@ -207,12 +253,10 @@ impl BlockSpring {
     /// δ = c·q_c + p·q_p.
     #[inline(always)]
     fn dot(&self, qc: &[f64; 3], qp: &[f64; 3]) -> f64 {
-        self.c[0] * qc[0]
-            + self.c[1] * qc[1]
-            + self.c[2] * qc[2]
-            + self.p[0] * qp[0]
-            + self.p[1] * qp[1]
-            + self.p[2] * qp[2]
+        // Pairwise sums: a 3-deep instead of a 6-deep dependency chain.
+        (self.c[0] * qc[0] + self.c[1] * qc[1])
+            + (self.c[2] * qc[2] + self.p[0] * qp[0])
+            + (self.p[1] * qp[1] + self.p[2] * qp[2])
     }
 
     /// f_c += s c, f_p += s p.
@@ -380,7 +424,7 @@ impl PlanetarySystem {
             * (self.hvib_sun * q[dof(SUN, 2)] - self.hvib_car * q[dof(CARRIER, 2)]);
         let h_true = hn + hvib;
         let h_ref = hn + self.hvib_static;
-        let (s2, c2) = (TWO_PI * h_true).sin_cos();
+        let (s2, c2) = sin_cos_cycles(h_true);
         for j in 0..self.meshes.len() {
             let off = self.offsets[j];
             let hr = h_ref + off;
@@ -474,7 +518,7 @@ impl PlanetarySystem {
             * (self.hvib_sun * q[dof(SUN, 2)] - self.hvib_car * q[dof(CARRIER, 2)]);
         let h_true = hn + hvib;
         let h_ref = hn + self.hvib_static;
-        let (s2, c2) = (TWO_PI * h_true).sin_cos();
+        let (s2, c2) = sin_cos_cycles(h_true);
         // Springs, planet by planet, on 3-blocks.
         let qc = block(q, CARRIER);
         let qr = block(q, RING);
@@ -982,6 +1026,18 @@ mod tests {
                 assert!((fast.d_last[j] - slow.d_last[j]).abs() <= 1e-15);
             }
         }
+    }
+
+    #[test]
+    fn sin_cos_cycles_matches_libm() {
+        let mut worst = 0.0f64;
+        for i in 0..200_001 {
+            let x = -1234.5 + i as f64 * 0.012_345_678_9;
+            let (s, c) = sin_cos_cycles(x);
+            let (s0, c0) = (TWO_PI * (x - x.floor())).sin_cos();
+            worst = worst.max((s - s0).abs()).max((c - c0).abs());
+        }
+        assert!(worst < 5e-15, "worst error {worst:e}");
     }
 
     /// Amplitude spectrum (Hann window, single-sided, amplitude-corrected) of `x` sampled at fs.
