@@ -1,13 +1,18 @@
-//! Simulation throughput (design.md "Quality bars"): one right-hand-side evaluation of the
-//! chen2013 model and simulated seconds per wall-clock second for the healthy chen2013 case at
-//! 20 kHz output (1000 rpm, 300 N·m, N = 4, rtol from the preset), on one core.
+//! Simulation throughput (design.md "Quality bars", issue 3 item 7): the chen2013 healthy case
+//! (1000 rpm, 300 N·m, N = 4) integrated over **1 simulated second** (0.1 s settling + 0.9 s
+//! recorded) with 20 kHz output, on one core; plus one right-hand-side evaluation.
 //!
-//! Besides criterion's timings it prints the integrator counters of one run (steps, rejected,
-//! RHS evaluations) and the derived ns per RHS evaluation and real-time factor.
+//! The simulate group runs at the default rtol (1e-5, see `config::default_rtol`) and at the
+//! former default 1e-6. Criterion's throughput line ("elem/s", one element = one simulated
+//! second) is the real-time factor: simulated seconds per wall-clock second (goal ≥ 20). Before
+//! the timings, one run per rtol prints the integrator counters: steps, rejected steps, RHS
+//! evaluations, and the wall-clock ns per RHS evaluation including the stepping.
+//!
+//! Run: `cargo bench --bench simulate -- --warm-up-time 1 --measurement-time 3`.
 
 use std::time::Instant;
 
-use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use gearsynth::config::{ConfigFile, Simulation};
 use gearsynth::integrate::OdeSystem;
 use gearsynth::simulate::{prepare, simulate};
@@ -29,7 +34,7 @@ fn bench(c: &mut Criterion) {
     let base = cfg.simulation().unwrap();
     let tables = fault_tables(&gb, None).unwrap();
 
-    // One RHS evaluation at a representative state.
+    // One RHS evaluation at a representative state (static deflection plus a perturbation).
     let prep = prepare(&gb, &tables.sun_planet, &tables.ring_planet, &op, &base).unwrap();
     let mut sys = prep.system.clone();
     let mut y = prep.y0.clone();
@@ -46,36 +51,43 @@ fn bench(c: &mut Criterion) {
         })
     });
 
-    // Simulated time: 0.1 s recorded after a 0.01 s settle, 20 kHz output.
-    let sim = Simulation {
+    // 1 simulated second: 0.1 s settling + 0.9 s recorded at 20 kHz.
+    let sim_at = |rtol: f64| Simulation {
         sampling_rate_hz: 20_000.0,
-        duration_s: 0.1,
-        settle_s: 0.01,
-        rtol: base.rtol,
+        duration_s: 0.9,
+        settle_s: 0.1,
+        rtol,
     };
-    let simulated = sim.duration_s + sim.settle_s;
-    let t0 = Instant::now();
-    let r = simulate(&gb, &tables, &op, &sim).unwrap();
-    let wall = t0.elapsed().as_secs_f64();
-    let s = r.stats;
-    eprintln!(
-        "chen2013 healthy, rtol {:e}: {:.3} s simulated in {:.3} s wall ({:.2}× real time); \
-         steps {} (rejected {}), RHS evaluations {} ({:.0}/simulated s), {:.0} ns per evaluation incl. stepping",
-        sim.rtol,
-        simulated,
-        wall,
-        simulated / wall,
-        s.steps,
-        s.rejected,
-        s.rhs_evals,
-        s.rhs_evals as f64 / simulated,
-        wall * 1e9 / s.rhs_evals as f64
-    );
-    let mut g = c.benchmark_group("simulate_chen2013_healthy");
+    let cases = [("rtol_1e-5_default", base.rtol), ("rtol_1e-6", 1e-6)];
+    for (name, rtol) in cases {
+        let sim = sim_at(rtol);
+        let simulated = sim.duration_s + sim.settle_s;
+        let t0 = Instant::now();
+        let r = simulate(&gb, &tables, &op, &sim).unwrap();
+        let wall = t0.elapsed().as_secs_f64();
+        let s = r.stats;
+        eprintln!(
+            "chen2013 healthy {name} (rtol {rtol:e}): {simulated:.3} s simulated in {wall:.3} s wall \
+             ({:.2}× real time); steps {} (rejected {}), RHS evaluations {} ({:.0} per simulated s), \
+             {:.0} ns per evaluation incl. stepping",
+            simulated / wall,
+            s.steps,
+            s.rejected,
+            s.rhs_evals,
+            s.rhs_evals as f64 / simulated,
+            wall * 1e9 / s.rhs_evals as f64
+        );
+    }
+    let mut g = c.benchmark_group("simulate_chen2013_healthy_1s_20kHz");
     g.sample_size(10);
-    g.bench_function("0.11s_simulated_20kHz", |b| {
-        b.iter(|| black_box(simulate(&gb, &tables, &op, &sim).unwrap().len()))
-    });
+    // One element = one simulated second: elem/s is the real-time factor.
+    g.throughput(Throughput::Elements(1));
+    for (name, rtol) in cases {
+        let sim = sim_at(rtol);
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(simulate(&gb, &tables, &op, &sim).unwrap().len()))
+        });
+    }
     g.finish();
 }
 

@@ -243,8 +243,24 @@ fn default_duration() -> f64 {
 fn default_settle() -> f64 {
     0.1
 }
+/// Default relative tolerance of the DOPRI5 time integration: 1e-5.
+///
+/// Chosen by accuracy against a tight reference (rtol 1e-9), chen2013 with the sun crack
+/// crack2.Ds at 1000 rpm, 0.5 s recorded, planet-1 radial acceleration (test
+/// `simulate::tests::rtol_accuracy`, 2026-12-13):
+///
+/// | rtol | steps/s | RMS error | worst line error / A(f_m) | waveform error < 8 kHz, 20 kHz grid |
+/// |------|---------|-----------|---------------------------|-------------------------------------|
+/// | 1e-6 | 164 k   | 1.6e-4    | 1.7e-4                    | 5.6e-4                              |
+/// | 1e-5 | 107 k   | 9.4e-4    | 2.1e-3                    | 6.4e-3                              |
+/// | 1e-4 | 74 k    | 6.7e-3    | 1.7e-2                    | 7.7e-2                              |
+///
+/// (lines: m·f_m and m·f_m ± k·f_ds, m = 1..3, k = 1, 2; the waveform error is the RMS of the
+/// difference below 8 kHz relative to the reference there, on the aliased 20 kHz output grid
+/// the sensor receives.) 1e-5 keeps every measure below 1 % for 1.5× fewer steps than 1e-6;
+/// 1e-4 lets the in-band waveform err by 8 % and single small sidebands by up to 19 %.
 fn default_rtol() -> f64 {
-    1e-6
+    1e-5
 }
 
 /// `[simulation]`: output sampling and integrator settings.
@@ -260,7 +276,7 @@ pub struct SimulationSection {
     /// Settling interval integrated and discarded before recording (s). Default 0.1.
     #[serde(default = "default_settle")]
     pub settle_s: f64,
-    /// Relative tolerance of the adaptive integrator. Default 1e-6.
+    /// Relative tolerance of the adaptive integrator. Default 1e-5 (evidence at `default_rtol`).
     #[serde(default = "default_rtol")]
     pub rtol: f64,
 }

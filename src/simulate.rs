@@ -39,9 +39,12 @@
 //!   literature tests sample at 49 kHz).
 //! - **Tolerances**: per-component atol = rtol × (|q_static,i| floored at 10% of the largest
 //!   static deflection and at the transmission-error amplitude), × ω_max for velocities.
-//!   Measured on chen2013 healthy (0.3 s): rtol 1e-6 takes ≈165k steps per simulated second,
-//!   1e-5 ≈107k (planet-1 radial RMS within 0.1% of 1e-6), 1e-4 ≈73k (within 0.7%); the
-//!   stability floor of the 21 kHz mode is ≈40k.
+//!   Against a rtol 1e-9 reference (chen2013, sun crack crack2.Ds, test `rtol_accuracy`):
+//!   rtol 1e-6 takes ≈164k steps per simulated second, 1e-5 (the default) ≈107k with
+//!   planet-1 radial RMS within 0.1 %, mesh-line amplitudes within 0.2 % of the f_m line and
+//!   the in-band (< 8 kHz) waveform within 0.7 %, 1e-4 ≈74k but 8 % waveform error; the
+//!   stability floor of the 21 kHz mode is ≈40k. The step count is set by the accuracy of the
+//!   11–21 kHz ringing that every stiffness jump excites, not by stability.
 //!
 //! The right-hand side does not allocate: all buffers live in [`PlanetarySystem`].
 
@@ -192,8 +195,7 @@ fn sin_cos_cycles(x: f64) -> (f64, f64) {
                                     - t2 / 72.0
                                         * (1.0
                                             - t2 / 110.0
-                                                * (1.0
-                                                    - t2 / 156.0 * (1.0 - t2 / 210.0)))))));
+                                                * (1.0 - t2 / 156.0 * (1.0 - t2 / 210.0)))))));
     let c = 1.0
         - t2 / 2.0
             * (1.0
@@ -203,8 +205,7 @@ fn sin_cos_cycles(x: f64) -> (f64, f64) {
                             * (1.0
                                 - t2 / 56.0
                                     * (1.0
-                                        - t2 / 90.0
-                                            * (1.0 - t2 / 132.0 * (1.0 - t2 / 182.0))))));
+                                        - t2 / 90.0 * (1.0 - t2 / 132.0 * (1.0 - t2 / 182.0))))));
     // nq ∈ {−2, −1, 0, 1, 2}: rotate by nq quarter turns.
     match (nq as i64).rem_euclid(4) {
         0 => (s, c),
@@ -519,31 +520,37 @@ impl PlanetarySystem {
         let h_true = hn + hvib;
         let h_ref = hn + self.hvib_static;
         let (s2, c2) = sin_cos_cycles(h_true);
-        // Springs, planet by planet, on 3-blocks.
+        // Mesh stiffnesses first (independent table lookups), then the springs planet by
+        // planet on 3-blocks, borrowing the spring data in place (no copies).
+        for j in 0..2 * np {
+            let k = self.mesh_k(j, h_ref, h_true);
+            self.k_last[j] = k;
+        }
         let qc = block(q, CARRIER);
         let qr = block(q, RING);
         let qs = block(q, SUN);
         let (mut fc, mut fr, mut fs) = ([0.0; 3], [0.0; 3], [0.0; 3]);
         let kp = self.k_p;
-        for p in 0..np {
-            let ps = self.planet_springs[p];
+        let e0 = self.e0;
+        let (k_last, d_last) = (&self.k_last[..2 * np], &mut self.d_last[..2 * np]);
+        let (cos_off, sin_off) = (&self.cos_off[..2 * np], &self.sin_off[..2 * np]);
+        for (p, ps) in self.planet_springs.iter().enumerate() {
             let qp = block(q, 3 + p);
             let mut fp = [0.0; 3];
             let d = ps.radial.dot(&qc, &qp);
             ps.radial.axpy(-kp * d, &mut fc, &mut fp);
             let d = ps.tangential.dot(&qc, &qp);
             ps.tangential.axpy(-kp * d, &mut fc, &mut fp);
-            for (j, spring, qm, fm) in [
-                (p, &ps.sun, &qs, &mut fs),
-                (np + p, &ps.ring, &qr, &mut fr),
-            ] {
-                let k = self.mesh_k(j, h_ref, h_true);
-                let e = self.e0 * (c2 * self.cos_off[j] - s2 * self.sin_off[j]);
-                let d = spring.dot(qm, &qp) - e;
-                spring.axpy(-k * d, fm, &mut fp);
-                self.k_last[j] = k;
-                self.d_last[j] = d;
-            }
+            let j = p;
+            let e = e0 * (c2 * cos_off[j] - s2 * sin_off[j]);
+            let d = ps.sun.dot(&qs, &qp) - e;
+            ps.sun.axpy(-k_last[j] * d, &mut fs, &mut fp);
+            d_last[j] = d;
+            let j = np + p;
+            let e = e0 * (c2 * cos_off[j] - s2 * sin_off[j]);
+            let d = ps.ring.dot(&qr, &qp) - e;
+            ps.ring.axpy(-k_last[j] * d, &mut fr, &mut fp);
+            d_last[j] = d;
             self.force[dof(3 + p, 0)..dof(3 + p, 0) + 3].copy_from_slice(&fp);
         }
         self.force[dof(CARRIER, 0)..dof(CARRIER, 0) + 3].copy_from_slice(&fc);
@@ -706,8 +713,18 @@ pub fn prepare(
     let system = PlanetarySystem {
         planet_springs,
         load_acc: load.iter().zip(&minv).map(|(l, m)| l * m).collect(),
-        support_acc: model.support.iter().zip(&minv).map(|(k, m)| k * m).collect(),
-        centripetal_acc: model.centripetal.iter().zip(&minv).map(|(c, m)| c * m).collect(),
+        support_acc: model
+            .support
+            .iter()
+            .zip(&minv)
+            .map(|(k, m)| k * m)
+            .collect(),
+        centripetal_acc: model
+            .centripetal
+            .iter()
+            .zip(&minv)
+            .map(|(c, m)| c * m)
+            .collect(),
         damping_acc,
         gyro_acc: model
             .gyro
@@ -1099,7 +1116,11 @@ mod tests {
                 rtol,
             };
             let r = simulate(&gb, &tables, &op, &sim).unwrap();
-            let i = r.dof_names.iter().position(|d| d == "planet1.zeta").unwrap();
+            let i = r
+                .dof_names
+                .iter()
+                .position(|d| d == "planet1.zeta")
+                .unwrap();
             (r.acceleration[i].clone(), r.stats)
         };
         let (aref, sref) = run(1e-9);
