@@ -59,7 +59,9 @@ fn bench(c: &mut Criterion) {
         rtol,
     };
     let cases = [("rtol_1e-5_default", base.rtol), ("rtol_1e-6", 1e-6)];
-    for (name, rtol) in cases {
+    // Counters from a second run of each case (the first call also warms caches and the
+    // allocator).
+    for (name, rtol) in cases.iter().chain(&cases).copied() {
         let sim = sim_at(rtol);
         let simulated = sim.duration_s + sim.settle_s;
         let t0 = Instant::now();

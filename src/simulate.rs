@@ -186,26 +186,31 @@ fn sin_cos_cycles(x: f64) -> (f64, f64) {
     // Horner in θ²: sin θ = θ (1 − θ²/3! (1 − θ²/(4·5) (1 − …))), cos likewise.
     let s = th
         * (1.0
-            - t2 / 6.0
+            - t2 * (1.0 / 6.0)
                 * (1.0
-                    - t2 / 20.0
+                    - t2 * (1.0 / 20.0)
                         * (1.0
-                            - t2 / 42.0
+                            - t2 * (1.0 / 42.0)
                                 * (1.0
-                                    - t2 / 72.0
+                                    - t2 * (1.0 / 72.0)
                                         * (1.0
-                                            - t2 / 110.0
-                                                * (1.0 - t2 / 156.0 * (1.0 - t2 / 210.0)))))));
+                                            - t2 * (1.0 / 110.0)
+                                                * (1.0
+                                                    - t2 * (1.0 / 156.0)
+                                                        * (1.0 - t2 * (1.0 / 210.0))))))));
     let c = 1.0
-        - t2 / 2.0
+        - t2 * (1.0 / 2.0)
             * (1.0
-                - t2 / 12.0
+                - t2 * (1.0 / 12.0)
                     * (1.0
-                        - t2 / 30.0
+                        - t2 * (1.0 / 30.0)
                             * (1.0
-                                - t2 / 56.0
+                                - t2 * (1.0 / 56.0)
                                     * (1.0
-                                        - t2 / 90.0 * (1.0 - t2 / 132.0 * (1.0 - t2 / 182.0))))));
+                                        - t2 * (1.0 / 90.0)
+                                            * (1.0
+                                                - t2 * (1.0 / 132.0)
+                                                    * (1.0 - t2 * (1.0 / 182.0)))))));
     // nq ∈ {−2, −1, 0, 1, 2}: rotate by nq quarter turns.
     match (nq as i64).rem_euclid(4) {
         0 => (s, c),
@@ -213,6 +218,23 @@ fn sin_cos_cycles(x: f64) -> (f64, f64) {
         2 => (-s, -c),
         _ => (-c, s),
     }
+}
+
+/// a −= D v for a dense column-major D whose columns are padded with zeros to `NP` ≥ a.len():
+/// the accumulator lives in a fixed-size array (registers) across all columns. Same arithmetic,
+/// element by element, as the plain loop.
+#[inline(always)]
+fn damp_fixed<const NP: usize>(a: &mut [f64], d: &[f64], v: &[f64]) {
+    let n = a.len();
+    let mut acc = [0.0; NP];
+    acc[..n].copy_from_slice(a);
+    for (col, &vk) in d.chunks_exact(NP).zip(v) {
+        let col: &[f64; NP] = col.try_into().expect("chunk of NP");
+        for i in 0..NP {
+            acc[i] -= col[i] * vk;
+        }
+    }
+    a.copy_from_slice(&acc[..n]);
 }
 
 /// Margin (mesh cycles) that keeps a clamped lookup strictly inside its smooth piece.
@@ -320,8 +342,10 @@ pub struct PlanetarySystem {
     support_acc: Vec<f64>,
     /// K_Ω,ii / m_i (1 on x/y, 0 on u).
     centripetal_acc: Vec<f64>,
-    /// M⁻¹ C, column-major (column k = M⁻¹ C e_k) (1/s).
+    /// M⁻¹ C, column-major (column k = M⁻¹ C e_k, zero-padded to `damping_stride`) (1/s).
     damping_acc: Vec<f64>,
+    /// Column stride of `damping_acc`: n rounded up to a multiple of 4.
+    damping_stride: usize,
     /// (i_x, i_y, 2m/m_x, 2m/m_y): (M⁻¹ G q̇)_x = −g_x ẏ, (M⁻¹ G q̇)_y = g_y ẋ.
     gyro_acc: Vec<(usize, usize, f64, f64)>,
     /// Force accumulator of the springs (N), length n.
@@ -567,10 +591,18 @@ impl PlanetarySystem {
         {
             *ai = mi * f + l * torque + (om2 * c - k) * qi;
         }
-        // Modal damping −M⁻¹C q̇ (dense, column-major).
-        for (col, &vk) in self.damping_acc.chunks_exact(n).zip(v) {
-            for (ai, &c) in a.iter_mut().zip(col) {
-                *ai -= c * vk;
+        // Modal damping −M⁻¹C q̇ (dense, column-major, columns padded to `damping_stride`).
+        match self.damping_stride {
+            20 => damp_fixed::<20>(a, &self.damping_acc, v),
+            24 => damp_fixed::<24>(a, &self.damping_acc, v),
+            28 => damp_fixed::<28>(a, &self.damping_acc, v),
+            32 => damp_fixed::<32>(a, &self.damping_acc, v),
+            stride => {
+                for (col, &vk) in self.damping_acc.chunks_exact(stride).zip(v) {
+                    for (ai, &c) in a.iter_mut().zip(col) {
+                        *ai -= c * vk;
+                    }
+                }
             }
         }
         // Gyroscopic −Ω M⁻¹G q̇.
@@ -704,10 +736,12 @@ pub fn prepare(
             ring: BlockSpring::from_spring(&model.meshes[np + p].v, RING, p)?,
         });
     }
-    let mut damping_acc = vec![0.0; n * n];
+    // Columns padded to a multiple of 4 (one AVX vector) with zeros.
+    let damping_stride = n.div_ceil(4) * 4;
+    let mut damping_acc = vec![0.0; damping_stride * n];
     for k in 0..n {
         for i in 0..n {
-            damping_acc[k * n + i] = damping[i * n + k] * minv[i];
+            damping_acc[k * damping_stride + i] = damping[i * n + k] * minv[i];
         }
     }
     let system = PlanetarySystem {
@@ -726,6 +760,7 @@ pub fn prepare(
             .map(|(c, m)| c * m)
             .collect(),
         damping_acc,
+        damping_stride,
         gyro_acc: model
             .gyro
             .iter()
