@@ -98,11 +98,7 @@ impl PhysicsSource {
         let mut out = Vec::with_capacity(case.windows_per_run);
         ENGINE.with(|cell| -> Result<()> {
             let mut slot = cell.borrow_mut();
-            if slot
-                .as_ref()
-                .map(|e| e.config() != &self.features)
-                .unwrap_or(true)
-            {
+            if slot.as_ref().map(|e| e.config() != &self.features).unwrap_or(true) {
                 *slot = Some(FeatureEngine::new(self.features.clone())?);
             }
             let engine = slot.as_mut().expect("engine just built");
@@ -209,10 +205,7 @@ impl SampleSource for PhysicsSource {
             ("f_ds_hz".to_string(), k.f_ds),
             ("f_dp_hz".to_string(), k.f_dp),
             ("integrator_steps".to_string(), sim.stats.steps as f64),
-            (
-                "integrator_rhs_evals".to_string(),
-                sim.stats.rhs_evals as f64,
-            ),
+            ("integrator_rhs_evals".to_string(), sim.stats.rhs_evals as f64),
         ];
         for (name, snr) in meas.channel_names.iter().zip(&meas.snr_db) {
             meta.push((format!("snr_db_{name}"), *snr));

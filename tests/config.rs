@@ -41,21 +41,9 @@ fn fault_specs_resolve() {
     assert!((f.crack.q0 - 1.5e-3).abs() < 1e-15 && (f.crack.q2 - 1.0e-3).abs() < 1e-15);
     assert!((f.crack.angle.to_degrees() - 60.0).abs() < 1e-12);
     let f = cfg.fault("planet1:crack2.Dp").unwrap().unwrap();
-    assert_eq!(
-        f.site,
-        CrackSite::Planet {
-            planet: 0,
-            tooth: 0
-        }
-    );
+    assert_eq!(f.site, CrackSite::Planet { planet: 0, tooth: 0 });
     let f = cfg.fault("planet3#7:0.5,0.5,0,45").unwrap().unwrap();
-    assert_eq!(
-        f.site,
-        CrackSite::Planet {
-            planet: 2,
-            tooth: 7
-        }
-    );
+    assert_eq!(f.site, CrackSite::Planet { planet: 2, tooth: 7 });
     assert!((f.crack.wc_ratio - 0.5).abs() < 1e-15);
     let f = cfg.fault("sun:crack1.B").unwrap().unwrap();
     assert_eq!(f.name.as_deref(), Some("crack1.Bs"));
@@ -124,42 +112,28 @@ fn bad_configs_name_file_field_and_range() {
     // Impossible planet count for equal spacing: (30 + 70)/3 is not an integer.
     let cfg = ConfigFile::parse(&with("planets = 4", "planets = 3"), "x.toml").unwrap();
     let m = input_err(cfg.validate());
-    assert!(
-        m.contains("gearbox.planets") && m.contains("1, 2, 4, 5"),
-        "{m}"
-    );
+    assert!(m.contains("gearbox.planets") && m.contains("1, 2, 4, 5"), "{m}");
     // Ring teeth inconsistent with sun + 2 planet.
     let cfg = ConfigFile::parse(&with("teeth = 70", "teeth = 72"), "x.toml").unwrap();
     let m = input_err(cfg.validate());
     assert!(m.contains("gearbox.ring.teeth") && m.contains("70"), "{m}");
     // Out-of-range values.
-    let cfg = ConfigFile::parse(
-        &with("poisson_ratio = 0.3", "poisson_ratio = 0.7"),
-        "x.toml",
-    )
-    .unwrap();
+    let cfg = ConfigFile::parse(&with("poisson_ratio = 0.3", "poisson_ratio = 0.7"), "x.toml")
+        .unwrap();
     let m = input_err(cfg.validate());
-    assert!(
-        m.contains("gearbox.poisson_ratio") && m.contains("[0, 0.49]"),
-        "{m}"
-    );
+    assert!(m.contains("gearbox.poisson_ratio") && m.contains("[0, 0.49]"), "{m}");
     let cfg = ConfigFile::parse(&with("speed_rpm = 1000.0", "speed_rpm = -5"), "x.toml").unwrap();
     let m = input_err(cfg.validate());
     assert!(m.contains("operating.speed_rpm"), "{m}");
     let cfg = ConfigFile::parse(
-        &with(
-            "B = { q0_mm = 0.5, wc_ratio = 0.5",
-            "B = { q0_mm = 0.5, wc_ratio = 1.5",
-        ),
+        &with("B = { q0_mm = 0.5, wc_ratio = 0.5", "B = { q0_mm = 0.5, wc_ratio = 1.5"),
         "x.toml",
     )
     .unwrap();
     let m = input_err(cfg.validate());
     assert!(m.contains("cracks.crack2.B.wc_ratio"), "{m}");
     // Missing file.
-    let m = input_err(ConfigFile::load(std::path::Path::new(
-        "/nonexistent/x.toml",
-    )));
+    let m = input_err(ConfigFile::load(std::path::Path::new("/nonexistent/x.toml")));
     assert!(m.contains("cannot read"), "{m}");
 }
 
@@ -177,10 +151,7 @@ fn override_and_planet_angles() {
     assert!(!gb.equally_spaced);
     assert_eq!(gb.mesh_stiffness_override.unwrap().ring_planet, 6e8);
     let cfg = ConfigFile::parse(
-        &with(
-            "planets = 4",
-            "planets = 4\nplanet_angles_deg = [0.0, 90.0, 80.0, 270.0]",
-        ),
+        &with("planets = 4", "planets = 4\nplanet_angles_deg = [0.0, 90.0, 80.0, 270.0]"),
         "x.toml",
     )
     .unwrap();

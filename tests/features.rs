@@ -41,11 +41,7 @@ fn sine_statistics() {
     assert!(rel(s.rms, a / SQRT_2) < 1e-6, "rms {}", s.rms);
     assert!(rel(s.peak, a) < 1e-6);
     assert!(rel(s.peak_to_peak, 2.0 * a) < 1e-6);
-    assert!(
-        rel(s.crest_factor, SQRT_2) < 1e-6,
-        "crest {}",
-        s.crest_factor
-    );
+    assert!(rel(s.crest_factor, SQRT_2) < 1e-6, "crest {}", s.crest_factor);
     assert!(rel(s.kurtosis, 1.5) < 1e-6, "kurtosis {}", s.kurtosis);
     assert!(s.skewness.abs() < 1e-6);
     // E|sin| over whole periods of a finely sampled sine → 2/π (Riemann sum error ~1e-5).
@@ -58,18 +54,11 @@ fn sine_statistics() {
 #[test]
 fn gaussian_noise_statistics() {
     let n = 400_000;
-    let x: Vec<f32> = gaussian(n, 7)
-        .iter()
-        .map(|&v| (3.0 * v + 1.0) as f32)
-        .collect();
+    let x: Vec<f32> = gaussian(n, 7).iter().map(|&v| (3.0 * v + 1.0) as f32).collect();
     let s = time_stats(&x);
     let se_k = (24.0 / n as f64).sqrt();
     let se_s = (6.0 / n as f64).sqrt();
-    assert!(
-        (s.kurtosis - 3.0).abs() < 5.0 * se_k,
-        "kurtosis {}",
-        s.kurtosis
-    );
+    assert!((s.kurtosis - 3.0).abs() < 5.0 * se_k, "kurtosis {}", s.kurtosis);
     assert!(s.skewness.abs() < 5.0 * se_s, "skewness {}", s.skewness);
     // σ̂ has relative standard error 1/√(2n) = 0.0011.
     assert!((s.rms / 3.0 - 1.0).abs() < 5.0 / (2.0 * n as f64).sqrt());
@@ -144,16 +133,8 @@ fn am_envelope_peaks_at_modulation_frequency() {
     let mut eng = FeatureEngine::new(FeatureConfig::default()).unwrap();
     let env = eng.envelope_spectrum(&x, fs, fc);
     let k = env.argmax_in(1.0, 150.0).unwrap();
-    assert!(
-        (env.frequency(k) - fa).abs() < 1e-9,
-        "peak at {}",
-        env.frequency(k)
-    );
-    assert!(
-        (env.amplitude_at(fa) - m * a).abs() < 1e-4,
-        "{}",
-        env.amplitude_at(fa)
-    );
+    assert!((env.frequency(k) - fa).abs() < 1e-9, "peak at {}", env.frequency(k));
+    assert!((env.amplitude_at(fa) - m * a).abs() < 1e-4, "{}", env.amplitude_at(fa));
     assert!(env.amplitude_at(2.0 * fa) < 1e-4);
 }
 
@@ -216,11 +197,7 @@ fn fm4_gaussian_vs_impulse_and_fm0() {
         .map(|(m, d)| m + 0.05 * d)
         .collect();
     let ind = eng.analyze(&x, z, &sets, None);
-    assert!(
-        (ind.fm4 - 3.0).abs() < 5.0 * (24.0 / p as f64).sqrt(),
-        "FM4 {}",
-        ind.fm4
-    );
+    assert!((ind.fm4 - 3.0).abs() < 5.0 * (24.0 / p as f64).sqrt(), "FM4 {}", ind.fm4);
     // M6A of a Gaussian → 15, M8A → 105 (moments of the normal law); loose bounds (heavy
     // estimator variance).
     assert!((ind.m6a - 15.0).abs() < 5.0, "M6A {}", ind.m6a);
@@ -250,30 +227,12 @@ fn na4_uses_baseline_variance() {
     let sets = order_sets(Domain::PlanetSpin, 30, 70, z as u32, 4, p / 2 - 1);
     let mut eng = IndicatorEngine::new();
     let noise = gaussian(p, 3);
-    let healthy: Vec<f64> = mesh_tsa(p, z)
-        .iter()
-        .zip(&noise)
-        .map(|(m, d)| m + 0.1 * d)
-        .collect();
+    let healthy: Vec<f64> = mesh_tsa(p, z).iter().zip(&noise).map(|(m, d)| m + 0.1 * d).collect();
     let h = eng.analyze(&healthy, z, &sets, None);
-    let faulty: Vec<f64> = mesh_tsa(p, z)
-        .iter()
-        .zip(&noise)
-        .map(|(m, d)| m + 0.2 * d)
-        .collect();
+    let faulty: Vec<f64> = mesh_tsa(p, z).iter().zip(&noise).map(|(m, d)| m + 0.2 * d).collect();
     let own = eng.analyze(&faulty, z, &sets, None);
-    let f = eng.analyze(
-        &faulty,
-        z,
-        &sets,
-        Some((h.residual_variance, h.envelope_variance)),
-    );
-    assert!(
-        (f.na4 / own.na4 - 16.0).abs() < 1e-6,
-        "{} vs {}",
-        f.na4,
-        own.na4
-    );
+    let f = eng.analyze(&faulty, z, &sets, Some((h.residual_variance, h.envelope_variance)));
+    assert!((f.na4 / own.na4 - 16.0).abs() < 1e-6, "{} vs {}", f.na4, own.na4);
     assert!((own.residual_variance / h.residual_variance - 4.0).abs() < 1e-9);
 }
 
@@ -337,17 +296,7 @@ fn input(s: &Sample) -> FeatureInput<'_> {
 
 fn check_layout(groups: &[FeatureGroup]) {
     let names: Vec<&str> = groups.iter().map(|g| g.name.as_str()).collect();
-    assert_eq!(
-        names,
-        [
-            "time",
-            "severity",
-            "spectrum",
-            "sidebands",
-            "envelope",
-            "angle"
-        ]
-    );
+    assert_eq!(names, ["time", "severity", "spectrum", "sidebands", "envelope", "angle"]);
     for g in groups {
         let n = g.names.len();
         assert!(n > 0);
@@ -372,20 +321,12 @@ fn engine_end_to_end() {
     check_layout(&g0);
     let time = group(&g0, "time").unwrap();
     assert_eq!(time.values.len(), 40);
-    assert!(group(&g0, "severity")
-        .unwrap()
-        .values
-        .iter()
-        .all(|v| v.is_nan()));
+    assert!(group(&g0, "severity").unwrap().values.iter().all(|v| v.is_nan()));
     let again = eng.compute(&input(&healthy), None).unwrap();
     // Same schema and bit-identical values (NaN included) from the cached template.
     for (a, b) in g0.iter().zip(&again) {
         assert!(a.names == b.names && a.units == b.units && a.formulas == b.formulas);
-        let same = a
-            .values
-            .iter()
-            .zip(&b.values)
-            .all(|(x, y)| x.to_bits() == y.to_bits());
+        let same = a.values.iter().zip(&b.values).all(|(x, y)| x.to_bits() == y.to_bits());
         assert!(same, "group {} differs between calls", a.name);
     }
     let angle = group(&g0, "angle").unwrap();
@@ -396,11 +337,7 @@ fn engine_end_to_end() {
     let base = Baseline::new(&g0).unwrap();
     let self_rel = eng.compute(&input(&healthy), Some(&base)).unwrap();
     let sev = group(&self_rel, "severity").unwrap();
-    assert!(
-        sev.values.iter().all(|&v| v.abs() < 1e-6),
-        "{:?}",
-        sev.values
-    );
+    assert!(sev.values.iter().all(|&v| v.abs() < 1e-6), "{:?}", sev.values);
 
     let faulty = sample(3.0, 1);
     let g1 = eng.compute(&input(&faulty), Some(&base)).unwrap();
@@ -410,14 +347,8 @@ fn engine_end_to_end() {
     let a1 = group(&g1, "angle").unwrap();
     assert!(a1.get("acc0.sun.fm4").unwrap() > 2.0 * angle.get("acc0.sun.fm4").unwrap());
     assert!(a1.get("acc0.sun.na4").unwrap() > 10.0);
-    let e0 = group(&g0, "envelope")
-        .unwrap()
-        .get("acc0.env.f_ds")
-        .unwrap();
-    let e1 = group(&g1, "envelope")
-        .unwrap()
-        .get("acc0.env.f_ds")
-        .unwrap();
+    let e0 = group(&g0, "envelope").unwrap().get("acc0.env.f_ds").unwrap();
+    let e1 = group(&g1, "envelope").unwrap().get("acc0.env.f_ds").unwrap();
     assert!(e1 > 10.0 * e0, "{e1} vs {e0}");
     let sp = group(&g0, "spectrum").unwrap();
     assert!((sp.get("acc0.mesh_h1").unwrap() - 1.0).abs() < 1e-3);
@@ -447,8 +378,5 @@ fn bad_input_is_rejected() {
     let base = Baseline::new(&g).unwrap();
     let mut s2 = sample(0.0, 2);
     s2.names[0] = "other".into();
-    assert!(eng
-        .compute(&input(&s2), Some(&base))
-        .unwrap_err()
-        .is_input());
+    assert!(eng.compute(&input(&s2), Some(&base)).unwrap_err().is_input());
 }

@@ -29,28 +29,14 @@ fn hann_coeff(k: i64, n: usize) -> f64 {
     let a = PI / n as f64;
     let nn = n as f64;
     let kf = k as f64;
-    let term = |m: f64| {
-        if m.abs() < 1e-12 {
-            a
-        } else {
-            (m * a).sin() / m
-        }
-    };
+    let term = |m: f64| if m.abs() < 1e-12 { a } else { (m * a).sin() / m };
     (2.0 * term(kf) + term(nn - kf) + term(nn + kf)) / (4.0 * PI)
 }
 
 /// Fixed-sensor planet-pass signal of physics.md §7 at constant carrier speed f_c.
-fn planet_pass_signal(
-    z_r: u32,
-    planets: usize,
-    f_c: f64,
-    fs: f64,
-    n: usize,
-) -> (Vec<f32>, Vec<f64>) {
+fn planet_pass_signal(z_r: u32, planets: usize, f_c: f64, fs: f64, n: usize) -> (Vec<f32>, Vec<f64>) {
     let theta_sensor = 0.3; // arbitrary sensor position (rad)
-    let psi: Vec<f64> = (0..planets)
-        .map(|p| 2.0 * PI * p as f64 / planets as f64)
-        .collect();
+    let psi: Vec<f64> = (0..planets).map(|p| 2.0 * PI * p as f64 / planets as f64).collect();
     let gamma: Vec<f64> = psi
         .iter()
         .map(|&s| (-(z_r as f64) * s / (2.0 * PI)).rem_euclid(1.0))
@@ -88,14 +74,8 @@ fn planet_pass_peaks_at_orders_68_and_72_not_70() {
     let a68 = carrier_order_amplitude(&spec, 68.0, f_c);
     let a70 = carrier_order_amplitude(&spec, 70.0, f_c);
     let a72 = carrier_order_amplitude(&spec, 72.0, f_c);
-    assert!(
-        (a68 / expect - 1.0).abs() < 1e-3,
-        "A(68) = {a68}, expected {expect}"
-    );
-    assert!(
-        (a72 / expect - 1.0).abs() < 1e-3,
-        "A(72) = {a72}, expected {expect}"
-    );
+    assert!((a68 / expect - 1.0).abs() < 1e-3, "A(68) = {a68}, expected {expect}");
+    assert!((a72 / expect - 1.0).abs() < 1e-3, "A(72) = {a72}, expected {expect}");
     assert!(a70 < 1e-4 * a72, "A(70) = {a70} must cancel");
     assert_eq!(surviving_orders_around(1, z_r, planets), (68, 72));
 

@@ -497,8 +497,9 @@ pub fn prepare_output(out: &Path) -> Result<PathBuf> {
     // A missing output folder (e.g. the git-ignored `out/` of a fresh clone) is created; one
     // that cannot be created is bad input.
     if !parent.is_dir() {
-        std::fs::create_dir_all(&parent)
-            .map_err(|e| bad(format!("cannot create directory {}: {e}", parent.display())))?;
+        std::fs::create_dir_all(&parent).map_err(|e| {
+            bad(format!("cannot create directory {}: {e}", parent.display()))
+        })?;
     }
     let mut tmp_name = file_name.to_os_string();
     tmp_name.push(format!(".tmp-{}", std::process::id()));

@@ -295,9 +295,7 @@ impl IndicatorEngine {
         let o_hi = ((3 * z).div_ceil(2)).saturating_sub(1).min(m - 1);
         let (e2, e4) = if z >= 2 && o_hi >= o_lo {
             let band = o_hi - o_lo + 1;
-            let e = (8 * band)
-                .next_power_of_two()
-                .clamp(64, p.next_power_of_two().max(64));
+            let e = (8 * band).next_power_of_two().clamp(64, p.next_power_of_two().max(64));
             self.env.clear();
             self.env.resize(e, Complex::new(0.0, 0.0));
             for o in o_lo..=o_hi {
@@ -336,9 +334,7 @@ mod tests {
 
     #[test]
     fn moments_of_square_wave() {
-        let x: Vec<f64> = (0..100)
-            .map(|i| if i % 2 == 0 { 2.0 } else { 0.0 })
-            .collect();
+        let x: Vec<f64> = (0..100).map(|i| if i % 2 == 0 { 2.0 } else { 0.0 }).collect();
         let (m, m2, m3, m4, m6, m8) = central_moments(&x);
         assert_eq!((m, m2, m3, m4, m6, m8), (1.0, 1.0, 0.0, 1.0, 1.0, 1.0));
     }

@@ -215,7 +215,13 @@ impl FeatureInput<'_> {
 
     /// Validate shapes and values (`Error::Input` naming the field).
     pub fn validate(&self) -> Result<()> {
-        check_range("sampling_rate_hz", self.sampling_rate_hz, 1.0, 1e7, "Hz")?;
+        check_range(
+            "sampling_rate_hz",
+            self.sampling_rate_hz,
+            1.0,
+            1e7,
+            "Hz",
+        )?;
         let nch = self.channels.len();
         if nch == 0 {
             return Err(Error::input("channels", "must hold at least one channel"));
@@ -253,10 +259,7 @@ impl FeatureInput<'_> {
                 ),
             ));
         }
-        if self.planets == 0
-            || self.sun_teeth == 0
-            || self.ring_teeth == 0
-            || self.planet_teeth == 0
+        if self.planets == 0 || self.sun_teeth == 0 || self.ring_teeth == 0 || self.planet_teeth == 0
         {
             return Err(Error::input(
                 "planets",
@@ -316,8 +319,7 @@ const REF_SPECTRUM: &str = "Hann amplitude spectrum, picking rule of gearsynth::
 const REF_PLANET_PASS: &str = "McFadden & Smith 1985, J. Sound Vib. 101(1); physics.md §7";
 const REF_SIDEBAND: &str =
     "Lebold et al. 2000 (SLF, sideband index); Hanson et al. 2007 (SER); Chen & Shao 2013 Sec. 4.2";
-const REF_ENVELOPE: &str =
-    "Envelope (Hilbert via FFT, band f_m(1±b)); McFadden & Smith 1984; Randall 2011 Ch. 5";
+const REF_ENVELOPE: &str = "Envelope (Hilbert via FFT, band f_m(1±b)); McFadden & Smith 1984; Randall 2011 Ch. 5";
 const REF_SEVERITY: &str = "Chen & Shao 2013, J. Vib. Acoust. 135:031004, Eq. 25";
 
 struct Meta {
@@ -363,14 +365,7 @@ const G_SPEC: usize = 2;
 const G_SB: usize = 3;
 const G_ENV: usize = 4;
 const G_ANGLE: usize = 5;
-const GROUP_NAMES: [&str; 6] = [
-    "time",
-    "severity",
-    "spectrum",
-    "sidebands",
-    "envelope",
-    "angle",
-];
+const GROUP_NAMES: [&str; 6] = ["time", "severity", "spectrum", "sidebands", "envelope", "angle"];
 
 #[derive(Debug, Clone, PartialEq)]
 struct TemplateKey {
@@ -581,16 +576,7 @@ impl FeatureEngine {
         let sets: Vec<_> = Domain::ALL
             .iter()
             .zip(&self.resamplers)
-            .map(|(&d, r)| {
-                order_sets(
-                    d,
-                    zs,
-                    zr,
-                    zp,
-                    np,
-                    (r.points_per_rev() / 2).saturating_sub(1),
-                )
-            })
+            .map(|(&d, r)| order_sets(d, zs, zr, zp, np, (r.points_per_rev() / 2).saturating_sub(1)))
             .collect();
 
         let baseline_idx = match baseline {
@@ -600,11 +586,7 @@ impl FeatureEngine {
 
         let cfg = self.config.clone();
         let f_m = kin.f_m;
-        let families = [
-            ("fe", kin.f_e, "f_e"),
-            ("fdp", kin.f_dp, "f_dp"),
-            ("fc", kin.f_c, "f_c"),
-        ];
+        let families = [("fe", kin.f_e, "f_e"), ("fdp", kin.f_dp, "f_dp"), ("fc", kin.f_c, "f_c")];
         let env_targets = [
             ("f_ds", kin.f_ds),
             ("2f_ds", 2.0 * kin.f_ds),
@@ -643,10 +625,9 @@ impl FeatureEngine {
             // --- Eq. 25
             for &s in &SEVERITY_STATS {
                 let r = match (&baseline_idx, baseline) {
-                    (Some(_), Some(b)) => relative_severity(
-                        tv[s],
-                        b.time.values[c * TIME_STAT_NAMES.len() + s] as f64,
-                    ),
+                    (Some(_), Some(b)) => {
+                        relative_severity(tv[s], b.time.values[c * TIME_STAT_NAMES.len() + s] as f64)
+                    }
                     _ => f64::NAN,
                 };
                 out.push(G_SEV, r, || {
@@ -840,9 +821,7 @@ impl FeatureEngine {
                     _ => {
                         return Err(Error::input(
                             "baseline",
-                            format!(
-                                "the healthy features lack {ch}.{dn} residual/envelope variances"
-                            ),
+                            format!("the healthy features lack {ch}.{dn} residual/envelope variances"),
                         ))
                     }
                 }
@@ -875,12 +854,8 @@ fn aligned_angles(sim: &SimResult, fs: f64, n: usize) -> Result<(Vec<f64>, Vec<f
         let f = t - i as f64;
         a[i] + f * (a[i + 1] - a[i])
     };
-    let ca = (0..n)
-        .map(|i| interp(&sim.carrier_angle, i as f64 * ratio))
-        .collect();
-    let sa = (0..n)
-        .map(|i| interp(&sim.sun_angle, i as f64 * ratio))
-        .collect();
+    let ca = (0..n).map(|i| interp(&sim.carrier_angle, i as f64 * ratio)).collect();
+    let sa = (0..n).map(|i| interp(&sim.sun_angle, i as f64 * ratio)).collect();
     Ok((ca, sa))
 }
 

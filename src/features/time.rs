@@ -162,19 +162,10 @@ mod tests {
     #[test]
     fn square_wave_statistics() {
         // ±1 square wave: every factor is 1, kurtosis 1.
-        let x: Vec<f32> = (0..1000)
-            .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
-            .collect();
+        let x: Vec<f32> = (0..1000).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
         let s = time_stats(&x);
         assert!(s.mean.abs() < 1e-12);
-        for v in [
-            s.rms,
-            s.peak,
-            s.crest_factor,
-            s.kurtosis,
-            s.shape_factor,
-            s.impulse_factor,
-        ] {
+        for v in [s.rms, s.peak, s.crest_factor, s.kurtosis, s.shape_factor, s.impulse_factor] {
             assert!((v - 1.0).abs() < 1e-12, "{v}");
         }
         assert!((s.peak_to_peak - 2.0).abs() < 1e-12);
