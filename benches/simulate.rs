@@ -1,6 +1,7 @@
 //! Simulation throughput (design.md "Quality bars", issue 3 item 7): the chen2013 healthy case
 //! (1000 rpm, 300 N·m, N = 4) integrated over **1 simulated second** (0.1 s settling + 0.9 s
-//! recorded) with 20 kHz output, on one core; plus one right-hand-side evaluation.
+//! recorded) with 20 kHz output, on one core; plus one right-hand-side evaluation, in the
+//! time-loop (block) form and in the generic reference form.
 //!
 //! The simulate group runs at the default rtol (1e-5, see `config::default_rtol`) and at the
 //! former default 1e-6. Criterion's throughput line ("elem/s", one element = one simulated
@@ -47,6 +48,17 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             t += 1.3e-6;
             sys.rhs(black_box(t), black_box(&y), &mut dy);
+            black_box(dy[0])
+        })
+    });
+
+    // The same evaluation through the generic sparse-spring reference (the pre-optimisation
+    // form of the RHS): a like-for-like comparison under the same machine load.
+    let mut sys_ref = prep.system.clone();
+    c.bench_function("rhs_eval_chen2013_reference", |b| {
+        b.iter(|| {
+            t += 1.3e-6;
+            sys_ref.rhs_reference(black_box(t), black_box(&y), &mut dy);
             black_box(dy[0])
         })
     });
