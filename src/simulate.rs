@@ -39,9 +39,12 @@
 //!   literature tests sample at 49 kHz).
 //! - **Tolerances**: per-component atol = rtol × (|q_static,i| floored at 10% of the largest
 //!   static deflection and at the transmission-error amplitude), × ω_max for velocities.
-//!   Measured on chen2013 healthy (0.3 s): rtol 1e-6 takes ≈165k steps per simulated second,
-//!   1e-5 ≈107k (planet-1 radial RMS within 0.1% of 1e-6), 1e-4 ≈73k (within 0.7%); the
-//!   stability floor of the 21 kHz mode is ≈40k.
+//!   Against a rtol 1e-9 reference (chen2013, sun crack crack2.Ds, test `rtol_accuracy`):
+//!   rtol 1e-6 takes ≈164k steps per simulated second, 1e-5 (the default) ≈107k with
+//!   planet-1 radial RMS within 0.1 %, mesh-line amplitudes within 0.2 % of the f_m line and
+//!   the in-band (< 8 kHz) waveform within 0.7 %, 1e-4 ≈74k but 8 % waveform error; the
+//!   stability floor of the 21 kHz mode is ≈40k. The step count is set by the accuracy of the
+//!   11–21 kHz ringing that every stiffness jump excites, not by stability.
 //!
 //! The right-hand side does not allocate: all buffers live in [`PlanetarySystem`].
 
@@ -112,7 +115,11 @@ impl Nominal {
     /// Sun torque T_s(t) (N·m).
     #[inline]
     fn torque(&self, t: f64) -> f64 {
-        self.torque.torque(t)
+        if self.torque.amplitude_nm == 0.0 {
+            self.torque.mean_nm
+        } else {
+            self.torque.torque(t)
+        }
     }
     /// Time at which θ_s − θ_c reaches `phi` (rad).
     fn time_at_rel(&self, phi: f64) -> f64 {
@@ -152,8 +159,153 @@ fn segment(table: &MeshTable, h: f64) -> (f64, f64) {
     (lo, hi)
 }
 
+/// Whether the running CPU supports AVX2 (always false off x86-64).
+fn cpu_has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// (sin 2πx, cos 2πx) for any real x (cycles), inline and branch-free, to ≈ 1e-15 absolute.
+///
+/// Reduction: x − round(x) ∈ [−½, ½], then quarter turns n = round(4r) and θ = 2π(r − n/4) ∈
+/// [−π/4, π/4]; sin θ, cos θ from their Taylor series to θ¹⁵/θ¹⁴ (truncation
+/// < (π/4)¹⁶/16! ≈ 4e-16); the quarter turns rotate (sin, cos) exactly. Replaces the libm call
+/// (≈ 1/7 of the RHS time) for the transmission-error phase; same code on every CPU build.
+#[inline(always)]
+fn sin_cos_cycles(x: f64) -> (f64, f64) {
+    let r = x - x.round();
+    let nq = (4.0 * r).round();
+    let th = TWO_PI * (r - 0.25 * nq);
+    let t2 = th * th;
+    // Horner in θ²: sin θ = θ (1 − θ²/3! (1 − θ²/(4·5) (1 − …))), cos likewise.
+    let s = th
+        * (1.0
+            - t2 * (1.0 / 6.0)
+                * (1.0
+                    - t2 * (1.0 / 20.0)
+                        * (1.0
+                            - t2 * (1.0 / 42.0)
+                                * (1.0
+                                    - t2 * (1.0 / 72.0)
+                                        * (1.0
+                                            - t2 * (1.0 / 110.0)
+                                                * (1.0
+                                                    - t2 * (1.0 / 156.0)
+                                                        * (1.0 - t2 * (1.0 / 210.0))))))));
+    let c = 1.0
+        - t2 * (1.0 / 2.0)
+            * (1.0
+                - t2 * (1.0 / 12.0)
+                    * (1.0
+                        - t2 * (1.0 / 30.0)
+                            * (1.0
+                                - t2 * (1.0 / 56.0)
+                                    * (1.0
+                                        - t2 * (1.0 / 90.0)
+                                            * (1.0
+                                                - t2 * (1.0 / 132.0)
+                                                    * (1.0 - t2 * (1.0 / 182.0)))))));
+    // nq ∈ {−2, −1, 0, 1, 2}: rotate by nq quarter turns.
+    match (nq as i64).rem_euclid(4) {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+/// a −= D v for a dense column-major D whose columns are padded with zeros to `NP` ≥ a.len():
+/// the accumulator lives in a fixed-size array (registers) across all columns. Same arithmetic,
+/// element by element, as the plain loop.
+#[inline(always)]
+fn damp_fixed<const NP: usize>(a: &mut [f64], d: &[f64], v: &[f64]) {
+    let n = a.len();
+    let mut acc = [0.0; NP];
+    acc[..n].copy_from_slice(a);
+    for (col, &vk) in d.chunks_exact(NP).zip(v) {
+        let col: &[f64; NP] = col.try_into().expect("chunk of NP");
+        for i in 0..NP {
+            acc[i] -= col[i] * vk;
+        }
+    }
+    a.copy_from_slice(&acc[..n]);
+}
+
 /// Margin (mesh cycles) that keeps a clamped lookup strictly inside its smooth piece.
 const PIECE_MARGIN: f64 = 1e-9;
+
+/// A rank-one spring k v vᵀ whose vector v lives on one central member's 3-block (`c`) and one
+/// planet's 3-block (`p`): δ = c·q_central + p·q_planet. Every spring of the model has this
+/// shape (planet bearings: carrier–planet; meshes: sun– or ring–planet), so the time loop works
+/// on contiguous 3-blocks instead of gathering 6 indexed entries.
+#[derive(Debug, Clone, Copy, Default)]
+struct BlockSpring {
+    c: [f64; 3],
+    p: [f64; 3],
+}
+
+impl BlockSpring {
+    /// Split `s` into its `central` member block and planet `planet` block; any entry outside
+    /// them is an error (the model layout changed).
+    fn from_spring(s: &Spring, central: usize, planet: usize) -> Result<Self> {
+        let mut b = Self::default();
+        for (&i, &v) in s.idx.iter().zip(&s.val) {
+            if v == 0.0 {
+                continue;
+            }
+            if (dof(central, 0)..=dof(central, 2)).contains(&i) {
+                b.c[i - dof(central, 0)] += v;
+            } else if (dof(3 + planet, 0)..=dof(3 + planet, 2)).contains(&i) {
+                b.p[i - dof(3 + planet, 0)] += v;
+            } else {
+                return Err(Error::Numerical(format!(
+                    "simulate: spring of planet {} has an entry on DOF {i} outside its member blocks",
+                    planet + 1
+                )));
+            }
+        }
+        Ok(b)
+    }
+
+    /// δ = c·q_c + p·q_p.
+    #[inline(always)]
+    fn dot(&self, qc: &[f64; 3], qp: &[f64; 3]) -> f64 {
+        // Pairwise sums: a 3-deep instead of a 6-deep dependency chain.
+        (self.c[0] * qc[0] + self.c[1] * qc[1])
+            + (self.c[2] * qc[2] + self.p[0] * qp[0])
+            + (self.p[1] * qp[1] + self.p[2] * qp[2])
+    }
+
+    /// f_c += s c, f_p += s p.
+    #[inline(always)]
+    fn axpy(&self, s: f64, fc: &mut [f64; 3], fp: &mut [f64; 3]) {
+        for k in 0..3 {
+            fc[k] += s * self.c[k];
+            fp[k] += s * self.p[k];
+        }
+    }
+}
+
+/// The springs of one planet: bearing radial and tangential (carrier block), sun mesh, ring mesh.
+#[derive(Debug, Clone, Copy, Default)]
+struct PlanetSprings {
+    radial: BlockSpring,
+    tangential: BlockSpring,
+    sun: BlockSpring,
+    ring: BlockSpring,
+}
+
+#[inline(always)]
+fn block(q: &[f64], member: usize) -> [f64; 3] {
+    let b = &q[dof(member, 0)..dof(member, 0) + 3];
+    [b[0], b[1], b[2]]
+}
 
 /// The first-order system y' = f(t, y) of the planetary model (see the module doc).
 #[derive(Debug, Clone)]
@@ -182,6 +334,24 @@ pub struct PlanetarySystem {
     hvib_car: f64,
     hvib_static: f64,
     zs_over_2pi: f64,
+    /// Per-planet springs in block form (time loop).
+    planet_springs: Vec<PlanetSprings>,
+    /// Acceleration per N·m of sun torque, M⁻¹ T (m/s² per N·m).
+    load_acc: Vec<f64>,
+    /// K_b,ii / m_i (1/s²).
+    support_acc: Vec<f64>,
+    /// K_Ω,ii / m_i (1 on x/y, 0 on u).
+    centripetal_acc: Vec<f64>,
+    /// M⁻¹ C, column-major (column k = M⁻¹ C e_k, zero-padded to `damping_stride`) (1/s).
+    damping_acc: Vec<f64>,
+    /// Column stride of `damping_acc`: n rounded up to a multiple of 4.
+    damping_stride: usize,
+    /// (i_x, i_y, 2m/m_x, 2m/m_y): (M⁻¹ G q̇)_x = −g_x ẏ, (M⁻¹ G q̇)_y = g_y ẋ.
+    gyro_acc: Vec<(usize, usize, f64, f64)>,
+    /// Force accumulator of the springs (N), length n.
+    force: Vec<f64>,
+    /// Use the AVX2 build of the RHS (x86-64 CPU feature detected at construction).
+    avx2: bool,
     /// Stiffness and deflection of each mesh at the last RHS call.
     k_last: Vec<f64>,
     d_last: Vec<f64>,
@@ -233,13 +403,26 @@ impl PlanetarySystem {
     }
 }
 
-impl OdeSystem for PlanetarySystem {
-    fn dim(&self) -> usize {
-        2 * self.n
+impl PlanetarySystem {
+    /// Stiffness of mesh j at the true coordinate `h_true + offset_j`, clamped into the smooth
+    /// piece selected by `h_ref + offset_j` (module doc).
+    #[inline(always)]
+    fn mesh_k(&mut self, j: usize, h_ref: f64, h_true: f64) -> f64 {
+        let off = self.offsets[j];
+        let hr = h_ref + off;
+        let (lo, hi) = self.seg[j];
+        if !(hr >= lo && hr < hi) {
+            self.seg[j] = segment(&self.tables[j], hr);
+        }
+        let (lo, hi) = self.seg[j];
+        let hl = (h_true + off).clamp(lo + PIECE_MARGIN, hi - PIECE_MARGIN);
+        self.tables[j].eval(hl)
     }
 
-    fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
-        self.rhs_calls += 1;
+    /// The right-hand side written directly from the generic sparse springs (6 indexed entries
+    /// each), dense C and the final M⁻¹ scaling: the reference the block-form [`OdeSystem::rhs`]
+    /// is tested against (and slower: ≈2× on chen2013).
+    pub fn rhs_reference(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
         let n = self.n;
         let (q, v) = y.split_at(n);
         let (dq, f) = dydt.split_at_mut(n);
@@ -266,7 +449,7 @@ impl OdeSystem for PlanetarySystem {
             * (self.hvib_sun * q[dof(SUN, 2)] - self.hvib_car * q[dof(CARRIER, 2)]);
         let h_true = hn + hvib;
         let h_ref = hn + self.hvib_static;
-        let (s2, c2) = (TWO_PI * h_true).sin_cos();
+        let (s2, c2) = sin_cos_cycles(h_true);
         for j in 0..self.meshes.len() {
             let off = self.offsets[j];
             let hr = h_ref + off;
@@ -302,6 +485,135 @@ impl OdeSystem for PlanetarySystem {
             let a: f64 = mphi.iter().zip(f.iter()).map(|(m, x)| m * x).sum();
             for (fi, p) in f.iter_mut().zip(phi) {
                 *fi -= a * p;
+            }
+        }
+    }
+}
+
+impl OdeSystem for PlanetarySystem {
+    fn dim(&self) -> usize {
+        2 * self.n
+    }
+
+    /// Block form of the module-doc equation (see [`PlanetarySystem::rhs_block`]); on x86-64
+    /// CPUs with AVX2 the same code is compiled for 4-wide vectors (chosen once at
+    /// construction). Strict IEEE arithmetic in both (no FMA contraction), so both give the
+    /// same numbers.
+    fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is set only when the CPU reports AVX2 (see `prepare`).
+            unsafe { self.rhs_avx2(t, y, dydt) };
+            return;
+        }
+        self.rhs_block(t, y, dydt)
+    }
+}
+
+impl PlanetarySystem {
+    /// [`PlanetarySystem::rhs_block`] compiled with AVX2 enabled.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn rhs_avx2(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+        self.rhs_block(t, y, dydt)
+    }
+
+    /// Block form of the module-doc equation, accelerations directly:
+    /// q̈ = M⁻¹(T + Σ springs) + (Ω_c² K_Ω − K_b) M⁻¹ q − M⁻¹C q̇ − Ω_c M⁻¹G q̇, then the
+    /// rigid-body projection. Same terms as
+    /// [`PlanetarySystem::rhs_reference`] (tested equal to rounding).
+    #[inline(always)]
+    fn rhs_block(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+        self.rhs_calls += 1;
+        let n = self.n;
+        let np = self.planet_springs.len();
+        let (q, v) = y.split_at(n);
+        let (dq, a) = dydt.split_at_mut(n);
+        let (q, v, a) = (&q[..n], &v[..n], &mut a[..n]);
+        dq.copy_from_slice(v);
+        let om = self.nominal.omega_c(t);
+        let om2 = om * om;
+        let torque = self.nominal.torque(t);
+        // Mesh coordinates.
+        let hn = self.nominal.rel(t) * self.zs_over_2pi;
+        let hvib = self.zs_over_2pi
+            * (self.hvib_sun * q[dof(SUN, 2)] - self.hvib_car * q[dof(CARRIER, 2)]);
+        let h_true = hn + hvib;
+        let h_ref = hn + self.hvib_static;
+        let (s2, c2) = sin_cos_cycles(h_true);
+        // Mesh stiffnesses first (independent table lookups), then the springs planet by
+        // planet on 3-blocks, borrowing the spring data in place (no copies).
+        for j in 0..2 * np {
+            let k = self.mesh_k(j, h_ref, h_true);
+            self.k_last[j] = k;
+        }
+        let qc = block(q, CARRIER);
+        let qr = block(q, RING);
+        let qs = block(q, SUN);
+        let (mut fc, mut fr, mut fs) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+        let kp = self.k_p;
+        let e0 = self.e0;
+        let (k_last, d_last) = (&self.k_last[..2 * np], &mut self.d_last[..2 * np]);
+        let (cos_off, sin_off) = (&self.cos_off[..2 * np], &self.sin_off[..2 * np]);
+        for (p, ps) in self.planet_springs.iter().enumerate() {
+            let qp = block(q, 3 + p);
+            let mut fp = [0.0; 3];
+            let d = ps.radial.dot(&qc, &qp);
+            ps.radial.axpy(-kp * d, &mut fc, &mut fp);
+            let d = ps.tangential.dot(&qc, &qp);
+            ps.tangential.axpy(-kp * d, &mut fc, &mut fp);
+            let j = p;
+            let e = e0 * (c2 * cos_off[j] - s2 * sin_off[j]);
+            let d = ps.sun.dot(&qs, &qp) - e;
+            ps.sun.axpy(-k_last[j] * d, &mut fs, &mut fp);
+            d_last[j] = d;
+            let j = np + p;
+            let e = e0 * (c2 * cos_off[j] - s2 * sin_off[j]);
+            let d = ps.ring.dot(&qr, &qp) - e;
+            ps.ring.axpy(-k_last[j] * d, &mut fr, &mut fp);
+            d_last[j] = d;
+            self.force[dof(3 + p, 0)..dof(3 + p, 0) + 3].copy_from_slice(&fp);
+        }
+        self.force[dof(CARRIER, 0)..dof(CARRIER, 0) + 3].copy_from_slice(&fc);
+        self.force[dof(RING, 0)..dof(RING, 0) + 3].copy_from_slice(&fr);
+        self.force[dof(SUN, 0)..dof(SUN, 0) + 3].copy_from_slice(&fs);
+        // Diagonal terms and M⁻¹.
+        for (((((ai, &f), &mi), &l), (&c, &k)), &qi) in a
+            .iter_mut()
+            .zip(&self.force[..n])
+            .zip(&self.minv[..n])
+            .zip(&self.load_acc[..n])
+            .zip(self.centripetal_acc[..n].iter().zip(&self.support_acc[..n]))
+            .zip(q)
+        {
+            *ai = mi * f + l * torque + (om2 * c - k) * qi;
+        }
+        // Modal damping −M⁻¹C q̇ (dense, column-major, columns padded to `damping_stride`).
+        match self.damping_stride {
+            20 => damp_fixed::<20>(a, &self.damping_acc, v),
+            24 => damp_fixed::<24>(a, &self.damping_acc, v),
+            28 => damp_fixed::<28>(a, &self.damping_acc, v),
+            32 => damp_fixed::<32>(a, &self.damping_acc, v),
+            stride => {
+                for (col, &vk) in self.damping_acc.chunks_exact(stride).zip(v) {
+                    for (ai, &c) in a.iter_mut().zip(col) {
+                        *ai -= c * vk;
+                    }
+                }
+            }
+        }
+        // Gyroscopic −Ω M⁻¹G q̇.
+        for &(ix, iy, gx, gy) in &self.gyro_acc {
+            a[ix] += om * gx * v[iy];
+            a[iy] -= om * gy * v[ix];
+        }
+        if let Some((phi, mphi)) = &self.phi0 {
+            let s: f64 = mphi.iter().zip(a.iter()).map(|(m, x)| m * x).sum();
+            for (ai, p) in a.iter_mut().zip(phi) {
+                *ai -= s * p;
             }
         }
     }
@@ -414,9 +726,50 @@ pub fn prepare(
     let hvib_static = zs_over_2pi * (q_static[dof(SUN, 2)] / r_s - q_static[dof(CARRIER, 2)] / r_c);
     let tables: Vec<Arc<MeshTable>> = sun_planet.iter().chain(ring_planet).cloned().collect();
     let nm = tables.len();
+    let minv: Vec<f64> = model.mass.iter().map(|m| 1.0 / m).collect();
+    let mut planet_springs = Vec::with_capacity(np);
+    for p in 0..np {
+        planet_springs.push(PlanetSprings {
+            radial: BlockSpring::from_spring(&model.bearings[2 * p], CARRIER, p)?,
+            tangential: BlockSpring::from_spring(&model.bearings[2 * p + 1], CARRIER, p)?,
+            sun: BlockSpring::from_spring(&model.meshes[p].v, SUN, p)?,
+            ring: BlockSpring::from_spring(&model.meshes[np + p].v, RING, p)?,
+        });
+    }
+    // Columns padded to a multiple of 4 (one AVX vector) with zeros.
+    let damping_stride = n.div_ceil(4) * 4;
+    let mut damping_acc = vec![0.0; damping_stride * n];
+    for k in 0..n {
+        for i in 0..n {
+            damping_acc[k * damping_stride + i] = damping[i * n + k] * minv[i];
+        }
+    }
     let system = PlanetarySystem {
+        planet_springs,
+        load_acc: load.iter().zip(&minv).map(|(l, m)| l * m).collect(),
+        support_acc: model
+            .support
+            .iter()
+            .zip(&minv)
+            .map(|(k, m)| k * m)
+            .collect(),
+        centripetal_acc: model
+            .centripetal
+            .iter()
+            .zip(&minv)
+            .map(|(c, m)| c * m)
+            .collect(),
+        damping_acc,
+        damping_stride,
+        gyro_acc: model
+            .gyro
+            .iter()
+            .map(|&(ix, iy, m2)| (ix, iy, m2 * minv[ix], m2 * minv[iy]))
+            .collect(),
+        force: vec![0.0; n],
+        avx2: cpu_has_avx2(),
         n,
-        minv: model.mass.iter().map(|m| 1.0 / m).collect(),
+        minv,
         support: model.support.clone(),
         centripetal: model.centripetal.clone(),
         gyro: model.gyro.clone(),
@@ -670,5 +1023,204 @@ mod tests {
         let w_last = (r2.sun_angle[n - 1] - r2.sun_angle[n - 2]) * sim.sampling_rate_hz;
         assert!((w_first * 60.0 / TWO_PI - 1000.0).abs() < 30.0, "{w_first}");
         assert!((w_last * 60.0 / TWO_PI - 1500.0).abs() < 30.0, "{w_last}");
+    }
+
+    /// The block-form RHS equals the generic sparse-spring reference to rounding, with jumping
+    /// tables, transmission error, sinusoidal speed and torque fluctuation all active.
+    #[test]
+    fn block_rhs_matches_reference() {
+        let c = chen();
+        let gb = c.gearbox().unwrap();
+        let mut op = c.operating().unwrap();
+        op.speed_profile = SpeedProfileKind::Sinusoidal;
+        op.speed_fluctuation_rpm = 50.0;
+        op.speed_fluctuation_hz = 3.0;
+        op.torque_fluctuation_nm = 40.0;
+        op.torque_fluctuation_hz = 7.0;
+        let sim = c.simulation().unwrap();
+        let sp: Vec<_> = (0..4).map(|_| square(4.6e8, 3.2e8, 1.6)).collect();
+        let rp: Vec<_> = (0..4).map(|_| square(8.0e8, 4.5e8, 1.9)).collect();
+        let prep = prepare(&gb, &sp, &rp, &op, &sim).unwrap();
+        let (mut fast, mut slow) = (prep.system.clone(), prep.system.clone());
+        let dim = fast.state_dim();
+        let (mut d1, mut d2) = (vec![0.0; dim], vec![0.0; dim]);
+        for trial in 0..50 {
+            let t = 0.0123 + 7.7e-5 * trial as f64;
+            let y: Vec<f64> = (0..dim)
+                .map(|i| {
+                    let w = ((i * 31 + trial * 17) as f64 * 0.731).sin();
+                    if i < dim / 2 {
+                        prep.y0[i] + 2e-6 * w
+                    } else {
+                        0.05 * w
+                    }
+                })
+                .collect();
+            fast.rhs(t, &y, &mut d1);
+            slow.rhs_reference(t, &y, &mut d2);
+            let scale = d2.iter().map(|x| x.abs()).fold(0.0, f64::max);
+            for i in 0..dim {
+                assert!(
+                    (d1[i] - d2[i]).abs() <= 1e-12 * scale,
+                    "trial {trial} component {i}: {} vs {}",
+                    d1[i],
+                    d2[i]
+                );
+            }
+            assert_eq!(fast.k_last, slow.k_last);
+            // The AVX2 and the baseline builds of the block RHS agree bit for bit.
+            let mut base = fast.clone();
+            base.avx2 = false;
+            let mut d3 = vec![0.0; dim];
+            base.rhs(t, &y, &mut d3);
+            assert_eq!(d1, d3);
+            for j in 0..8 {
+                assert!((fast.d_last[j] - slow.d_last[j]).abs() <= 1e-15);
+            }
+        }
+    }
+
+    #[test]
+    fn sin_cos_cycles_matches_libm() {
+        let mut worst = 0.0f64;
+        for i in 0..200_001 {
+            let x = -1234.5 + i as f64 * 0.012_345_678_9;
+            let (s, c) = sin_cos_cycles(x);
+            let (s0, c0) = (TWO_PI * (x - x.floor())).sin_cos();
+            worst = worst.max((s - s0).abs()).max((c - c0).abs());
+        }
+        assert!(worst < 5e-15, "worst error {worst:e}");
+    }
+
+    /// Amplitude spectrum (Hann window, single-sided, amplitude-corrected) of `x` sampled at fs.
+    fn spectrum(x: &[f64]) -> Vec<f64> {
+        use realfft::RealFftPlanner;
+        let n = x.len();
+        let mut buf: Vec<f64> = x
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v * (0.5 - 0.5 * (TWO_PI * i as f64 / n as f64).cos()))
+            .collect();
+        let fft = RealFftPlanner::<f64>::new().plan_fft_forward(n);
+        let mut out = fft.make_output_vec();
+        fft.process(&mut buf, &mut out).unwrap();
+        out.iter().map(|c| 4.0 * c.norm() / n as f64).collect()
+    }
+
+    /// Peak amplitude within ±1 bin of f.
+    fn peak(spec: &[f64], df: f64, f: f64) -> f64 {
+        let i = (f / df).round() as usize;
+        spec[i.saturating_sub(1)..(i + 2).min(spec.len())]
+            .iter()
+            .cloned()
+            .fold(0.0, f64::max)
+    }
+
+    /// Relative RMS of (x − r) over the spectral bins below f_hi (Hz), relative to r there.
+    fn band_error(x: &[f64], r: &[f64], fs: f64, f_hi: f64) -> f64 {
+        let d: Vec<f64> = x.iter().zip(r).map(|(a, b)| a - b).collect();
+        let (sd, sr) = (spectrum(&d), spectrum(r));
+        let df = fs / x.len() as f64;
+        let m = ((f_hi / df) as usize).min(sd.len());
+        let e: f64 = sd[..m].iter().map(|v| v * v).sum();
+        let p: f64 = sr[..m].iter().map(|v| v * v).sum();
+        (e / p).sqrt()
+    }
+
+    /// Accuracy of the integrator tolerance against a tight reference (rtol 1e-9), chen2013 with
+    /// the sun crack crack2.Ds, 1000 rpm, 0.5 s after 0.1 s settling, output at 40 kHz (so the
+    /// 11–21 kHz modes are resolved) and decimated to the 20 kHz production grid (aliased, as the
+    /// sensor receives it). Metrics on planet-1 radial acceleration: RMS, amplitudes at m·f_m
+    /// (m = 1..3) and the sidebands m·f_m ± k·f_ds (k = 1, 2), relative error of the waveform
+    /// below 8 kHz and over the whole band. The evidence behind `config::default_rtol`.
+    /// Run: `cargo test --release --lib rtol_accuracy -- --ignored --nocapture`.
+    #[test]
+    #[ignore = "accuracy study, ~1 min in release"]
+    fn rtol_accuracy() {
+        let c = chen();
+        let gb = c.gearbox().unwrap();
+        let op = c.operating().unwrap();
+        let fault = c.fault("sun:crack2.Ds").unwrap();
+        let tables = crate::stiffness::fault_tables(&gb, fault.as_ref()).unwrap();
+        let kin = gb.kinematics(op.speed_rpm);
+        let run = |rtol: f64| {
+            let sim = Simulation {
+                sampling_rate_hz: 40_000.0,
+                duration_s: 0.5,
+                settle_s: 0.1,
+                rtol,
+            };
+            let r = simulate(&gb, &tables, &op, &sim).unwrap();
+            let i = r
+                .dof_names
+                .iter()
+                .position(|d| d == "planet1.zeta")
+                .unwrap();
+            (r.acceleration[i].clone(), r.stats)
+        };
+        let (aref, sref) = run(1e-9);
+        let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
+        let dec = |x: &[f64]| x.iter().step_by(2).cloned().collect::<Vec<f64>>();
+        let fs = 40_000.0;
+        let df = fs / aref.len() as f64;
+        let spec_ref = spectrum(&aref);
+        let mut lines: Vec<(String, f64)> = Vec::new();
+        for m in 1..=3 {
+            let fm = m as f64 * kin.f_m;
+            lines.push((format!("{m}f_m"), fm));
+            for k in [-2i32, -1, 1, 2] {
+                lines.push((format!("{m}f_m{:+}f_ds", k), fm + k as f64 * kin.f_ds));
+            }
+        }
+        println!(
+            "reference rtol 1e-9: {} steps, {} RHS ({:.0} steps per simulated s); f_m {:.2} Hz, f_ds {:.3} Hz",
+            sref.steps,
+            sref.rhs_evals,
+            sref.steps as f64 / 0.6,
+            kin.f_m,
+            kin.f_ds
+        );
+        let mut worst_default = 0.0f64;
+        for rtol in [1e-7, 1e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3] {
+            let (a, st) = run(rtol);
+            let rms_err = rms(&a) / rms(&aref) - 1.0;
+            let spec = spectrum(&a);
+            let mut worst_line = 0.0f64;
+            let mut worst_name = String::new();
+            let a_fm = peak(&spec_ref, df, kin.f_m);
+            let mut worst_rel_fm = 0.0f64;
+            for (name, f) in &lines {
+                let (x, r) = (peak(&spec, df, *f), peak(&spec_ref, df, *f));
+                let e = (x - r).abs() / r;
+                if e > worst_line {
+                    worst_line = e;
+                    worst_name = name.clone();
+                }
+                worst_rel_fm = worst_rel_fm.max((x - r).abs() / a_fm);
+            }
+            let b8 = band_error(&a, &aref, fs, 8000.0);
+            let ball = band_error(&a, &aref, fs, fs / 2.0);
+            let b8_20 = band_error(&dec(&a), &dec(&aref), fs / 2.0, 8000.0);
+            println!(
+                "rtol {rtol:.0e}: {:>7.0} steps/s, {:>8.0} RHS/s, rejected {:>5}; RMS {:+.2e}; \
+                 lines: worst {:.2e} ({worst_name}), worst/|A(f_m)| {:.2e}; \
+                 waveform error <8 kHz {:.2e} (40 kHz grid) {:.2e} (20 kHz grid, aliased), full band {:.2e}",
+                st.steps as f64 / 0.6,
+                st.rhs_evals as f64 / 0.6,
+                st.rejected,
+                rms_err,
+                worst_line,
+                worst_rel_fm,
+                b8,
+                b8_20,
+                ball
+            );
+            if rtol == crate::config::SimulationSection::default().rtol {
+                worst_default = rms_err.abs().max(worst_rel_fm).max(b8_20);
+            }
+        }
+        // The default tolerance keeps RMS, line amplitudes (relative to the f_m line) and the
+        // in-band waveform within 1 % of the reference.
+        assert!(worst_default < 0.01, "default rtol error {worst_default}");
     }
 }
