@@ -259,7 +259,7 @@ fn default_settle() -> f64 {
 /// difference below 8 kHz relative to the reference there, on the aliased 20 kHz output grid
 /// the sensor receives.) 1e-5 keeps every measure below 1 % for 1.5× fewer steps than 1e-6;
 /// 1e-4 lets the in-band waveform err by 8 % and single small sidebands by up to 19 %.
-fn default_rtol() -> f64 {
+pub fn default_rtol() -> f64 {
     1e-5
 }
 

@@ -268,8 +268,10 @@ fn default_len() -> usize {
 fn default_settle() -> f64 {
     0.1
 }
+/// The integrator tolerance of `[simulation]` configs, [`crate::config::default_rtol`] (its
+/// doc gives the accuracy study behind the value).
 fn default_rtol() -> f64 {
-    1e-6
+    crate::config::default_rtol()
 }
 
 /// `[signal]`: sampling, window cutting and integration settings.
@@ -294,7 +296,7 @@ pub struct SignalSection {
     /// Settling interval simulated and discarded (s), in [0, 60]. Default 0.1.
     #[serde(default = "default_settle")]
     pub settle_s: f64,
-    /// Integrator relative tolerance, in [1e-12, 1e-2]. Default 1e-6.
+    /// Integrator relative tolerance, in [1e-12, 1e-2]. Default 1e-5 (`config::default_rtol`).
     #[serde(default = "default_rtol")]
     pub rtol: f64,
 }
