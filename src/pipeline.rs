@@ -9,9 +9,13 @@
 //! 2. one simulation covering every window, band-limited before decimation to the output
 //!    rate ([`antialias::simulate`]: 4× oversampled integration output, linear-phase FIR);
 //! 3. the sensor model with the run's noise seed ([`sensor::measure`]);
-//! 4. for a faulted run, the paired healthy run of the same unit, operating condition and
-//!    noise seed (physics.md §9, Chen & Shao 2013 Eq. 25), which is the baseline of the
-//!    relative-severity and NA4/NB4 features; a healthy run is its own baseline;
+//! 4. the healthy reference of the relative-severity and NA4/NB4 features (physics.md §9,
+//!    Chen & Shao 2013 Eq. 25): the healthy run of the same unit and operating condition,
+//!    measured with an independent noise seed ([`baseline_noise_seed`]) — like a baseline
+//!    recording of the same machine when it was healthy. For a faulted run that is a second
+//!    simulation; for a healthy run the same simulation measured again. (With the run's own
+//!    noise seed a healthy run would be its own baseline, R = 0 to rounding, and any R ≠ 0
+//!    would reveal the fault label: an oracle, not a feature.)
 //! 5. the windows and their features, with one [`FeatureEngine`] per thread.
 //!
 //! Severity label: 1 − K_min,cracked / K_min,healthy of the faulted mesh (0 when healthy), the
@@ -72,7 +76,7 @@ impl PhysicsSource {
         Ok(Self { sensors, features })
     }
 
-    fn measure(&self, case: &RunCase, tables: &FaultTables) -> Result<(SimResult, Measurement)> {
+    fn simulate(&self, case: &RunCase, tables: &FaultTables) -> Result<SimResult> {
         let sim = antialias::simulate(
             &case.gearbox,
             tables,
@@ -84,8 +88,11 @@ impl PhysicsSource {
             Error::Numerical(m) => Error::Numerical(format!("run {}: {m}", case.run_id)),
             other => other,
         })?;
-        let meas = sensor::measure(&sim, &case.gearbox, &self.sensors, case.noise_seed)?;
-        Ok((sim, meas))
+        Ok(sim)
+    }
+
+    fn measure(&self, case: &RunCase, sim: &SimResult, seed: u64) -> Result<Measurement> {
+        sensor::measure(sim, &case.gearbox, &self.sensors, seed)
     }
 
     fn window_features(
@@ -143,6 +150,12 @@ impl PhysicsSource {
     }
 }
 
+/// Noise seed of a run's healthy baseline measurement: a fixed bijection of the run's seed
+/// (xor with the 64-bit golden-ratio constant), so it is reproducible and never equal to it.
+pub fn baseline_noise_seed(noise_seed: u64) -> u64 {
+    noise_seed ^ 0x9E37_79B9_7F4A_7C15
+}
+
 /// Loss of minimum mesh stiffness of the faulted mesh, 1 − K_min,cracked/K_min,healthy ∈ [0, 1].
 pub fn severity(healthy: &FaultTables, faulted: &FaultTables, fault: Option<&Fault>) -> f64 {
     let Some(f) = fault else { return 0.0 };
@@ -160,20 +173,23 @@ impl SampleSource for PhysicsSource {
         let healthy = stiffness::fault_tables(&case.gearbox, None)?;
         let tables = stiffness::fault_tables(&case.gearbox, case.fault.as_ref())?;
         let severity = severity(&healthy, &tables, case.fault.as_ref());
-        let (sim, meas) = self.measure(case, &tables)?;
-        // The healthy twin (same unit, condition and noise seed) is the Eq. 25 baseline.
-        let baselines: Vec<Baseline> = if case.fault.is_some() {
-            let (hsim, hmeas) = self.measure(case, &healthy)?;
-            self.window_features(case, &hsim, &hmeas, None)?
-                .iter()
-                .map(|(g, _)| Baseline::new(g))
-                .collect::<Result<_>>()?
+        let sim = self.simulate(case, &tables)?;
+        let meas = self.measure(case, &sim, case.noise_seed)?;
+        // The Eq. 25 baseline: the healthy twin (same unit and condition), independent noise.
+        let base_seed = baseline_noise_seed(case.noise_seed);
+        let hsim_owned;
+        let hsim = if case.fault.is_some() {
+            hsim_owned = self.simulate(case, &healthy)?;
+            &hsim_owned
         } else {
-            self.window_features(case, &sim, &meas, None)?
-                .iter()
-                .map(|(g, _)| Baseline::new(g))
-                .collect::<Result<_>>()?
+            &sim
         };
+        let hmeas = self.measure(case, hsim, base_seed)?;
+        let baselines: Vec<Baseline> = self
+            .window_features(case, hsim, &hmeas, None)?
+            .iter()
+            .map(|(g, _)| Baseline::new(g))
+            .collect::<Result<_>>()?;
         let feats = self.window_features(case, &sim, &meas, Some(&baselines))?;
         let len = case.window_length;
         let windows = feats

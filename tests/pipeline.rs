@@ -129,6 +129,24 @@ fn physics_labels_agree_with_the_physics() {
             );
         }
     }
+    // The Eq. 25 baseline is measured with independent noise: a healthy window is not its own
+    // baseline, so its relative severity is noise-sized, not zero (which would leak the label).
+    let f = hdf5::File::open(&out).unwrap();
+    let sev_feat = f.dataset("features/severity").unwrap();
+    let cols = sev_feat.shape()[1];
+    assert!(
+        comp.contains(&0.0),
+        "the tiny recipe must contain healthy runs"
+    );
+    let r = sev_feat.read_raw::<f32>().unwrap();
+    for i in (0..comp.len()).filter(|&i| comp[i] == 0.0) {
+        let row = &r[i * cols..(i + 1) * cols];
+        let max = row.iter().map(|v| v.abs()).fold(0.0f32, f32::max);
+        assert!(
+            max > 1e-5,
+            "healthy sample {i}: relative severity {max} is an oracle"
+        );
+    }
     let audit = gearsynth::dataset::inspect::inspect(&out).unwrap();
     assert!(audit.audit_ok(), "split audit failed");
 }

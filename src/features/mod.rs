@@ -283,7 +283,8 @@ impl FeatureInput<'_> {
 }
 
 /// The healthy reference of Eq. 25 and of NA4/NB4: the features of the healthy run of the same
-/// unit, operating condition and noise seed, computed without a baseline by the same engine
+/// unit and operating condition (the dataset pipeline measures it with an independent noise
+/// seed, `pipeline::baseline_noise_seed`), computed without a baseline by the same engine
 /// configuration and channel set.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Baseline {
