@@ -128,10 +128,10 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         sim.duration_s = d;
     }
     let fault = cfg.fault(&args.fault).map_err(|e| e.in_file(&src))?;
-    if args.out.is_none() && !args.json && args.plot.is_none() {
+    if args.out.is_none() && !args.json && args.plot.is_none() && args.sensor_plot.is_none() {
         return Err(Error::input(
             "--out",
-            "is required (or ask for --json / --plot)",
+            "is required (or ask for --json / --plot / --sensor-plot)",
         ));
     }
     let want_sensors = args.sensors || args.sensor_plot.is_some();
