@@ -707,17 +707,20 @@ impl Dopri5 {
 
         let rtol = self.opts.rtol;
         let atol = &self.opts.atol[..n];
-        let mut sum = 0.0;
-        let mut bad = 0.0; // NaN/∞ propagate into this sum
+        // Four interleaved partial sums (component i in lane i mod 4): the loop vectorises and
+        // the add chain is a quarter as long as a sequential sum.
+        let mut sum = [0.0f64; 4];
+        let mut bad = [0.0f64; 4]; // NaN/∞ propagate into these sums
         for i in 0..n {
             let e =
                 h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
             let sc = atol[i] + rtol * y[i].abs().max(y1[i].abs());
             let r = e / sc;
-            sum += r * r;
-            bad += 0.0 * (y1[i] + k7[i]);
+            sum[i % 4] += r * r;
+            bad[i % 4] += 0.0 * (y1[i] + k7[i]);
         }
-        let err = (sum / n as f64).sqrt();
+        let err = (((sum[0] + sum[1]) + (sum[2] + sum[3])) / n as f64).sqrt();
+        let bad = (bad[0] + bad[1]) + (bad[2] + bad[3]);
         Trial {
             err,
             finite: err.is_finite() && bad == 0.0,

@@ -237,6 +237,48 @@ fn damp_fixed<const NP: usize>(a: &mut [f64], d: &[f64], v: &[f64]) {
     a.copy_from_slice(&acc[..n]);
 }
 
+/// acc −= D v for a dense column-major D with `N` columns padded with zeros to `S` ≥ N rows,
+/// in 4-wide lanes with the accumulator held in registers across all columns (same arithmetic,
+/// element by element, as the plain loop).
+#[inline(always)]
+fn damp_padded<const N: usize, const S: usize>(acc: &mut [f64; S], d: &[f64], v: &[f64; N]) {
+    let mut lanes = [[0.0f64; 4]; 8];
+    let nl = S / 4;
+    for (l, lane) in lanes[..nl].iter_mut().enumerate() {
+        lane.copy_from_slice(&acc[4 * l..4 * l + 4]);
+    }
+    let (cols, _) = d.as_chunks::<S>();
+    for (col, &vk) in cols[..N].iter().zip(v) {
+        for (l, lane) in lanes[..nl].iter_mut().enumerate() {
+            for k in 0..4 {
+                lane[k] -= col[4 * l + k] * vk;
+            }
+        }
+    }
+    for (l, lane) in lanes[..nl].iter().enumerate() {
+        acc[4 * l..4 * l + 4].copy_from_slice(lane);
+    }
+}
+
+/// Σ aᵢbᵢ in four interleaved partial sums (lane k takes i ≡ k mod 4), combined as
+/// (s₀ + s₁) + (s₂ + s₃): a quarter of the dependency chain of the sequential sum. Both RHS
+/// forms use it, so they round alike.
+#[inline(always)]
+fn dot_lanes(a: &[f64], b: &[f64]) -> f64 {
+    let mut s = [0.0f64; 4];
+    let (ac, ar) = a.as_chunks::<4>();
+    let (bc, br) = b[..a.len()].as_chunks::<4>();
+    for (x, y) in ac.iter().zip(bc) {
+        for k in 0..4 {
+            s[k] += x[k] * y[k];
+        }
+    }
+    for (k, (x, y)) in ar.iter().zip(br).enumerate() {
+        s[k] += x * y;
+    }
+    (s[0] + s[1]) + (s[2] + s[3])
+}
+
 /// Margin (mesh cycles) that keeps a clamped lookup strictly inside its smooth piece.
 const PIECE_MARGIN: f64 = 1e-9;
 
@@ -352,6 +394,9 @@ pub struct PlanetarySystem {
     force: Vec<f64>,
     /// Use the AVX2 build of the RHS (x86-64 CPU feature detected at construction).
     avx2: bool,
+    /// Use the fixed-size RHS for 3–6 planets (on by default; the tests switch it off to
+    /// compare with the run-time sized form).
+    fixed: bool,
     /// Stiffness and deflection of each mesh at the last RHS call.
     k_last: Vec<f64>,
     d_last: Vec<f64>,
@@ -506,7 +551,7 @@ impl OdeSystem for PlanetarySystem {
             unsafe { self.rhs_avx2(t, y, dydt) };
             return;
         }
-        self.rhs_block(t, y, dydt)
+        self.rhs_dispatch(t, y, dydt)
     }
 }
 
@@ -518,7 +563,122 @@ impl PlanetarySystem {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn rhs_avx2(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+        self.rhs_dispatch(t, y, dydt)
+    }
+
+    /// The fixed-size build [`PlanetarySystem::rhs_fixed`] for 3–6 planets, the run-time sized
+    /// [`PlanetarySystem::rhs_block`] otherwise (or when `fixed` is off, for the tests).
+    #[inline(always)]
+    fn rhs_dispatch(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+        if self.fixed {
+            match self.planet_springs.len() {
+                3 => return self.rhs_fixed::<3, 18, 20>(t, y, dydt),
+                4 => return self.rhs_fixed::<4, 21, 24>(t, y, dydt),
+                5 => return self.rhs_fixed::<5, 24, 24>(t, y, dydt),
+                6 => return self.rhs_fixed::<6, 27, 28>(t, y, dydt),
+                _ => {}
+            }
+        }
         self.rhs_block(t, y, dydt)
+    }
+
+    /// [`PlanetarySystem::rhs_block`] for a compile-time number of planets `NP`, `N` = 3(NP + 3)
+    /// DOFs and damping column stride `S` (N rounded up to a multiple of 4): the same terms in
+    /// the same order (identical numbers), but every per-DOF loop has a constant trip count and
+    /// the accelerations are accumulated in one stack array, so the compiler unrolls the loops,
+    /// keeps the damping accumulator in registers and calls no `memmove`.
+    #[inline(always)]
+    fn rhs_fixed<const NP: usize, const N: usize, const S: usize>(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        dydt: &mut [f64],
+    ) {
+        debug_assert!(N == self.n && S == self.damping_stride && NP == self.planet_springs.len());
+        self.rhs_calls += 1;
+        let q: &[f64; N] = y[..N].try_into().expect("state of 2N");
+        let v: &[f64; N] = y[N..2 * N].try_into().expect("state of 2N");
+        let (dq, a_out) = dydt.split_at_mut(N);
+        let dq: &mut [f64; N] = dq.try_into().expect("derivative of 2N");
+        let a_out: &mut [f64; N] = (&mut a_out[..N]).try_into().expect("derivative of 2N");
+        *dq = *v;
+        let om = self.nominal.omega_c(t);
+        let om2 = om * om;
+        let torque = self.nominal.torque(t);
+        let hn = self.nominal.rel(t) * self.zs_over_2pi;
+        let hvib = self.zs_over_2pi
+            * (self.hvib_sun * q[dof(SUN, 2)] - self.hvib_car * q[dof(CARRIER, 2)]);
+        let h_true = hn + hvib;
+        let h_ref = hn + self.hvib_static;
+        let (s2, c2) = sin_cos_cycles(h_true);
+        let mut ks = [0.0; NP];
+        let mut kr = [0.0; NP];
+        for p in 0..NP {
+            ks[p] = self.mesh_k(p, h_ref, h_true);
+        }
+        for p in 0..NP {
+            kr[p] = self.mesh_k(NP + p, h_ref, h_true);
+        }
+        let qc = block(q, CARRIER);
+        let qr = block(q, RING);
+        let qs = block(q, SUN);
+        let mut f = [0.0; N];
+        let (mut fc, mut fr, mut fs) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+        let kp = self.k_p;
+        let e0 = self.e0;
+        let springs: &[PlanetSprings; NP] = self.planet_springs[..NP].try_into().expect("NP");
+        let cos_off = &self.cos_off[..2 * NP];
+        let sin_off = &self.sin_off[..2 * NP];
+        let k_last = &mut self.k_last[..2 * NP];
+        let d_last = &mut self.d_last[..2 * NP];
+        for p in 0..NP {
+            let ps = &springs[p];
+            let qp = block(q, 3 + p);
+            let mut fp = [0.0; 3];
+            let d = ps.radial.dot(&qc, &qp);
+            ps.radial.axpy(-kp * d, &mut fc, &mut fp);
+            let d = ps.tangential.dot(&qc, &qp);
+            ps.tangential.axpy(-kp * d, &mut fc, &mut fp);
+            let e = e0 * (c2 * cos_off[p] - s2 * sin_off[p]);
+            let d = ps.sun.dot(&qs, &qp) - e;
+            ps.sun.axpy(-ks[p] * d, &mut fs, &mut fp);
+            k_last[p] = ks[p];
+            d_last[p] = d;
+            let e = e0 * (c2 * cos_off[NP + p] - s2 * sin_off[NP + p]);
+            let d = ps.ring.dot(&qr, &qp) - e;
+            ps.ring.axpy(-kr[p] * d, &mut fr, &mut fp);
+            k_last[NP + p] = kr[p];
+            d_last[NP + p] = d;
+            f[dof(3 + p, 0)..dof(3 + p, 0) + 3].copy_from_slice(&fp);
+        }
+        f[dof(CARRIER, 0)..dof(CARRIER, 0) + 3].copy_from_slice(&fc);
+        f[dof(RING, 0)..dof(RING, 0) + 3].copy_from_slice(&fr);
+        f[dof(SUN, 0)..dof(SUN, 0) + 3].copy_from_slice(&fs);
+        // Diagonal terms and M⁻¹, into the padded accumulator.
+        let minv: &[f64; N] = self.minv[..N].try_into().expect("N");
+        let load: &[f64; N] = self.load_acc[..N].try_into().expect("N");
+        let cen: &[f64; N] = self.centripetal_acc[..N].try_into().expect("N");
+        let sup: &[f64; N] = self.support_acc[..N].try_into().expect("N");
+        let mut acc = [0.0; S];
+        for i in 0..N {
+            acc[i] = minv[i] * f[i] + load[i] * torque + (om2 * cen[i] - sup[i]) * q[i];
+        }
+        // Modal damping −M⁻¹C q̇ (dense, column-major, columns padded to S with zeros).
+        damp_padded::<N, S>(&mut acc, &self.damping_acc, v);
+        // Gyroscopic −Ω M⁻¹G q̇.
+        for &(ix, iy, gx, gy) in &self.gyro_acc {
+            acc[ix] += om * gx * v[iy];
+            acc[iy] -= om * gy * v[ix];
+        }
+        if let Some((phi, mphi)) = &self.phi0 {
+            let phi: &[f64; N] = phi[..N].try_into().expect("N");
+            let mphi: &[f64; N] = mphi[..N].try_into().expect("N");
+            let s = dot_lanes(mphi, &acc[..N]);
+            for i in 0..N {
+                acc[i] -= s * phi[i];
+            }
+        }
+        a_out.copy_from_slice(&acc[..N]);
     }
 
     /// Block form of the module-doc equation, accelerations directly:
@@ -611,7 +771,7 @@ impl PlanetarySystem {
             a[iy] -= om * gy * v[ix];
         }
         if let Some((phi, mphi)) = &self.phi0 {
-            let s: f64 = mphi.iter().zip(a.iter()).map(|(m, x)| m * x).sum();
+            let s = dot_lanes(mphi, a);
             for (ai, p) in a.iter_mut().zip(phi) {
                 *ai -= s * p;
             }
@@ -768,6 +928,7 @@ pub fn prepare(
             .collect(),
         force: vec![0.0; n],
         avx2: cpu_has_avx2(),
+        fixed: true,
         n,
         minv,
         support: model.support.clone(),
@@ -947,7 +1108,12 @@ fn run(prep: Prepared, gb: &Gearbox, op: &Operating, sim: &Simulation) -> Result
         .fold(gb.transmission_error, f64::max)
         .max(1e-9);
     for (d, series) in displacement.iter().enumerate() {
-        if let Some(x) = series.iter().find(|x| x.is_nan() || x.abs() >= 1e4 * qmax) {
+        // A branch-free scan first (vectorised); the offending value only on failure.
+        let lim = 1e4 * qmax;
+        if !series.iter().fold(false, |b, x| b | !(x.abs() < lim)) {
+            continue;
+        }
+        if let Some(x) = series.iter().find(|x| !(x.abs() < lim)) {
             return Err(Error::Numerical(format!(
                 "simulate ({name}): {} reached {x:e} m (static scale {qmax:e} m): diverging",
                 dof_names[d]
@@ -1074,8 +1240,56 @@ mod tests {
             let mut d3 = vec![0.0; dim];
             base.rhs(t, &y, &mut d3);
             assert_eq!(d1, d3);
+            // The fixed-size and the run-time sized block forms agree bit for bit.
+            let mut sized = fast.clone();
+            sized.fixed = false;
+            sized.rhs(t, &y, &mut d3);
+            assert_eq!(d1, d3);
             for j in 0..8 {
                 assert!((fast.d_last[j] - slow.d_last[j]).abs() <= 1e-15);
+            }
+        }
+    }
+
+    #[test]
+    fn fixed_rhs_matches_sized_rhs_for_3_to_6_planets() {
+        let c = chen();
+        let op = c.operating().unwrap();
+        let sim = c.simulation().unwrap();
+        for np in 3..=6 {
+            let mut cfg = chen();
+            cfg.gearbox.planets = np;
+            if np % 3 == 0 {
+                cfg.gearbox.planet.teeth = 21;
+                cfg.gearbox.ring.teeth = 72;
+            }
+            let gb = cfg.gearbox().unwrap();
+            let sp: Vec<_> = (0..np).map(|_| square(4.6e8, 3.2e8, 1.6)).collect();
+            let rp: Vec<_> = (0..np).map(|_| square(8.0e8, 4.5e8, 1.9)).collect();
+            let prep = prepare(&gb, &sp, &rp, &op, &sim).unwrap();
+            let mut fixed = prep.system.clone();
+            let mut sized = prep.system.clone();
+            sized.fixed = false;
+            let dim = fixed.state_dim();
+            assert_eq!(dim, 6 * (np + 3));
+            let (mut d1, mut d2) = (vec![0.0; dim], vec![0.0; dim]);
+            for trial in 0..20 {
+                let t = 0.004 + 3.1e-5 * trial as f64;
+                let y: Vec<f64> = (0..dim)
+                    .map(|i| {
+                        let w = ((i * 13 + trial * 7) as f64 * 0.917).sin();
+                        if i < dim / 2 {
+                            prep.y0[i] + 1e-6 * w
+                        } else {
+                            0.03 * w
+                        }
+                    })
+                    .collect();
+                fixed.rhs(t, &y, &mut d1);
+                sized.rhs(t, &y, &mut d2);
+                assert_eq!(d1, d2, "N = {np}, trial {trial}");
+                assert_eq!(fixed.k_last, sized.k_last);
+                assert_eq!(fixed.d_last, sized.d_last);
             }
         }
     }
