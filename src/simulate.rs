@@ -247,8 +247,8 @@ fn damp_padded<const N: usize, const S: usize>(acc: &mut [f64; S], d: &[f64], v:
     for (l, lane) in lanes[..nl].iter_mut().enumerate() {
         lane.copy_from_slice(&acc[4 * l..4 * l + 4]);
     }
-    let (cols, _) = d.as_chunks::<S>();
-    for (col, &vk) in cols[..N].iter().zip(v) {
+    for (col, &vk) in d.chunks_exact(S).take(N).zip(v) {
+        let col: &[f64; S] = col.try_into().expect("chunk of S");
         for (l, lane) in lanes[..nl].iter_mut().enumerate() {
             for k in 0..4 {
                 lane[k] -= col[4 * l + k] * vk;
@@ -266,9 +266,10 @@ fn damp_padded<const N: usize, const S: usize>(acc: &mut [f64; S], d: &[f64], v:
 #[inline(always)]
 fn dot_lanes(a: &[f64], b: &[f64]) -> f64 {
     let mut s = [0.0f64; 4];
-    let (ac, ar) = a.as_chunks::<4>();
-    let (bc, br) = b[..a.len()].as_chunks::<4>();
-    for (x, y) in ac.iter().zip(bc) {
+    let b = &b[..a.len()];
+    let (ac, bc) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ar, br) = (ac.remainder(), bc.remainder());
+    for (x, y) in ac.zip(bc) {
         for k in 0..4 {
             s[k] += x[k] * y[k];
         }
@@ -611,14 +612,8 @@ impl PlanetarySystem {
         let h_true = hn + hvib;
         let h_ref = hn + self.hvib_static;
         let (s2, c2) = sin_cos_cycles(h_true);
-        let mut ks = [0.0; NP];
-        let mut kr = [0.0; NP];
-        for p in 0..NP {
-            ks[p] = self.mesh_k(p, h_ref, h_true);
-        }
-        for p in 0..NP {
-            kr[p] = self.mesh_k(NP + p, h_ref, h_true);
-        }
+        let ks: [f64; NP] = std::array::from_fn(|p| self.mesh_k(p, h_ref, h_true));
+        let kr: [f64; NP] = std::array::from_fn(|p| self.mesh_k(NP + p, h_ref, h_true));
         let qc = block(q, CARRIER);
         let qr = block(q, RING);
         let qs = block(q, SUN);
@@ -1110,10 +1105,13 @@ fn run(prep: Prepared, gb: &Gearbox, op: &Operating, sim: &Simulation) -> Result
     for (d, series) in displacement.iter().enumerate() {
         // A branch-free scan first (vectorised); the offending value only on failure.
         let lim = 1e4 * qmax;
-        if !series.iter().fold(false, |b, x| b | !(x.abs() < lim)) {
+        if !series
+            .iter()
+            .fold(false, |b, x| b | (x.is_nan() || x.abs() >= lim))
+        {
             continue;
         }
-        if let Some(x) = series.iter().find(|x| !(x.abs() < lim)) {
+        if let Some(x) = series.iter().find(|x| x.is_nan() || x.abs() >= lim) {
             return Err(Error::Numerical(format!(
                 "simulate ({name}): {} reached {x:e} m (static scale {qmax:e} m): diverging",
                 dof_names[d]
