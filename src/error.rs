@@ -62,6 +62,9 @@ pub enum Error {
     /// Errors from the HDF5 library.
     #[error("HDF5 error: {0}")]
     Hdf5(String),
+    /// The user interrupted the work (SIGINT/SIGTERM); exit status 130.
+    #[error("interrupted: {0}")]
+    Interrupted(String),
 }
 
 impl Error {

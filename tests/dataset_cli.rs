@@ -190,6 +190,7 @@ fn inspect_and_merge_command_lines() {
                 threads: 1,
                 shard: Some(Shard { index: i, count: 2 }),
                 progress: None,
+                interrupt: None,
             },
         )
         .unwrap();
@@ -252,4 +253,50 @@ fn inspect_and_merge_command_lines() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stdout).contains("audit FAILED"));
     assert!(stderr(&o).contains("held_out_unit"), "{}", stderr(&o));
+}
+
+/// Ctrl-C (SIGINT) during `generate`: exit status 130, the temporary file is removed and no
+/// file appears at `--out` (README "Commands"; previously the temporary file was left behind).
+#[cfg(unix)]
+#[test]
+fn sigint_during_generate_exits_130_and_leaves_no_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("q.h5");
+    let recipe = concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/quickstart.toml");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gearsynth"))
+        .args(["generate", recipe, "--threads", "1", "--quiet", "--out"])
+        .arg(&out)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run gearsynth");
+    let tmp = dir.path().join(format!("q.h5.tmp-{}", child.id()));
+    // The writer creates the temporary file (header) before the first run; the quickstart
+    // takes ≥ 10 s on one thread, so there is ample time to interrupt it mid-way.
+    let t0 = std::time::Instant::now();
+    while !tmp.exists() {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "generate ended before it could be interrupted"
+        );
+        assert!(
+            t0.elapsed().as_secs() < 120,
+            "no temporary file after 120 s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    // SAFETY: sending a signal to our own child process.
+    assert_eq!(
+        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) },
+        0
+    );
+    let res = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&res.stderr).to_string();
+    assert_eq!(res.status.code(), Some(130), "stderr: {err}");
+    assert!(err.contains("interrupted"), "stderr: {err}");
+    assert_eq!(
+        only_entries(dir.path()),
+        Vec::<String>::new(),
+        "no temporary and no output file may remain"
+    );
 }

@@ -26,6 +26,7 @@ fn gen(dir: &Path, name: &str, threads: usize, shard: Option<Shard>) -> PathBuf 
             threads,
             shard,
             progress: None,
+            interrupt: None,
         },
     )
     .unwrap();
@@ -351,6 +352,7 @@ fn merge_refuses_incomplete_shard_sets_and_foreign_shards() {
             threads: 1,
             shard: Some(Shard { index: 2, count: 3 }),
             progress: None,
+            interrupt: None,
         },
     )
     .unwrap();
@@ -377,6 +379,7 @@ fn error_mid_run_leaves_no_file() {
                 threads,
                 shard: None,
                 progress: None,
+                interrupt: None,
             },
         )
         .unwrap_err();
@@ -435,6 +438,7 @@ fn bad_output_path_and_shard_are_input_errors() {
                 count: 40,
             }),
             progress: None,
+            interrupt: None,
         },
     )
     .unwrap_err();
@@ -519,6 +523,7 @@ fn panic_in_a_worker_leaves_no_file() {
                 threads: 2,
                 shard: None,
                 progress: None,
+                interrupt: None,
             },
         )
     });

@@ -31,6 +31,7 @@ fn gen(recipe: &Recipe, dir: &Path, name: &str, threads: usize, shard: Option<Sh
             threads,
             shard,
             progress: None,
+            interrupt: None,
         },
     )
     .unwrap();

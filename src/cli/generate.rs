@@ -2,9 +2,12 @@
 //! [`crate::dataset::generate`] with a progress bar (samples/s, ETA).
 //!
 //! The recipe, the shard and the output path are all checked before any simulation; bad input
-//! exits with status 2 and leaves no output file.
+//! exits with status 2 and leaves no output file. SIGINT (Ctrl-C) or SIGTERM stops the run
+//! within about one run's time, removes the temporary file and exits with status 130; a second
+//! signal kills at once (the temporary file may then remain).
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -75,6 +78,7 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
         bar.set_length(total);
         bar.set_position(done);
     };
+    install_interrupt_handler();
     let summary = generate(
         &recipe,
         source.as_ref(),
@@ -83,9 +87,11 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
             threads,
             shard,
             progress: Some(&progress),
+            interrupt: Some(&INTERRUPTED),
         },
-    )?;
+    );
     bar.finish_and_clear();
+    let summary = summary?;
     eprintln!(
         "gearsynth: wrote {} ({} samples from {} runs{})",
         args.out.display(),
@@ -96,4 +102,32 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
             .unwrap_or_default()
     );
     Ok(())
+}
+
+/// Set by the SIGINT/SIGTERM handler; polled by the dataset writer.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Signal handler: record the request and restore the default action, so that a second
+/// signal terminates at once. Only async-signal-safe work (an atomic store, `signal`).
+#[cfg(unix)]
+extern "C" fn on_signal(sig: libc::c_int) {
+    INTERRUPTED.store(true, Ordering::SeqCst);
+    // SAFETY: `signal` is async-signal-safe; SIG_DFL is a valid disposition.
+    unsafe {
+        libc::signal(sig, libc::SIG_DFL);
+    }
+}
+
+/// Route SIGINT and SIGTERM to [`on_signal`] for the rest of the process.
+fn install_interrupt_handler() {
+    #[cfg(unix)]
+    // SAFETY: `on_signal` only does async-signal-safe work; the handler stays valid for the
+    // life of the process (a static function).
+    unsafe {
+        let h = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
+        libc::signal(libc::SIGINT, h);
+        libc::signal(libc::SIGTERM, h);
+    }
+    #[cfg(not(unix))]
+    let _ = &INTERRUPTED;
 }

@@ -1,6 +1,7 @@
 //! Command-line interface (design.md "Command line"). Each subcommand lives in its own file and
 //! is a thin shell over library stages; this file parses and dispatches, and maps errors to
-//! exit statuses: 0 success, 2 bad input (clap usage errors included), 1 anything else.
+//! exit statuses: 0 success, 2 bad input (clap usage errors included), 130 interrupted
+//! (`generate` after SIGINT/SIGTERM), 1 anything else.
 
 use clap::{Parser, Subcommand};
 
@@ -55,6 +56,8 @@ pub fn main() -> i32 {
             eprintln!("gearsynth: error: {e}");
             if e.is_input() {
                 2
+            } else if matches!(e, crate::error::Error::Interrupted(_)) {
+                130
             } else {
                 1
             }

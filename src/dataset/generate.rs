@@ -27,6 +27,10 @@ pub struct GenerateOptions<'a> {
     pub shard: Option<Shard>,
     /// Called by the writer after each run with (samples written, samples total).
     pub progress: Option<&'a (dyn Fn(u64, u64) + Sync)>,
+    /// Polled by the writer (every 100 ms and after each run): once it is set, generation
+    /// stops with [`Error::Interrupted`] and the temporary file is removed. The CLI sets it
+    /// from SIGINT/SIGTERM.
+    pub interrupt: Option<&'a AtomicBool>,
 }
 
 impl Default for GenerateOptions<'_> {
@@ -35,6 +39,7 @@ impl Default for GenerateOptions<'_> {
             threads: 1,
             shard: None,
             progress: None,
+            interrupt: None,
         }
     }
 }
@@ -138,7 +143,19 @@ pub fn generate(
         let mut pending: BTreeMap<u64, RunRecord> = BTreeMap::new();
         let mut next_write = 0u64;
         let res = (|| -> Result<()> {
-            for (k, rec) in rx.iter() {
+            let interrupted = || opts.interrupt.is_some_and(|f| f.load(Ordering::SeqCst));
+            loop {
+                if interrupted() {
+                    return Err(Error::Interrupted(format!(
+                        "stopped after {next_write} of {n_local} runs; nothing was written at {}",
+                        out.display()
+                    )));
+                }
+                let (k, rec) = match rx.recv_timeout(std::time::Duration::from_millis(100)) {
+                    Ok(m) => m,
+                    Err(mpsc::RecvTimeoutError::Timeout) => continue,
+                    Err(mpsc::RecvTimeoutError::Disconnected) => break,
+                };
                 pending.insert(k, rec?);
                 while let Some(rec) = pending.remove(&next_write) {
                     writer.push(&rec)?;
