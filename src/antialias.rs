@@ -16,6 +16,15 @@
 //! transients. Angles and mesh stiffnesses are states, not measured signals: they are picked,
 //! not filtered.
 //!
+//! Accelerations are not filtered point samples. A mesh stiffness jumps at every contact
+//! change, so every acceleration jumps there too and its spectrum falls only as 1/f: point
+//! samples, even on the oversampled grid, fold the far mesh harmonics onto the band and onto
+//! the mesh harmonics themselves (chen2013, planet-1 radial acceleration: 23% of the power
+//! below 8 kHz off the mesh-harmonic grid, the 2nd mesh harmonic 40× too large). The velocity
+//! is continuous (spectrum ∝ 1/f²), so the band-limited acceleration is computed as the
+//! derivative of the band-limited velocity: the low-pass followed by an eighth-order central
+//! difference on the fine grid, one FIR of 2·(half + 4) + 1 taps ([`derivative_taps`]).
+//!
 //! The padding shortens the settling interval by `half`/(R f_s) (at most a few ms) and
 //! lengthens the integrated duration by 2·`half`/(R f_s); a speed ramp defined over the
 //! duration is stretched by the same ratio (≤ 0.5% for a 1 s record).
@@ -115,6 +124,37 @@ impl AntiAlias {
     }
 }
 
+/// Half length of the fine-grid differentiator [`DIFF8`].
+const DIFF_HALF: usize = 4;
+
+/// Eighth-order central first derivative on a unit grid: f'(0) ≈ Σ_k c_k f(k), k = −4..4,
+/// c_{−k} = −c_k (Fornberg 1988). Its response is iω·(1 + O((ωΔ)⁸)); at the −6 dB edge of the
+/// default filter (9 kHz on an 80 kHz grid, ωΔ = 0.71) the relative error is ≈ 1e-4.
+const DIFF8: [f64; 2 * DIFF_HALF + 1] = [
+    1.0 / 280.0,
+    -4.0 / 105.0,
+    1.0 / 5.0,
+    -4.0 / 5.0,
+    0.0,
+    4.0 / 5.0,
+    -1.0 / 5.0,
+    4.0 / 105.0,
+    -1.0 / 280.0,
+];
+
+/// Taps of "low-pass, then differentiate" in the orientation of [`fir_decimate`] (y[c] =
+/// Σ_m g_m x[c − half_g + m]): the low-pass L[c] = Σ_i h_i x[c − half + i] followed by
+/// L'[c] = f_in Σ_k c_k L[c + k], so g_{i+k+4} = f_in Σ h_i c_k. Length len(h) + 8, unit 1/s.
+fn derivative_taps(h: &[f64], f_in: f64) -> Vec<f64> {
+    let mut g = vec![0.0; h.len() + DIFF8.len() - 1];
+    for (i, &hi) in h.iter().enumerate() {
+        for (j, &cj) in DIFF8.iter().enumerate() {
+            g[i + j] += hi * cj * f_in;
+        }
+    }
+    g
+}
+
 /// Modified Bessel function of the first kind, order 0 (power series; |x| ≤ 20 here).
 fn bessel_i0(x: f64) -> f64 {
     let (mut sum, mut term, y) = (1.0, 1.0, 0.25 * x * x);
@@ -155,13 +195,14 @@ pub fn simulate(
         return simulate::simulate(gb, tables, op, sim);
     }
     let r = aa.oversampling;
-    let half = aa.half_taps;
     let fs = sim.sampling_rate_hz;
     let f_in = fs * r as f64;
     let n_out = ((sim.duration_s * fs).round() as usize).max(1);
-    // Left padding: as much of `half` as the settling interval allows.
-    let left = half.min((sim.settle_s * f_in).floor() as usize);
-    let n_fine = left + (n_out - 1) * r + half + 1;
+    // Margin each side of the kept samples: the low-pass plus the differentiator.
+    let margin = aa.half_taps + DIFF_HALF;
+    // Left padding: as much of the margin as the settling interval allows.
+    let left = margin.min((sim.settle_s * f_in).floor() as usize);
+    let n_fine = left + (n_out - 1) * r + margin + 1;
     let fine_sim = Simulation {
         sampling_rate_hz: f_in,
         duration_s: n_fine as f64 / f_in,
@@ -176,27 +217,33 @@ pub fn simulate(
         )));
     }
     let h = aa.taps();
-    // A left pad shorter than `half` (little or no settling) is completed by holding the first
-    // sample; with the default settle_s this never happens.
-    let extra = half - left;
-    let filt = |x: &[f64]| -> Vec<f64> {
+    let g = derivative_taps(&h, f_in);
+    // A left pad shorter than the margin (little or no settling) is completed by holding the
+    // first sample; with the default settle_s this never happens.
+    let extra = margin - left;
+    let filt_with = |x: &[f64], taps: &[f64]| -> Vec<f64> {
         if extra == 0 {
-            fir_decimate(x, &h, r, left, n_out)
+            fir_decimate(x, taps, r, left, n_out)
         } else {
             let mut padded = vec![x[0]; extra];
             padded.extend_from_slice(x);
-            fir_decimate(&padded, &h, r, half, n_out)
+            fir_decimate(&padded, taps, r, margin, n_out)
         }
     };
     let pick = |x: &[f64]| -> Vec<f64> { (0..n_out).map(|k| x[left + k * r]).collect() };
-    let filt_all = |v: &[Vec<f64>]| v.iter().map(|x| filt(x)).collect::<Vec<_>>();
+    let filt_all = |v: &[Vec<f64>]| v.iter().map(|x| filt_with(x, &h)).collect::<Vec<_>>();
+    // Accelerations jump wherever a mesh stiffness jumps, so their spectrum falls only as 1/f
+    // and point samples alias the far harmonics (at R = 4, 23% of planet-1 radial acceleration
+    // power below 8 kHz was alias). Velocity is continuous (spectrum ∝ 1/f²): the band-limited
+    // acceleration is the derivative of the band-limited velocity.
+    let diff_all = |v: &[Vec<f64>]| v.iter().map(|x| filt_with(x, &g)).collect::<Vec<_>>();
     Ok(SimResult {
         sampling_rate_hz: fs,
         t0: fine.t0 + left as f64 / f_in,
         dof_names: fine.dof_names.clone(),
         displacement: filt_all(&fine.displacement),
         velocity: filt_all(&fine.velocity),
-        acceleration: filt_all(&fine.acceleration),
+        acceleration: diff_all(&fine.velocity),
         mesh_names: fine.mesh_names.clone(),
         mesh_force: filt_all(&fine.mesh_force),
         mesh_stiffness: fine.mesh_stiffness.iter().map(|x| pick(x)).collect(),
@@ -252,6 +299,36 @@ mod tests {
             err = err.max((v - (2.0 * PI * 1000.0 * t).sin()).abs());
         }
         assert!(err < 2e-3, "max deviation from the in-band tone {err}");
+    }
+
+    #[test]
+    fn derivative_taps_differentiate_in_band_and_stop_the_rest() {
+        // d/dt of sin(2π f t) is 2π f cos(2π f t) in the band; above the cut-off the composite
+        // filter stops like the low-pass.
+        let aa = AntiAlias::default();
+        let (fs, r) = (20_000.0, 4);
+        let f_in = fs * r as f64;
+        let h = aa.taps();
+        let g = derivative_taps(&h, f_in);
+        let half_g = g.len() / 2;
+        assert_eq!(half_g, aa.half_taps + DIFF_HALF);
+        let n_out = 400;
+        let n_fine = 2 * half_g + (n_out - 1) * r + 1;
+        for (f, gain) in [(350.0, 1.0), (3500.0, 1.0), (7000.0, 1.0), (19_701.0, 0.0)] {
+            let w = 2.0 * PI * f;
+            let x: Vec<f64> = (0..n_fine)
+                .map(|i| (w * (i as f64 - half_g as f64) / f_in).sin())
+                .collect();
+            let y = fir_decimate(&x, &g, r, half_g, n_out);
+            let mut err: f64 = 0.0;
+            for (k, v) in y.iter().enumerate() {
+                let t = k as f64 / fs;
+                err = err.max((v - gain * w * (w * t).cos()).abs());
+            }
+            // The low-pass's own pass-band ripple (≤ 1.2% at 7 kHz) sets the in-band bound.
+            let tol = if gain > 0.0 { 0.012 * w } else { 2e-3 * w };
+            assert!(err <= tol, "{f} Hz: max error {err:e} (tolerance {tol:e})");
+        }
     }
 
     #[test]
