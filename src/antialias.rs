@@ -23,7 +23,10 @@
 //! below 8 kHz off the mesh-harmonic grid, the 2nd mesh harmonic 40× too large). The velocity
 //! is continuous (spectrum ∝ 1/f²), so the band-limited acceleration is computed as the
 //! derivative of the band-limited velocity: the low-pass followed by an eighth-order central
-//! difference on the fine grid, one FIR of 2·(half + 4) + 1 taps ([`derivative_taps`]).
+//! difference on the fine grid, one FIR of 2·(half + 4) + 1 taps ([`derivative_taps`]). Mesh
+//! forces jump likewise; the integrator carries each mesh's impulse ∫F dt as a quadrature
+//! state ([`simulate::simulate_with_impulse`]) and the band-limited force is the derivative of
+//! the band-limited impulse.
 //!
 //! The padding shortens the settling interval by `half`/(R f_s) (at most a few ms) and
 //! lengthens the integrated duration by 2·`half`/(R f_s); a speed ramp defined over the
@@ -209,7 +212,7 @@ pub fn simulate(
         settle_s: sim.settle_s - left as f64 / f_in,
         rtol: sim.rtol,
     };
-    let fine = simulate::simulate(gb, tables, op, &fine_sim)?;
+    let (fine, impulse) = simulate::simulate_with_impulse(gb, tables, op, &fine_sim)?;
     if fine.len() < n_fine {
         return Err(Error::Numerical(format!(
             "anti-aliasing: simulation returned {} samples, {n_fine} needed",
@@ -245,7 +248,7 @@ pub fn simulate(
         velocity: filt_all(&fine.velocity),
         acceleration: diff_all(&fine.velocity),
         mesh_names: fine.mesh_names.clone(),
-        mesh_force: filt_all(&fine.mesh_force),
+        mesh_force: diff_all(&impulse),
         mesh_stiffness: fine.mesh_stiffness.iter().map(|x| pick(x)).collect(),
         carrier_angle: pick(&fine.carrier_angle),
         sun_angle: pick(&fine.sun_angle),

@@ -105,6 +105,10 @@ pub struct Dopri5Options {
     pub h_init: Option<f64>,
     /// Largest step (s), > 0 (may be +∞).
     pub h_max: f64,
+    /// Number of leading components under error control, 1..=n (`None` = all). The rest are
+    /// quadratures, z' = g(t, y) with g independent of z (e.g. the running integral of a
+    /// force): they are integrated and interpolated like the others but never shorten a step.
+    pub error_components: Option<usize>,
     /// Largest number of attempted (accepted + rejected) steps per `integrate` call, ≥ 1.
     pub max_steps: u64,
 }
@@ -117,6 +121,7 @@ impl Dopri5Options {
             atol,
             h_init: None,
             h_max: f64::INFINITY,
+            error_components: None,
             max_steps: 100_000_000,
         }
     }
@@ -167,6 +172,14 @@ impl Dopri5Options {
                 "h_max",
                 format!("must be > 0 s (may be infinite), got {}", self.h_max),
             ));
+        }
+        if let Some(ne) = self.error_components {
+            if !(1..=dim).contains(&ne) {
+                return Err(Error::input(
+                    "error_components",
+                    format!("must be in [1, {dim}], got {ne}"),
+                ));
+            }
         }
         if self.max_steps == 0 {
             return Err(Error::input("max_steps", "must be ≥ 1, got 0"));
@@ -709,9 +722,10 @@ impl Dopri5 {
         let atol = &self.opts.atol[..n];
         // Four interleaved partial sums (component i in lane i mod 4): the loop vectorises and
         // the add chain is a quarter as long as a sequential sum.
+        let ne = self.opts.error_components.unwrap_or(n).min(n);
         let mut sum = [0.0f64; 4];
         let mut bad = [0.0f64; 4]; // NaN/∞ propagate into these sums
-        for i in 0..n {
+        for i in 0..ne {
             let e =
                 h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
             let sc = atol[i] + rtol * y[i].abs().max(y1[i].abs());
@@ -719,7 +733,11 @@ impl Dopri5 {
             sum[i % 4] += r * r;
             bad[i % 4] += 0.0 * (y1[i] + k7[i]);
         }
-        let err = (((sum[0] + sum[1]) + (sum[2] + sum[3])) / n as f64).sqrt();
+        // Quadratures: checked for NaN/∞ only.
+        for i in ne..n {
+            bad[i % 4] += 0.0 * (y1[i] + k7[i]);
+        }
+        let err = (((sum[0] + sum[1]) + (sum[2] + sum[3])) / ne as f64).sqrt();
         let bad = (bad[0] + bad[1]) + (bad[2] + bad[3]);
         Trial {
             err,
@@ -765,9 +783,10 @@ impl Dopri5 {
         stats: &mut IntegrationStats,
     ) -> f64 {
         let rtol = self.opts.rtol;
+        let ne = self.opts.error_components.unwrap_or(self.dim).min(self.dim);
         let mut dnf = 0.0;
         let mut dny = 0.0;
-        for i in 0..self.dim {
+        for i in 0..ne {
             let sk = self.opts.atol[i] + rtol * self.y[i].abs();
             dnf += (self.k1[i] / sk).powi(2);
             dny += (self.y[i] / sk).powi(2);
@@ -784,7 +803,7 @@ impl Dopri5 {
         sys.rhs(t + h, &self.ys, &mut self.k2);
         stats.rhs_evals += 1;
         let mut der2 = 0.0;
-        for i in 0..self.dim {
+        for i in 0..ne {
             let sk = self.opts.atol[i] + rtol * self.y[i].abs();
             der2 += ((self.k2[i] - self.k1[i]) / sk).powi(2);
         }
@@ -859,6 +878,65 @@ mod tests {
         assert!(max_err < 1e-9, "max error {max_err}");
         assert!((d.time() - 2.0).abs() == 0.0);
         assert!(st.steps > 5 && st.rhs_evals >= 6 * st.steps);
+    }
+
+    /// y' = −y with the quadrature z' = y (z = 1 − e^{−t}).
+    struct DecayWithIntegral;
+    impl OdeSystem for DecayWithIntegral {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], d: &mut [f64]) {
+            d[0] = -y[0];
+            d[1] = y[0];
+        }
+    }
+
+    #[test]
+    fn quadrature_components_are_integrated_but_never_shorten_a_step() {
+        let grid = OutputGrid {
+            t_first: 0.0,
+            dt: 0.1,
+            n: 21,
+        };
+        let run = |sys: &mut dyn OdeSystem, opts: Dopri5Options| {
+            let mut d = Dopri5::new(sys.dim(), opts).unwrap();
+            let mut last = vec![];
+            let y0 = [1.0, 0.0];
+            let st = d
+                .integrate(
+                    sys,
+                    0.0,
+                    &y0[..sys.dim()],
+                    2.0,
+                    grid,
+                    |_| None,
+                    |_, _, y| last = y.to_vec(),
+                )
+                .unwrap();
+            (st, last)
+        };
+        let (plain, _) = run(&mut Decay, Dopri5Options::uniform(1, 1e-8, 1e-10));
+        // A quadrature with an absurdly tight tolerance would force tiny steps if it were
+        // error-controlled; excluded, it changes nothing.
+        let mut opts = Dopri5Options::new(1e-8, vec![1e-10, 1e-16]);
+        opts.error_components = Some(1);
+        let (quad, y) = run(&mut DecayWithIntegral, opts);
+        assert_eq!(plain.steps, quad.steps);
+        assert!(
+            (y[1] - (1.0 - (-2.0f64).exp())).abs() < 1e-8,
+            "z(2) = {}",
+            y[1]
+        );
+        // Under error control the same tolerance does shorten the steps.
+        let (controlled, _) = run(
+            &mut DecayWithIntegral,
+            Dopri5Options::new(1e-8, vec![1e-10, 1e-16]),
+        );
+        assert!(controlled.steps > plain.steps);
+        let mut bad = Dopri5Options::uniform(2, 1e-8, 1e-10);
+        bad.error_components = Some(3);
+        assert!(Dopri5::new(2, bad).unwrap_err().is_input());
     }
 
     #[test]

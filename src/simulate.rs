@@ -398,6 +398,10 @@ pub struct PlanetarySystem {
     /// Use the fixed-size RHS for 3–6 planets (on by default; the tests switch it off to
     /// compare with the run-time sized form).
     fixed: bool,
+    /// Carry one quadrature state per mesh after [q, q̇]: the mesh impulse J_j = ∫ F_j dt
+    /// (N·s), J_j' = k_j δ_j. Its band-limited derivative is the anti-aliased mesh force
+    /// ([`crate::antialias`]).
+    impulse: bool,
     /// Stiffness and deflection of each mesh at the last RHS call.
     k_last: Vec<f64>,
     d_last: Vec<f64>,
@@ -443,9 +447,21 @@ impl PlanetarySystem {
         self.rhs_calls
     }
 
-    /// State dimension 2 n.
+    /// State dimension: 2 n, plus one mesh impulse per mesh when enabled.
     pub fn state_dim(&self) -> usize {
-        2 * self.n
+        2 * self.n + if self.impulse { self.meshes.len() } else { 0 }
+    }
+
+    /// Mesh impulses J_j' = k_j δ_j from the last evaluation into `dydt[2n..]` (when enabled).
+    #[inline(always)]
+    fn write_impulse_rates(&self, dydt: &mut [f64]) {
+        if self.impulse {
+            let nm = self.meshes.len();
+            let out = &mut dydt[2 * self.n..2 * self.n + nm];
+            for ((o, k), d) in out.iter_mut().zip(&self.k_last).zip(&self.d_last) {
+                *o = k * d;
+            }
+        }
     }
 }
 
@@ -533,12 +549,13 @@ impl PlanetarySystem {
                 *fi -= a * p;
             }
         }
+        self.write_impulse_rates(dydt);
     }
 }
 
 impl OdeSystem for PlanetarySystem {
     fn dim(&self) -> usize {
-        2 * self.n
+        self.state_dim()
     }
 
     /// Block form of the module-doc equation (see [`PlanetarySystem::rhs_block`]); on x86-64
@@ -550,9 +567,11 @@ impl OdeSystem for PlanetarySystem {
         if self.avx2 {
             // SAFETY: `avx2` is set only when the CPU reports AVX2 (see `prepare`).
             unsafe { self.rhs_avx2(t, y, dydt) };
+            self.write_impulse_rates(dydt);
             return;
         }
-        self.rhs_dispatch(t, y, dydt)
+        self.rhs_dispatch(t, y, dydt);
+        self.write_impulse_rates(dydt);
     }
 }
 
@@ -924,6 +943,7 @@ pub fn prepare(
         force: vec![0.0; n],
         avx2: cpu_has_avx2(),
         fixed: true,
+        impulse: false,
         n,
         minv,
         support: model.support.clone(),
@@ -988,7 +1008,23 @@ pub fn simulate_with_tables(
     sim: &Simulation,
 ) -> Result<SimResult> {
     let prep = prepare(gb, sun_planet, ring_planet, op, sim)?;
-    run(prep, gb, op, sim)
+    run(prep, gb, op, sim, false).map(|(r, _)| r)
+}
+
+/// [`simulate`] that also returns the mesh impulses J_j(t) = ∫₀ᵗ F_j dt (N·s) on the output
+/// grid, one series per mesh in `mesh_names` order, integrated as quadrature states of the
+/// same DOPRI5 run (outside its error control, so the steps are those of [`simulate`]). The
+/// mesh force jumps at every contact change; J is continuous, so its band-limited derivative
+/// is the anti-aliased force ([`crate::antialias`]).
+pub fn simulate_with_impulse(
+    gb: &Gearbox,
+    tables: &FaultTables,
+    op: &Operating,
+    sim: &Simulation,
+) -> Result<(SimResult, Vec<Vec<f64>>)> {
+    let prep = prepare(gb, &tables.sun_planet, &tables.ring_planet, op, sim)?;
+    let (r, j) = run(prep, gb, op, sim, true)?;
+    Ok((r, j.unwrap_or_default()))
 }
 
 /// Simulate one run (contract of the brief): `tables` from [`crate::stiffness::fault_tables`].
@@ -1031,7 +1067,13 @@ fn case_name(gb: &Gearbox, op: &Operating, sys: &PlanetarySystem) -> String {
     )
 }
 
-fn run(prep: Prepared, gb: &Gearbox, op: &Operating, sim: &Simulation) -> Result<SimResult> {
+fn run(
+    prep: Prepared,
+    gb: &Gearbox,
+    op: &Operating,
+    sim: &Simulation,
+    impulse: bool,
+) -> Result<(SimResult, Option<Vec<Vec<f64>>>)> {
     let Prepared {
         mut system,
         y0,
@@ -1052,11 +1094,23 @@ fn run(prep: Prepared, gb: &Gearbox, op: &Operating, sim: &Simulation) -> Result
         n: ns,
     };
     let t_end = sim.settle_s + (ns - 1) as f64 * dt;
-    let atol: Vec<f64> = atol.iter().map(|a| a * sim.rtol).collect();
+    let mut atol: Vec<f64> = atol.iter().map(|a| a * sim.rtol).collect();
+    let mut y0 = y0;
+    // The output probe evaluates [q, q̇] only.
+    let mut probe = system.clone();
+    probe.impulse = false;
+    if impulse {
+        // Mesh impulses start at 0 and stay outside the error control (any positive atol).
+        system.impulse = true;
+        y0.resize(2 * n + nm, 0.0);
+        atol.resize(2 * n + nm, 1.0);
+    }
+    let dim = system.state_dim();
     let mut opts = Dopri5Options::new(sim.rtol, atol);
+    opts.error_components = Some(2 * n);
     opts.max_steps =
         (2_000_000.0 * (t_end + 0.01) * (op.speed_rpm / 1000.0).max(1.0)) as u64 + 10_000;
-    let mut dopri = Dopri5::new(2 * n, opts)?;
+    let mut dopri = Dopri5::new(dim, opts)?;
     let mut displacement = vec![vec![0.0; ns]; n];
     let mut velocity = vec![vec![0.0; ns]; n];
     let mut acceleration = vec![vec![0.0; ns]; n];
@@ -1064,7 +1118,11 @@ fn run(prep: Prepared, gb: &Gearbox, op: &Operating, sim: &Simulation) -> Result
     let mut mesh_stiffness = vec![vec![0.0; ns]; nm];
     let mut carrier_angle = vec![0.0; ns];
     let mut sun_angle = vec![0.0; ns];
-    let mut probe = system.clone();
+    let mut impulses = if impulse {
+        vec![vec![0.0; ns]; nm]
+    } else {
+        Vec::new()
+    };
     let breaker = system.clone();
     let mut dy = vec![0.0; 2 * n];
     let (r_s, r_c) = radii;
@@ -1090,6 +1148,9 @@ fn run(prep: Prepared, gb: &Gearbox, op: &Operating, sim: &Simulation) -> Result
                 }
                 carrier_angle[i] = probe.nominal.theta_c(t) + y[dof(CARRIER, 2)] / r_c;
                 sun_angle[i] = probe.nominal.theta_s(t) + y[dof(SUN, 2)] / r_s;
+                for (j, series) in impulses.iter_mut().enumerate() {
+                    series[i] = y[2 * n + j];
+                }
             },
         )
         .map_err(|e| match e {
@@ -1118,7 +1179,7 @@ fn run(prep: Prepared, gb: &Gearbox, op: &Operating, sim: &Simulation) -> Result
             )));
         }
     }
-    Ok(SimResult {
+    let result = SimResult {
         sampling_rate_hz: sim.sampling_rate_hz,
         t0: sim.settle_s,
         dof_names,
@@ -1133,7 +1194,8 @@ fn run(prep: Prepared, gb: &Gearbox, op: &Operating, sim: &Simulation) -> Result
         planet_angles,
         kinematics: gb.kinematics(op.speed_rpm),
         stats,
-    })
+    };
+    Ok((result, impulse.then_some(impulses)))
 }
 
 #[cfg(test)]

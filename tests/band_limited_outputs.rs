@@ -108,3 +108,50 @@ fn healthy_in_band_acceleration_power_sits_on_the_mesh_harmonics() {
     // Point-sampled accelerations put 23% of this power off the grid.
     assert!(share < 0.005, "off-grid share of in-band power {share:.4}");
 }
+
+#[test]
+fn healthy_in_band_mesh_force_power_sits_on_the_mesh_harmonics() {
+    let r = healthy_chen2013();
+    let fs = r.sampling_rate_hz;
+    for (j, name) in r.mesh_names.iter().enumerate() {
+        let x = &r.mesh_force[j];
+        let n = x.len();
+        let mean = x.iter().sum::<f64>() / n as f64;
+        let xc: Vec<f64> = x.iter().map(|v| v - mean).collect();
+        let (mut on, mut off) = (0.0, 0.0);
+        for k in 1..(8000.0 * n as f64 / fs) as usize {
+            let f = k as f64 * fs / n as f64;
+            let p = amplitude(&xc, fs, f).powi(2);
+            if (f - (f / 350.0).round() * 350.0).abs() < 3.0 {
+                on += p;
+            } else {
+                off += p;
+            }
+        }
+        // Point-sampled forces put 0.4–0.5% of this power off the grid.
+        let share = off / (on + off);
+        assert!(
+            share < 5e-4,
+            "{name}: off-grid share of in-band power {share:.2e}"
+        );
+    }
+}
+
+#[test]
+fn planet_torque_balance_holds_for_the_mean_mesh_forces() {
+    // A planet's mean angular acceleration is zero, so over whole mesh cycles its sun-mesh and
+    // ring-mesh forces have the same mean (both act on the base circle of the same planet).
+    // The aliased point samples missed this by 2e-4.
+    let r = healthy_chen2013();
+    let np = r.mesh_names.len() / 2;
+    let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
+    for p in 0..np {
+        let (fs, fr) = (mean(&r.mesh_force[p]), mean(&r.mesh_force[np + p]));
+        let rel = (fs - fr).abs() / fs.abs();
+        assert!(
+            rel < 2e-5,
+            "planet {}: mean sun-mesh force {fs} N, ring-mesh {fr} N",
+            p + 1
+        );
+    }
+}
