@@ -1253,6 +1253,27 @@ mod tests {
 
     /// The block-form RHS equals the generic sparse-spring reference to rounding, with jumping
     /// tables, transmission error, sinusoidal speed and torque fluctuation all active.
+    /// A deterministic test state near y0 = [q_static, 0]: q_i + dq·w_i, v_i = dv·w_i with
+    /// w_i = sin((a i + b trial) c).
+    fn perturbed_state(
+        y0: &[f64],
+        trial: usize,
+        (a, b, c): (usize, usize, f64),
+        (dq, dv): (f64, f64),
+    ) -> Vec<f64> {
+        let n = y0.len() / 2;
+        (0..y0.len())
+            .map(|i| {
+                let w = ((i * a + trial * b) as f64 * c).sin();
+                if i < n {
+                    y0[i] + dq * w
+                } else {
+                    dv * w
+                }
+            })
+            .collect()
+    }
+
     #[test]
     fn block_rhs_matches_reference() {
         let c = chen();
@@ -1272,16 +1293,7 @@ mod tests {
         let (mut d1, mut d2) = (vec![0.0; dim], vec![0.0; dim]);
         for trial in 0..50 {
             let t = 0.0123 + 7.7e-5 * trial as f64;
-            let y: Vec<f64> = (0..dim)
-                .map(|i| {
-                    let w = ((i * 31 + trial * 17) as f64 * 0.731).sin();
-                    if i < dim / 2 {
-                        prep.y0[i] + 2e-6 * w
-                    } else {
-                        0.05 * w
-                    }
-                })
-                .collect();
+            let y = perturbed_state(&prep.y0, trial, (31, 17, 0.731), (2e-6, 0.05));
             fast.rhs(t, &y, &mut d1);
             slow.rhs_reference(t, &y, &mut d2);
             let scale = d2.iter().map(|x| x.abs()).fold(0.0, f64::max);
@@ -1335,16 +1347,7 @@ mod tests {
             let (mut d1, mut d2) = (vec![0.0; dim], vec![0.0; dim]);
             for trial in 0..20 {
                 let t = 0.004 + 3.1e-5 * trial as f64;
-                let y: Vec<f64> = (0..dim)
-                    .map(|i| {
-                        let w = ((i * 13 + trial * 7) as f64 * 0.917).sin();
-                        if i < dim / 2 {
-                            prep.y0[i] + 1e-6 * w
-                        } else {
-                            0.03 * w
-                        }
-                    })
-                    .collect();
+                let y = perturbed_state(&prep.y0, trial, (13, 7, 0.917), (1e-6, 0.03));
                 fixed.rhs(t, &y, &mut d1);
                 sized.rhs(t, &y, &mut d2);
                 assert_eq!(d1, d2, "N = {np}, trial {trial}");
