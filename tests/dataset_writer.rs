@@ -356,8 +356,25 @@ fn merge_refuses_incomplete_shard_sets_and_foreign_shards() {
         },
     )
     .unwrap();
-    let e = merge(&[s0, s1, other], &out, false).unwrap_err();
+    let e = merge(&[s0.clone(), s1.clone(), other], &out, false).unwrap_err();
     assert!(e.to_string().contains("recipe_sha256"), "{e}");
+    assert!(!out.exists());
+    // The third shard of the same recipe, but written by another generator version.
+    let s2 = gen(dir.path(), "s2.h5", 1, Some(Shard { index: 2, count: 3 }));
+    {
+        use hdf5::types::VarLenUnicode;
+        let f = hdf5::File::open_rw(&s2).unwrap();
+        f.delete_attr("generator").unwrap();
+        let v: VarLenUnicode = "gearsynth 0.1.0".parse().unwrap();
+        f.new_attr::<VarLenUnicode>()
+            .create("generator")
+            .unwrap()
+            .write_scalar(&v)
+            .unwrap();
+    }
+    let e = merge(&[s0, s1, s2], &out, false).unwrap_err();
+    assert!(e.is_input(), "{e}");
+    assert!(e.to_string().contains("generator"), "{e}");
     assert!(!out.exists());
     no_leftovers(dir.path());
 }

@@ -75,6 +75,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path, virtual_signals: bool) -> Result<Me
     let label_order: Vec<String> = schema.fields.iter().map(|f| f.name.clone()).collect();
     let mut shards = Vec::new();
     let mut recipe: Option<Recipe> = None;
+    let mut generator: Option<String> = None;
     let mut count = 0;
     for p in inputs {
         let file = hdf5::File::open(p).map_err(|e| input_err(p, format!("cannot open: {e}")))?;
@@ -84,6 +85,22 @@ pub fn merge(inputs: &[PathBuf], out: &Path, virtual_signals: bool) -> Result<Me
                 p,
                 "not a complete gearsynth file (attribute complete != 1)",
             ));
+        }
+        // Shards of one recipe from different generator versions hold different physics
+        // (0.1.0 aliased accelerations and mesh forces): never join them.
+        let gen = read_attr_str(&file, "generator").unwrap_or_default();
+        match &generator {
+            None => generator = Some(gen),
+            Some(g0) if *g0 != gen => {
+                return Err(input_err(
+                    p,
+                    format!(
+                        "generator '{gen}' differs from the first shard's '{g0}': regenerate all \
+                         shards with one gearsynth version"
+                    ),
+                ));
+            }
+            Some(_) => {}
         }
         let text = read_str_dataset(&file, "recipe")?;
         let r = Recipe::parse(&text, &p.display().to_string())?;
@@ -305,7 +322,6 @@ pub fn merge(inputs: &[PathBuf], out: &Path, virtual_signals: bool) -> Result<Me
         }
         writer.push(&rec)?;
     }
-    let _ = read_attr_str(&shards[0].file, "generator");
     let samples = writer.n_samples() as u64;
     drop(shards);
     writer.finish()?;
