@@ -34,9 +34,12 @@
 //!
 //! - **Outputs** are point samples of the continuous (dense-output) solution on the uniform
 //!   grid, accelerations from the RHS at the interpolated state. There is no anti-alias
-//!   filter: the elastic modes reach 21 kHz, so at the default 20 kHz the high-mode ringing that
-//!   every stiffness jump excites aliases into the band (the sensor model filters; the
-//!   literature tests sample at 49 kHz).
+//!   filter here: the elastic modes reach 21 kHz, so at 20 kHz the high-mode ringing that every
+//!   stiffness jump excites aliases into the band. Worse, accelerations and mesh forces jump at
+//!   every contact change (spectrum ∝ 1/f), so their point samples alias at any rate.
+//!   Band-limited outputs come from [`crate::antialias::simulate`], which uses
+//!   [`simulate_with_impulse`]; the literature tests use point samples at 49 kHz only for
+//!   displacements and for cracked − healthy differences.
 //! - **Tolerances**: per-component atol = rtol × (|q_static,i| floored at 10% of the largest
 //!   static deflection and at the transmission-error amplitude), × ω_max for velocities.
 //!   Against a rtol 1e-9 reference (chen2013, sun crack crack2.Ds, test `rtol_accuracy`):
