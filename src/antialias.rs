@@ -20,13 +20,16 @@
 //! change, so every acceleration jumps there too and its spectrum falls only as 1/f: point
 //! samples, even on the oversampled grid, fold the far mesh harmonics onto the band and onto
 //! the mesh harmonics themselves (chen2013, planet-1 radial acceleration: 23% of the power
-//! below 8 kHz off the mesh-harmonic grid, the 2nd mesh harmonic 40× too large). The velocity
-//! is continuous (spectrum ∝ 1/f²), so the band-limited acceleration is computed as the
-//! derivative of the band-limited velocity: the low-pass followed by an eighth-order central
-//! difference on the fine grid, one FIR of 2·(half + 4) + 1 taps ([`derivative_taps`]). Mesh
-//! forces jump likewise; the integrator carries each mesh's impulse ∫F dt as a quadrature
-//! state ([`simulate::simulate_with_impulse`]) and the band-limited force is the derivative of
-//! the band-limited impulse.
+//! below 8 kHz off the mesh-harmonic grid, the 2nd mesh harmonic 40× too large). The
+//! displacement is C¹ (spectrum ∝ 1/f³), so the band-limited acceleration is computed as the
+//! second derivative of the band-limited displacement: the low-pass followed by an
+//! eighth-order central second difference on the fine grid, one FIR of 2·(half + 4) + 1 taps
+//! ([`second_derivative_taps`]). Mesh forces jump likewise; the integrator carries each mesh's
+//! impulse ∫F dt (continuous, spectrum ∝ 1/f²) as a quadrature state
+//! ([`simulate::simulate_with_impulse`]) and the band-limited force is the first derivative of
+//! the band-limited impulse ([`derivative_taps`]). On chen2013 at R = 4 the acceleration is
+//! then within 0.25% RMS of the R = 16 result, with 5e-6 of its in-band power off the
+//! mesh-harmonic grid.
 //!
 //! The padding shortens the settling interval by `half`/(R f_s) (at most a few ms) and
 //! lengthens the integrated duration by 2·`half`/(R f_s); a speed ramp defined over the
@@ -64,6 +67,19 @@ impl Default for AntiAlias {
 }
 
 impl AntiAlias {
+    /// The default filter for oversampling factor `r`: the FIR length grows with r
+    /// (`half_taps` = 12 r, at most 512) so that its transition band keeps the same width in Hz
+    /// (≈ 3 kHz) as the default at r = 4. With a fixed 97 taps, r = 16 widens it to ≈ 12 kHz
+    /// and lets the 10–13 kHz content alias back (0.5% of the in-band power off the mesh
+    /// harmonics of a healthy run, against 0.07% at r = 4).
+    pub fn with_oversampling(r: usize) -> Self {
+        Self {
+            oversampling: r,
+            half_taps: (12 * r).clamp(8, 512),
+            ..Self::default()
+        }
+    }
+
     /// Validate the settings (`Error::Input` naming the field and range).
     pub fn validate(&self) -> Result<()> {
         if !(1..=16).contains(&self.oversampling) {
@@ -144,6 +160,32 @@ const DIFF8: [f64; 2 * DIFF_HALF + 1] = [
     4.0 / 105.0,
     -1.0 / 280.0,
 ];
+
+/// Eighth-order central second derivative on a unit grid: f''(0) ≈ Σ_k c_k f(k), k = −4..4
+/// (Fornberg 1988); response −ω²(1 + O((ωΔ)⁸)).
+const DIFF8_2: [f64; 2 * DIFF_HALF + 1] = [
+    -1.0 / 560.0,
+    8.0 / 315.0,
+    -1.0 / 5.0,
+    8.0 / 5.0,
+    -205.0 / 72.0,
+    8.0 / 5.0,
+    -1.0 / 5.0,
+    8.0 / 315.0,
+    -1.0 / 560.0,
+];
+
+/// Taps of "low-pass, then take the second derivative" (orientation of [`fir_decimate`]):
+/// g_{i+k+4} = f_in² Σ h_i c_k with c = [`DIFF8_2`]. Length len(h) + 8, unit 1/s².
+fn second_derivative_taps(h: &[f64], f_in: f64) -> Vec<f64> {
+    let mut g = vec![0.0; h.len() + DIFF8_2.len() - 1];
+    for (i, &hi) in h.iter().enumerate() {
+        for (j, &cj) in DIFF8_2.iter().enumerate() {
+            g[i + j] += hi * cj * f_in * f_in;
+        }
+    }
+    g
+}
 
 /// Taps of "low-pass, then differentiate" in the orientation of [`fir_decimate`] (y[c] =
 /// Σ_m g_m x[c − half_g + m]): the low-pass L[c] = Σ_i h_i x[c − half + i] followed by
@@ -235,18 +277,23 @@ pub fn simulate(
     };
     let pick = |x: &[f64]| -> Vec<f64> { (0..n_out).map(|k| x[left + k * r]).collect() };
     let filt_all = |v: &[Vec<f64>]| v.iter().map(|x| filt_with(x, &h)).collect::<Vec<_>>();
-    // Accelerations jump wherever a mesh stiffness jumps, so their spectrum falls only as 1/f
-    // and point samples alias the far harmonics (at R = 4, 23% of planet-1 radial acceleration
-    // power below 8 kHz was alias). Velocity is continuous (spectrum ∝ 1/f²): the band-limited
-    // acceleration is the derivative of the band-limited velocity.
+    // Accelerations and mesh forces jump wherever a mesh stiffness jumps, so their spectrum
+    // falls only as 1/f and point samples alias the far harmonics (at R = 4, 23% of planet-1
+    // radial acceleration power below 8 kHz was alias). The mesh impulse is continuous
+    // (spectrum ∝ 1/f²): the band-limited force is its derivative.
     let diff_all = |v: &[Vec<f64>]| v.iter().map(|x| filt_with(x, &g)).collect::<Vec<_>>();
+    // The displacement is smoother still (C¹, spectrum ∝ 1/f³): the band-limited acceleration
+    // is its second derivative. Against R = 16 this is 10× closer than differentiating the
+    // velocity (0.25% vs 2.8% RMS at R = 4).
+    let g2 = second_derivative_taps(&h, f_in);
+    let diff2_all = |v: &[Vec<f64>]| v.iter().map(|x| filt_with(x, &g2)).collect::<Vec<_>>();
     Ok(SimResult {
         sampling_rate_hz: fs,
         t0: fine.t0 + left as f64 / f_in,
         dof_names: fine.dof_names.clone(),
         displacement: filt_all(&fine.displacement),
         velocity: filt_all(&fine.velocity),
-        acceleration: diff_all(&fine.velocity),
+        acceleration: diff2_all(&fine.displacement),
         mesh_names: fine.mesh_names.clone(),
         mesh_force: diff_all(&impulse),
         mesh_stiffness: fine.mesh_stiffness.iter().map(|x| pick(x)).collect(),
@@ -306,13 +353,15 @@ mod tests {
 
     #[test]
     fn derivative_taps_differentiate_in_band_and_stop_the_rest() {
-        // d/dt of sin(2π f t) is 2π f cos(2π f t) in the band; above the cut-off the composite
-        // filter stops like the low-pass.
+        // d/dt of sin(2π f t) is 2π f cos(2π f t) and d²/dt² is −(2π f)² sin(2π f t) in the
+        // band; above the cut-off the composite filters stop like the low-pass.
         let aa = AntiAlias::default();
         let (fs, r) = (20_000.0, 4);
         let f_in = fs * r as f64;
         let h = aa.taps();
         let g = derivative_taps(&h, f_in);
+        let g2 = second_derivative_taps(&h, f_in);
+        assert_eq!(g2.len(), g.len());
         let half_g = g.len() / 2;
         assert_eq!(half_g, aa.half_taps + DIFF_HALF);
         let n_out = 400;
@@ -323,14 +372,17 @@ mod tests {
                 .map(|i| (w * (i as f64 - half_g as f64) / f_in).sin())
                 .collect();
             let y = fir_decimate(&x, &g, r, half_g, n_out);
-            let mut err: f64 = 0.0;
-            for (k, v) in y.iter().enumerate() {
+            let y2 = fir_decimate(&x, &g2, r, half_g, n_out);
+            let (mut err, mut err2): (f64, f64) = (0.0, 0.0);
+            for (k, (v, v2)) in y.iter().zip(&y2).enumerate() {
                 let t = k as f64 / fs;
                 err = err.max((v - gain * w * (w * t).cos()).abs());
+                err2 = err2.max((v2 + gain * w * w * (w * t).sin()).abs());
             }
             // The low-pass's own pass-band ripple (≤ 1.2% at 7 kHz) sets the in-band bound.
-            let tol = if gain > 0.0 { 0.012 * w } else { 2e-3 * w };
-            assert!(err <= tol, "{f} Hz: max error {err:e} (tolerance {tol:e})");
+            let tol = if gain > 0.0 { 0.012 } else { 2e-3 };
+            assert!(err <= tol * w, "{f} Hz: d/dt max error {err:e}");
+            assert!(err2 <= tol * w * w, "{f} Hz: d²/dt² max error {err2:e}");
         }
     }
 

@@ -6,9 +6,10 @@
 //! point samples, even on the 4× oversampled grid, fold far mesh harmonics onto the band and
 //! onto the mesh harmonics themselves (on chen2013 the folded 2nd mesh harmonic of planet-1
 //! radial acceleration was 40× the true one). These are self-consistency tests of the model's
-//! output, not published values: the band-limited acceleration must be the time derivative of
-//! the band-limited velocity (which is continuous and barely aliased), and a healthy run, which
-//! is periodic in the mesh cycle, must put its in-band power on the mesh harmonics.
+//! output, not published values: the band-limited acceleration (computed from the displacement)
+//! must be the time derivative of the band-limited velocity at every mesh harmonic, and a
+//! healthy run, which is periodic in the mesh cycle, must put its in-band power on the mesh
+//! harmonics.
 
 use std::f64::consts::PI;
 
@@ -56,20 +57,43 @@ fn acceleration_is_the_derivative_of_velocity_at_every_mesh_harmonic() {
     let r = healthy_chen2013();
     let fs = r.sampling_rate_hz;
     let f_m = 350.0;
-    for dof in ["planet1.zeta", "planet1.eta", "sun.x", "ring.x"] {
-        let i = r.dof_names.iter().position(|d| d == dof).unwrap();
-        let (a, v) = (&r.acceleration[i], &r.velocity[i]);
-        let lines: Vec<(f64, f64, f64)> = (1..=20)
-            .map(|m| {
-                let f = m as f64 * f_m;
-                (f, amplitude(a, fs, f), 2.0 * PI * f * amplitude(v, fs, f))
-            })
-            .collect();
-        let peak = lines.iter().map(|l| l.2).fold(0.0, f64::max);
+    let dofs = [
+        "planet1.zeta",
+        "planet1.eta",
+        "planet1.u",
+        "sun.u",
+        "ring.u",
+        "carrier.u",
+    ];
+    // Per DOF: (f, |A(f)|, 2πf |V(f)|) at the first 20 mesh harmonics.
+    type Lines = Vec<(f64, f64, f64)>;
+    let all: Vec<(&str, Lines)> = dofs
+        .iter()
+        .map(|&dof| {
+            let i = r.dof_names.iter().position(|d| d == dof).unwrap();
+            let (a, v) = (&r.acceleration[i], &r.velocity[i]);
+            let lines = (1..=20)
+                .map(|m| {
+                    let f = m as f64 * f_m;
+                    (f, amplitude(a, fs, f), 2.0 * PI * f * amplitude(v, fs, f))
+                })
+                .collect();
+            (dof, lines)
+        })
+        .collect();
+    // One scale for all DOFs: lines of DOFs that do not move (e.g. the sun's x, y by symmetry)
+    // are rounding noise and are skipped.
+    let peak = all
+        .iter()
+        .flat_map(|(_, l)| l.iter().map(|x| x.2))
+        .fold(0.0, f64::max);
+    let mut checked = 0;
+    for (dof, lines) in all {
         for (f, a_f, dv_f) in lines {
             // Lines above 1% of the largest: within 2% (the low-pass ripple is ≤ 1.2% to 7 kHz,
-            // the differentiator's error ≈ 1e-4).
+            // the differentiators' error ≈ 1e-4).
             if dv_f > 0.01 * peak {
+                checked += 1;
                 let rel = (a_f - dv_f).abs() / dv_f;
                 assert!(
                     rel < 0.02,
@@ -79,6 +103,10 @@ fn acceleration_is_the_derivative_of_velocity_at_every_mesh_harmonic() {
             }
         }
     }
+    assert!(
+        checked >= 20,
+        "only {checked} lines above 1% of the largest"
+    );
 }
 
 #[test]
@@ -105,8 +133,9 @@ fn healthy_in_band_acceleration_power_sits_on_the_mesh_harmonics() {
         }
     }
     let share = off / (on + off);
-    // Point-sampled accelerations put 23% of this power off the grid.
-    assert!(share < 0.005, "off-grid share of in-band power {share:.4}");
+    // Point-sampled accelerations put 23% of this power off the grid, the derivative of the
+    // band-limited velocity 7e-4, the second derivative of the displacement 5e-6.
+    assert!(share < 1e-4, "off-grid share of in-band power {share:.2e}");
 }
 
 #[test]

@@ -165,10 +165,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         }
     }
     let start = std::time::Instant::now();
-    let aa = crate::antialias::AntiAlias {
-        oversampling: args.oversampling,
-        ..Default::default()
-    };
+    let aa = crate::antialias::AntiAlias::with_oversampling(args.oversampling);
     aa.validate().map_err(|_| {
         Error::input(
             "--oversampling",
