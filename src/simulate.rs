@@ -468,7 +468,42 @@ impl PlanetarySystem {
     }
 }
 
+/// The time- and rotation-dependent scalars of one RHS evaluation.
+struct Drive {
+    /// Carrier speed Ω_c (rad/s) and Ω_c².
+    om: f64,
+    om2: f64,
+    /// Sun torque (N·m).
+    torque: f64,
+    /// Mesh coordinate h_nom + h_vib(q) and the reference h_nom + h_vib,static (mesh cycles).
+    h_true: f64,
+    h_ref: f64,
+    /// sin, cos of 2π h_true (transmission-error phase).
+    s2: f64,
+    c2: f64,
+}
+
 impl PlanetarySystem {
+    /// [`Drive`] at time t and displacement q (module doc: mesh coordinate, Eq. 20b).
+    #[inline(always)]
+    fn drive(&self, t: f64, q: &[f64]) -> Drive {
+        let om = self.nominal.omega_c(t);
+        let hn = self.nominal.rel(t) * self.zs_over_2pi;
+        let hvib = self.zs_over_2pi
+            * (self.hvib_sun * q[dof(SUN, 2)] - self.hvib_car * q[dof(CARRIER, 2)]);
+        let h_true = hn + hvib;
+        let (s2, c2) = sin_cos_cycles(h_true);
+        Drive {
+            om,
+            om2: om * om,
+            torque: self.nominal.torque(t),
+            h_true,
+            h_ref: hn + self.hvib_static,
+            s2,
+            c2,
+        }
+    }
+
     /// Stiffness of mesh j at the true coordinate `h_true + offset_j`, clamped into the smooth
     /// piece selected by `h_ref + offset_j` (module doc).
     #[inline(always)]
@@ -625,15 +660,15 @@ impl PlanetarySystem {
         let dq: &mut [f64; N] = dq.try_into().expect("derivative of 2N");
         let a_out: &mut [f64; N] = (&mut a_out[..N]).try_into().expect("derivative of 2N");
         *dq = *v;
-        let om = self.nominal.omega_c(t);
-        let om2 = om * om;
-        let torque = self.nominal.torque(t);
-        let hn = self.nominal.rel(t) * self.zs_over_2pi;
-        let hvib = self.zs_over_2pi
-            * (self.hvib_sun * q[dof(SUN, 2)] - self.hvib_car * q[dof(CARRIER, 2)]);
-        let h_true = hn + hvib;
-        let h_ref = hn + self.hvib_static;
-        let (s2, c2) = sin_cos_cycles(h_true);
+        let Drive {
+            om,
+            om2,
+            torque,
+            h_true,
+            h_ref,
+            s2,
+            c2,
+        } = self.drive(t, q);
         let ks: [f64; NP] = std::array::from_fn(|p| self.mesh_k(p, h_ref, h_true));
         let kr: [f64; NP] = std::array::from_fn(|p| self.mesh_k(NP + p, h_ref, h_true));
         let qc = block(q, CARRIER);
@@ -711,16 +746,15 @@ impl PlanetarySystem {
         let (dq, a) = dydt.split_at_mut(n);
         let (q, v, a) = (&q[..n], &v[..n], &mut a[..n]);
         dq.copy_from_slice(v);
-        let om = self.nominal.omega_c(t);
-        let om2 = om * om;
-        let torque = self.nominal.torque(t);
-        // Mesh coordinates.
-        let hn = self.nominal.rel(t) * self.zs_over_2pi;
-        let hvib = self.zs_over_2pi
-            * (self.hvib_sun * q[dof(SUN, 2)] - self.hvib_car * q[dof(CARRIER, 2)]);
-        let h_true = hn + hvib;
-        let h_ref = hn + self.hvib_static;
-        let (s2, c2) = sin_cos_cycles(h_true);
+        let Drive {
+            om,
+            om2,
+            torque,
+            h_true,
+            h_ref,
+            s2,
+            c2,
+        } = self.drive(t, q);
         // Mesh stiffnesses first (independent table lookups), then the springs planet by
         // planet on 3-blocks, borrowing the spring data in place (no copies).
         for j in 0..2 * np {
