@@ -175,29 +175,28 @@ const DIFF8_2: [f64; 2 * DIFF_HALF + 1] = [
     -1.0 / 560.0,
 ];
 
-/// Taps of "low-pass, then take the second derivative" (orientation of [`fir_decimate`]):
-/// g_{i+k+4} = f_in² Σ h_i c_k with c = [`DIFF8_2`]. Length len(h) + 8, unit 1/s².
-fn second_derivative_taps(h: &[f64], f_in: f64) -> Vec<f64> {
-    let mut g = vec![0.0; h.len() + DIFF8_2.len() - 1];
+/// Taps of "low-pass h, then apply the difference stencil c times `scale`" in the
+/// orientation of [`fir_decimate`] (y[c] = Σ_m g_m x[c − half_g + m]): the low-pass
+/// L[c] = Σ_i h_i x[c − half + i] followed by scale·Σ_k c_k L[c + k], so
+/// g_{i+k+4} = scale Σ h_i c_k. Length len(h) + 8.
+fn stencil_taps(h: &[f64], c: &[f64; 2 * DIFF_HALF + 1], scale: f64) -> Vec<f64> {
+    let mut g = vec![0.0; h.len() + c.len() - 1];
     for (i, &hi) in h.iter().enumerate() {
-        for (j, &cj) in DIFF8_2.iter().enumerate() {
-            g[i + j] += hi * cj * f_in * f_in;
+        for (j, &cj) in c.iter().enumerate() {
+            g[i + j] += hi * cj * scale;
         }
     }
     g
 }
 
-/// Taps of "low-pass, then differentiate" in the orientation of [`fir_decimate`] (y[c] =
-/// Σ_m g_m x[c − half_g + m]): the low-pass L[c] = Σ_i h_i x[c − half + i] followed by
-/// L'[c] = f_in Σ_k c_k L[c + k], so g_{i+k+4} = f_in Σ h_i c_k. Length len(h) + 8, unit 1/s.
+/// Low-pass, then d/dt ([`DIFF8`] × f_in): unit 1/s.
 fn derivative_taps(h: &[f64], f_in: f64) -> Vec<f64> {
-    let mut g = vec![0.0; h.len() + DIFF8.len() - 1];
-    for (i, &hi) in h.iter().enumerate() {
-        for (j, &cj) in DIFF8.iter().enumerate() {
-            g[i + j] += hi * cj * f_in;
-        }
-    }
-    g
+    stencil_taps(h, &DIFF8, f_in)
+}
+
+/// Low-pass, then d²/dt² ([`DIFF8_2`] × f_in²): unit 1/s².
+fn second_derivative_taps(h: &[f64], f_in: f64) -> Vec<f64> {
+    stencil_taps(h, &DIFF8_2, f_in * f_in)
 }
 
 /// Modified Bessel function of the first kind, order 0 (power series; |x| ≤ 20 here).
