@@ -504,6 +504,15 @@ impl PlanetarySystem {
         }
     }
 
+    /// Only the mesh stiffnesses of an RHS evaluation at (t, q), into `k_last` (same lookups,
+    /// same numbers); for outputs that need nothing else.
+    fn mesh_stiffness_at(&mut self, t: f64, q: &[f64]) {
+        let d = self.drive(t, q);
+        for j in 0..self.k_last.len() {
+            self.k_last[j] = self.mesh_k(j, d.h_ref, d.h_true);
+        }
+    }
+
     /// Stiffness of mesh j at the true coordinate `h_true + offset_j`, clamped into the smooth
     /// piece selected by `h_ref + offset_j` (module doc).
     #[inline(always)]
@@ -1052,7 +1061,9 @@ pub fn simulate_with_tables(
 /// grid, one series per mesh in `mesh_names` order, integrated as quadrature states of the
 /// same DOPRI5 run (outside its error control, so the steps are those of [`simulate`]). The
 /// mesh force jumps at every contact change; J is continuous, so its band-limited derivative
-/// is the anti-aliased force ([`crate::antialias`]).
+/// is the anti-aliased force ([`crate::antialias`]). Because this path exists for callers that
+/// derive accelerations and forces themselves, the returned `acceleration` and `mesh_force`
+/// are empty (no point samples are evaluated); everything else is as in [`simulate`].
 pub fn simulate_with_impulse(
     gb: &Gearbox,
     tables: &FaultTables,
@@ -1150,8 +1161,17 @@ fn run(
     let mut dopri = Dopri5::new(dim, opts)?;
     let mut displacement = vec![vec![0.0; ns]; n];
     let mut velocity = vec![vec![0.0; ns]; n];
-    let mut acceleration = vec![vec![0.0; ns]; n];
-    let mut mesh_force = vec![vec![0.0; ns]; nm];
+    // The band-limited path (impulse) derives accelerations and forces itself: skip the
+    // RHS per output sample that would only fill point samples it discards.
+    let point = |rows: usize| {
+        if impulse {
+            Vec::new()
+        } else {
+            vec![vec![0.0; ns]; rows]
+        }
+    };
+    let mut acceleration = point(n);
+    let mut mesh_force = point(nm);
     let mut mesh_stiffness = vec![vec![0.0; ns]; nm];
     let mut carrier_angle = vec![0.0; ns];
     let mut sun_angle = vec![0.0; ns];
@@ -1173,15 +1193,23 @@ fn run(
             grid,
             |t| breaker.next_break(t),
             |i, t, y| {
-                probe.rhs(t, y, &mut dy);
                 for d in 0..n {
                     displacement[d][i] = y[d];
                     velocity[d][i] = y[n + d];
-                    acceleration[d][i] = dy[n + d];
                 }
-                for j in 0..nm {
-                    mesh_force[j][i] = probe.k_last[j] * probe.d_last[j];
-                    mesh_stiffness[j][i] = probe.k_last[j];
+                if impulse {
+                    probe.mesh_stiffness_at(t, &y[..n]);
+                } else {
+                    probe.rhs(t, y, &mut dy);
+                    for d in 0..n {
+                        acceleration[d][i] = dy[n + d];
+                    }
+                    for ((f, k), d) in mesh_force.iter_mut().zip(&probe.k_last).zip(&probe.d_last) {
+                        f[i] = k * d;
+                    }
+                }
+                for (s, k) in mesh_stiffness.iter_mut().zip(&probe.k_last) {
+                    s[i] = *k;
                 }
                 carrier_angle[i] = probe.nominal.theta_c(t) + y[dof(CARRIER, 2)] / r_c;
                 sun_angle[i] = probe.nominal.theta_s(t) + y[dof(SUN, 2)] / r_s;
