@@ -949,7 +949,7 @@ impl ConfigFile {
         Operating::from_section(&self.operating)?;
         Simulation::from_section(&self.simulation)?;
         if let Some(v) = &self.sensors {
-            crate::pipeline::sensor_config(v)?;
+            crate::sensor::SensorConfig::from_value(v)?;
         }
         for (group, cases) in &self.cracks {
             for (case, c) in cases {

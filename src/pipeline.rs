@@ -23,8 +23,6 @@
 
 use std::cell::RefCell;
 
-use serde::Deserialize;
-
 use crate::antialias::{self, AntiAlias};
 use crate::config::{CrackSite, Fault};
 use crate::dataset::recipe::{Recipe, RunCase};
@@ -46,30 +44,10 @@ pub struct PhysicsSource {
     features: FeatureConfig,
 }
 
-/// Parse and validate a recipe's `[sensors]` table; errors name `sensors.<field>`.
-pub fn sensor_config(value: &toml::Value) -> Result<SensorConfig> {
-    let cfg = SensorConfig::deserialize(value.clone()).map_err(|e| {
-        Error::input(
-            "sensors",
-            e.to_string().replace('\n', " ").trim().to_string(),
-        )
-    })?;
-    cfg.validate().map_err(|e| match e {
-        Error::Input(mut ie) => {
-            if !ie.field.starts_with("sensors") {
-                ie.field = format!("sensors.{}", ie.field);
-            }
-            Error::Input(ie)
-        }
-        other => other,
-    })?;
-    Ok(cfg)
-}
-
 impl PhysicsSource {
     /// Build the source for a recipe: validates the sensor table once.
     pub fn new(recipe: &Recipe) -> Result<Self> {
-        let sensors = sensor_config(&recipe.file.sensors)
+        let sensors = SensorConfig::from_value(&recipe.file.sensors)
             .map_err(|e| e.in_file(recipe.source_name.clone()))?;
         let features = FeatureConfig::default();
         features.validate()?;
@@ -91,8 +69,16 @@ impl PhysicsSource {
         Ok(sim)
     }
 
-    fn measure(&self, case: &RunCase, sim: &SimResult, seed: u64) -> Result<Measurement> {
-        sensor::measure(sim, &case.gearbox, &self.sensors, seed)
+    /// Measure a run; `twin_clean_rms` is the healthy twin's clean channel RMS that the
+    /// SNR refers to (None for the twin itself: its own).
+    fn measure(
+        &self,
+        case: &RunCase,
+        sim: &SimResult,
+        seed: u64,
+        twin_clean_rms: Option<&[f64]>,
+    ) -> Result<(Measurement, sensor::SensorReport)> {
+        sensor::measure_referenced(sim, &case.gearbox, &self.sensors, seed, twin_clean_rms)
     }
 
     fn window_features(
@@ -150,6 +136,11 @@ impl PhysicsSource {
     }
 }
 
+/// The physics pipeline (stiffness → simulate → sensor → features) as a [`SampleSource`].
+pub fn physics_source(recipe: &Recipe) -> Result<Box<dyn SampleSource>> {
+    Ok(Box::new(PhysicsSource::new(recipe)?))
+}
+
 /// Noise seed of a run's healthy baseline measurement: a fixed bijection of the run's seed
 /// (xor with the 64-bit golden-ratio constant), so it is reproducible and never equal to it.
 pub fn baseline_noise_seed(noise_seed: u64) -> u64 {
@@ -174,8 +165,9 @@ impl SampleSource for PhysicsSource {
         let tables = stiffness::fault_tables(&case.gearbox, case.fault.as_ref())?;
         let severity = severity(&healthy, &tables, case.fault.as_ref());
         let sim = self.simulate(case, &tables)?;
-        let meas = self.measure(case, &sim, case.noise_seed)?;
-        // The Eq. 25 baseline: the healthy twin (same unit and condition), independent noise.
+        // The healthy twin (same unit and condition): the Eq. 25 / NA4 baseline, measured with
+        // independent noise, and the reference power of the SNR, so that the noise level of a
+        // sample does not depend on its label.
         let base_seed = baseline_noise_seed(case.noise_seed);
         let hsim_owned;
         let hsim = if case.fault.is_some() {
@@ -184,7 +176,8 @@ impl SampleSource for PhysicsSource {
         } else {
             &sim
         };
-        let hmeas = self.measure(case, hsim, base_seed)?;
+        let (hmeas, hreport) = self.measure(case, hsim, base_seed, None)?;
+        let (meas, _) = self.measure(case, &sim, case.noise_seed, Some(&hreport.clean_rms))?;
         let baselines: Vec<Baseline> = self
             .window_features(case, hsim, &hmeas, None)?
             .iter()

@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 
 use dataset_support::{read_f64, read_vibration};
 use gearsynth::dataset::merge::merge;
-use gearsynth::dataset::{generate, physics_source, GenerateOptions, Recipe, Shard};
+use gearsynth::dataset::{generate, GenerateOptions, Recipe, Shard};
+use gearsynth::pipeline::physics_source;
 
 /// The quickstart recipe shrunk to 6 runs of two 1024-sample windows.
 fn tiny_recipe() -> Recipe {

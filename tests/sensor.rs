@@ -72,8 +72,14 @@ fn mesh(sim: &SimResult, name: &str) -> usize {
 }
 
 /// No impairments at all: the output is the clean transmitted vibration.
+/// The legacy (0.2.0) windowed paths alone, without impairments: these tests check the window,
+/// projection and impairment chain on synthetic runs; the structural path has its own tests in
+/// tests/sensor_path.rs.
 fn quiet() -> SensorConfig {
     let mut c = SensorConfig::default();
+    c.structure.ring_mesh_gain = 0.0;
+    c.structure.bearing_gain = 0.0;
+    c.ring_mesh_force_gain = 1.0;
     c.noise.mode = NoiseMode::None;
     c.adc.enabled = false;
     c.band.highpass_hz = 0.0;
@@ -681,6 +687,7 @@ fn same_seed_identical_different_seed_different() {
     let gb = gearbox();
     let sim = ring_signal(&gb, 0.5);
     let mut cfg = SensorConfig::default();
+    cfg.planet1_radial_virtual = true;
     cfg.noise.pink_fraction = 0.3;
     cfg.drift.kind = DriftKind::RandomWalk;
     cfg.tach.jitter_s = 1e-4;

@@ -11,8 +11,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::dataset::{generate, physics_source, GenerateOptions, Recipe, Shard};
+use crate::dataset::{generate, GenerateOptions, Recipe, Shard};
 use crate::error::{Error, Result};
+use crate::pipeline::physics_source;
 
 /// Arguments of `gearsynth generate`.
 #[derive(Debug, clap::Args)]

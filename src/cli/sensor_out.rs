@@ -237,7 +237,7 @@ impl SensorRun {
 /// absent); errors name `sensors.<field>`.
 pub fn sensor_config(value: Option<&toml::Value>) -> Result<SensorConfig> {
     match value {
-        Some(v) => crate::pipeline::sensor_config(v),
+        Some(v) => SensorConfig::from_value(v),
         None => Ok(SensorConfig::default()),
     }
 }

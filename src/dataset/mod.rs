@@ -4,7 +4,7 @@
 //!
 //! The physics enters through one boundary, [`source::SampleSource`]: given a
 //! [`recipe::RunCase`] it returns the run's windows. Everything here is tested against a
-//! deterministic synthetic source (in the tests); [`source::physics_source`] is the place
+//! deterministic synthetic source (in the tests); `crate::pipeline::physics_source` is the place
 //! where the real pipeline is wired.
 
 pub mod column;
@@ -21,5 +21,5 @@ pub mod writer;
 pub use generate::{generate, GenerateOptions, GenerateSummary};
 pub use recipe::{Recipe, RunCase, Strategy};
 pub use schema::LabelSchema;
-pub use source::{physics_source, FeatureRow, RunOutput, SampleSource, Window};
+pub use source::{FeatureRow, RunOutput, SampleSource, Window};
 pub use writer::{DatasetWriter, RunRecord, Shard};

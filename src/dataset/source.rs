@@ -2,9 +2,10 @@
 //! [`RunCase`] into its windows (signals, tach, features and the physics-derived labels).
 //!
 //! The writer, splits, merge, inspect and the CLI only see this trait. The physics source
-//! (stiffness → simulate → sensor → features) is wired in [`physics_source`].
+//! (stiffness → simulate → sensor → features) is wired in `crate::pipeline::physics_source`
+//! (the dataset layer does not depend on the physics: the layers point one way).
 
-use crate::dataset::recipe::{Recipe, RunCase};
+use crate::dataset::recipe::RunCase;
 use crate::error::Result;
 
 /// One feature group of one window: the row of `/features/<name>` for that sample (name,
@@ -50,10 +51,4 @@ pub struct RunOutput {
 pub trait SampleSource: Sync {
     /// Simulate and measure one run.
     fn run(&self, case: &RunCase) -> Result<RunOutput>;
-}
-
-/// The physics pipeline (stiffness → simulate → sensor → features) as a [`SampleSource`]; see
-/// [`crate::pipeline`].
-pub fn physics_source(recipe: &Recipe) -> Result<Box<dyn SampleSource>> {
-    Ok(Box::new(crate::pipeline::PhysicsSource::new(recipe)?))
 }

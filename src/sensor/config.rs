@@ -1,11 +1,12 @@
 //! `[sensors]`: what is measured and how (TOML keys, defaults, validation).
 //!
 //! Every key has a default, so an empty `[sensors]` table (or `SensorConfig::default()`) is a
-//! complete sensor: one radial accelerometer at 0° on the ring housing, Hann planet-pass window
-//! of width 360°/N, ring-body path and ring-mesh-force planet path with unit gains, transparent
-//! housing, band 10 Hz – 0.4 f_s, white noise at 30 dB SNR, 24-bit ADC auto-ranged with 4×
-//! headroom, no drift, one tach pulse per carrier revolution, and the paper's planet-1 radial
-//! virtual channel.
+//! complete sensor: one radial accelerometer at 0° on the ring housing; the structural path
+//! (ring-body motion, thin-ring flexural modes driven by the moving ring–planet mesh forces,
+//! housing mount mode driven by the sun and carrier bearing reactions, 2 % modal damping);
+//! band 10 Hz – 0.4 f_s, white noise at 30 dB SNR referred to the healthy twin, 24-bit ADC
+//! auto-ranged with 4× headroom, no drift, one tach pulse per carrier revolution. The paper's
+//! planet-1 radial virtual channel and the 0.2.0 windowed flat paths are off.
 //!
 //! Every key with its default (`lowpass_hz`, `width_deg`, `effective_mass_kg` and
 //! `full_scale_m_s2` default to "absent", resolved as documented on the field):
@@ -14,20 +15,25 @@
 //! [sensors]
 //! accelerometers = [{ name = "acc1", angle_deg = 0.0, axis = "radial", gain = 1.0 }]
 //! ring_gain = 1.0                 # ring body, fixed-frame projection (not windowed)
-//! carrier_gain = 0.0
+//! structure = { ring_mesh_gain = 1.0, bearing_gain = 1.0, max_order = 12, damping_ratio = 0.02 }
+//! #   rim_thickness_mm absent: from ring_rim_radius_mm, else 1.2 × tooth height;
+//! #   ring_modes = [{ order = 2, frequency_hz = 790.0, modal_mass_kg = 0.37 }, ...] overrides
+//! #   the thin-ring modes; bearing_modes = [{ frequency_hz = 2075.0, modal_mass_kg = 0.588 }]
+//! carrier_gain = 0.0              # legacy (0.2.0) terms from here to `window`
 //! planet_acceleration_gain = 0.0  # windowed planet (ζ̈, η̈) projected on the sensor axis
-//! ring_mesh_force_gain = 1.0      # windowed (F_rn − mean)/m_eff
+//! ring_mesh_force_gain = 0.0      # windowed (F_rn − mean)/m_eff
 //! sun_mesh_force_gain = 0.0
 //! # effective_mass_kg = 0.588     # absent: the ring mass
 //! frame_rotation_terms = true
-//! planet1_radial_virtual = true
+//! planet1_radial_virtual = false     # the paper's rotating-frame channel: not measurable
 //! virtual_quantity = "acceleration"   # or "velocity", "displacement"
 //! virtual_impairments = true
 //! window = { kind = "hann", kappa = 4.0 }   # width_deg absent: 360/N; kind "exponential"
 //! housing = { direct_gain = 1.0, resonances = [] }
 //! #   e.g. resonances = [{ frequency_hz = 3500.0, damping_ratio = 0.02, gain = 2.0 }]
 //! band = { highpass_hz = 10.0, highpass_order = 2, lowpass_order = 4 }  # lowpass_hz: 0.4 f_s
-//! noise = { mode = "snr", snr_db = 30.0, density_m_s2_per_rthz = 1e-3, pink_fraction = 0.0 }
+//! noise = { mode = "snr", snr_db = 30.0, reference = "healthy_twin",
+//!           density_m_s2_per_rthz = 1e-3, pink_fraction = 0.0 }
 //! adc = { enabled = true, bits = 24, auto_headroom = 4.0 }   # full_scale_m_s2 absent: auto
 //! drift = { kind = "none", amplitude_m_s2 = 0.01, frequency_hz = 0.5 }
 //! tach = { enabled = true, carrier_pulses_per_rev = 1, sun_pulses_per_rev = 0, jitter_s = 0.0,
@@ -153,6 +159,143 @@ impl Default for HousingConfig {
     }
 }
 
+/// One user-given structural mode (e.g. from an FE model or an impact test).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModeConfig {
+    /// Ring mode order n for `structure.ring_modes`, an integer in [2, 64]; ignored (may be
+    /// absent) for `structure.bearing_modes`.
+    #[serde(default)]
+    pub order: Option<u32>,
+    /// Natural frequency f_j (Hz), (0, 1e6], below Nyquist of the simulation.
+    pub frequency_hz: f64,
+    /// Modal mass m_j (kg), (0, 1e6].
+    pub modal_mass_kg: f64,
+    /// Modal damping ratio ζ_j, [1e-4, 1]. Default: `structure.damping_ratio`.
+    #[serde(default)]
+    pub damping_ratio: Option<f64>,
+}
+
+/// The structural transmission path from the gearbox forces to the housing accelerometers
+/// (see [`super::path`]): ring flexural modes driven by the moving ring–planet mesh forces, and
+/// the housing's rigid-body modes driven by the sun and carrier bearing reactions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StructureConfig {
+    /// Gain of the ring-mode path of the ring–planet mesh forces, [0, 1e6]. Default 1.
+    #[serde(default = "one")]
+    pub ring_mesh_gain: f64,
+    /// Gain of the bearing-reaction path (sun and carrier bearings), [0, 1e6]. Default 1.
+    #[serde(default = "one")]
+    pub bearing_gain: f64,
+    /// Ring modes given explicitly (each with its `order`), at most 64; absent: thin-ring
+    /// theory for orders 2..=`max_order` below 0.45 f_s.
+    #[serde(default)]
+    pub ring_modes: Option<Vec<ModeConfig>>,
+    /// Highest thin-ring order, an integer in [2, 64]. Default 12.
+    #[serde(default = "default_max_order")]
+    pub max_order: u32,
+    /// Rim thickness of the thin-ring model (mm), (0, 1e3]; absent: R_rim − R_f when the gearbox
+    /// gives `ring_rim_radius_mm`, else 1.2 × the tooth height (backup ratio 1.2, see
+    /// [`super::path::ThinRing`]).
+    #[serde(default)]
+    pub rim_thickness_mm: Option<f64>,
+    /// Modal damping ratio of the structural modes, [1e-4, 1]. Default 0.02 (bolted steel
+    /// housings measure about 0.01–0.05).
+    #[serde(default = "default_res_zeta")]
+    pub damping_ratio: f64,
+    /// Rigid-body modes of the housing for the bearing reactions, at most 64; absent: one mode,
+    /// the ring on its mount, f = √(k_ring/m_ring)/2π with modal mass m_ring.
+    #[serde(default)]
+    pub bearing_modes: Option<Vec<ModeConfig>>,
+}
+
+impl Default for StructureConfig {
+    fn default() -> Self {
+        Self {
+            ring_mesh_gain: 1.0,
+            bearing_gain: 1.0,
+            ring_modes: None,
+            max_order: default_max_order(),
+            rim_thickness_mm: None,
+            damping_ratio: default_res_zeta(),
+            bearing_modes: None,
+        }
+    }
+}
+
+impl StructureConfig {
+    /// Check every field against its allowed range (`sensors.structure.<field>`).
+    pub fn validate(&self) -> Result<()> {
+        let f = |s: &str| format!("sensors.structure.{s}");
+        if !(2..=64).contains(&self.max_order) {
+            return Err(Error::input(
+                f("max_order"),
+                format!("must be an integer in [2, 64], got {}", self.max_order),
+            ));
+        }
+        if let Some(t) = self.rim_thickness_mm {
+            if !(t.is_finite() && t > 0.0 && t <= 1e3) {
+                return Err(Error::input(
+                    f("rim_thickness_mm"),
+                    format!("must be in (0, 1000] mm, got {t}"),
+                ));
+            }
+        }
+        check_range(&f("damping_ratio"), self.damping_ratio, 1e-4, 1.0, "")?;
+        for (key, list, ring) in [
+            ("ring_modes", &self.ring_modes, true),
+            ("bearing_modes", &self.bearing_modes, false),
+        ] {
+            let Some(list) = list else { continue };
+            if list.len() > 64 {
+                return Err(Error::input(
+                    f(key),
+                    format!("at most 64 modes, got {}", list.len()),
+                ));
+            }
+            for (i, m) in list.iter().enumerate() {
+                let p = format!("{key}[{i}]");
+                if ring {
+                    match m.order {
+                        Some(n) if (2..=64).contains(&n) => {}
+                        other => {
+                            return Err(Error::input(
+                                f(&format!("{p}.order")),
+                                format!(
+                                    "a ring mode needs its order n, an integer in [2, 64], got {}",
+                                    other.map_or("none".to_string(), |n| n.to_string())
+                                ),
+                            ))
+                        }
+                    }
+                }
+                if !(m.frequency_hz.is_finite() && m.frequency_hz > 0.0 && m.frequency_hz <= 1e6) {
+                    return Err(Error::input(
+                        f(&format!("{p}.frequency_hz")),
+                        format!("must be in (0, 1e6] Hz, got {}", m.frequency_hz),
+                    ));
+                }
+                if !(m.modal_mass_kg.is_finite() && m.modal_mass_kg > 0.0 && m.modal_mass_kg <= 1e6)
+                {
+                    return Err(Error::input(
+                        f(&format!("{p}.modal_mass_kg")),
+                        format!("must be in (0, 1e6] kg, got {}", m.modal_mass_kg),
+                    ));
+                }
+                if let Some(z) = m.damping_ratio {
+                    check_range(&f(&format!("{p}.damping_ratio")), z, 1e-4, 1.0, "")?;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn default_max_order() -> u32 {
+    12
+}
+
 /// Sensor band limits: Butterworth high-pass and low-pass (bilinear, prewarped at the corner).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -213,6 +356,24 @@ pub struct NoiseConfig {
     /// Fraction of the noise power that is pink (1/f), [0, 1]; the rest is white. Default 0.
     #[serde(default)]
     pub pink_fraction: f64,
+    /// Which clean power `mode = "snr"` refers to: `healthy_twin` (default; in a dataset the
+    /// healthy run of the same unit and operating condition, so the noise level of a sample
+    /// does not depend on its label) or `self` (the channel's own clean power). Where no twin
+    /// is given (`simulate`), `healthy_twin` falls back to the channel itself.
+    #[serde(default)]
+    pub reference: NoiseReference,
+}
+
+/// Reference power of `noise.mode = "snr"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum NoiseReference {
+    /// The healthy twin's clean channel power (default).
+    #[default]
+    HealthyTwin,
+    /// The channel's own clean power (gearsynth 0.2.0: a cracked channel got more noise).
+    #[serde(rename = "self")]
+    SelfPower,
 }
 
 impl Default for NoiseConfig {
@@ -222,6 +383,7 @@ impl Default for NoiseConfig {
             snr_db: default_snr(),
             density_m_s2_per_rthz: default_density(),
             pink_fraction: 0.0,
+            reference: NoiseReference::HealthyTwin,
         }
     }
 }
@@ -380,8 +542,9 @@ pub struct SensorConfig {
     /// axis), [0, 1e6]. Default 0.
     #[serde(default)]
     pub planet_acceleration_gain: f64,
-    /// Gain of the windowed ring–planet mesh-force path F̃_rn/m_eff, [0, 1e6]. Default 1.
-    #[serde(default = "one")]
+    /// Gain of the windowed ring–planet mesh-force path F̃_rn/m_eff (the flat path of
+    /// gearsynth 0.2.0, superseded by [`StructureConfig`]), [0, 1e6]. Default 0.
+    #[serde(default)]
     pub ring_mesh_force_gain: f64,
     /// Gain of the windowed sun–planet mesh-force path F̃_sn/m_eff, [0, 1e6]. Default 0.
     #[serde(default)]
@@ -394,7 +557,11 @@ pub struct SensorConfig {
     /// accelerations into fixed-frame ones. Default true.
     #[serde(default = "yes")]
     pub frame_rotation_terms: bool,
-    /// Housing path.
+    /// Structural transmission path (ring modes, bearing reactions).
+    #[serde(default)]
+    pub structure: StructureConfig,
+    /// Extra housing shaping applied to the summed channel (direct gain and normalised
+    /// resonances; transparent by default).
     #[serde(default)]
     pub housing: HousingConfig,
     /// Band limits.
@@ -413,8 +580,10 @@ pub struct SensorConfig {
     #[serde(default)]
     pub tach: TachConfig,
     /// Append the paper's rotating-frame planet-1 radial signal as channel
-    /// `planet1_radial_virtual`. Default true.
-    #[serde(default = "yes")]
+    /// `planet1_radial_virtual`. It is **not measurable on a rig** (a sensor riding on the planet
+    /// in the rotating frame) and is there to reproduce Chen & Shao (2013); datasets mark it
+    /// with `measurable = 0`. Default false.
+    #[serde(default)]
     pub planet1_radial_virtual: bool,
     /// Quantity of the virtual channel. Default `acceleration`.
     #[serde(default)]
@@ -434,17 +603,18 @@ impl Default for SensorConfig {
             ring_gain: 1.0,
             carrier_gain: 0.0,
             planet_acceleration_gain: 0.0,
-            ring_mesh_force_gain: 1.0,
+            ring_mesh_force_gain: 0.0,
             sun_mesh_force_gain: 0.0,
             effective_mass_kg: None,
             frame_rotation_terms: true,
+            structure: StructureConfig::default(),
             housing: HousingConfig::default(),
             band: BandConfig::default(),
             noise: NoiseConfig::default(),
             adc: AdcConfig::default(),
             drift: DriftConfig::default(),
             tach: TachConfig::default(),
-            planet1_radial_virtual: true,
+            planet1_radial_virtual: false,
             virtual_quantity: VirtualQuantity::Acceleration,
             virtual_impairments: true,
         }
@@ -459,6 +629,27 @@ impl SensorConfig {
         let cfg: SensorConfig = toml::from_str(text)
             .map_err(|e| Error::input("sensors", e.message().replace('\n', " ")))?;
         cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Deserialize and validate a `[sensors]` table given as a TOML value (errors name
+    /// `sensors.<field>`).
+    pub fn from_value(value: &toml::Value) -> Result<Self> {
+        let cfg = SensorConfig::deserialize(value.clone()).map_err(|e| {
+            Error::input(
+                "sensors",
+                e.to_string().replace('\n', " ").trim().to_string(),
+            )
+        })?;
+        cfg.validate().map_err(|e| match e {
+            Error::Input(mut ie) => {
+                if !ie.field.starts_with("sensors") {
+                    ie.field = format!("sensors.{}", ie.field);
+                }
+                Error::Input(ie)
+            }
+            other => other,
+        })?;
         Ok(cfg)
     }
 
@@ -526,6 +717,8 @@ impl SensorConfig {
             ("ring_mesh_force_gain", self.ring_mesh_force_gain),
             ("sun_mesh_force_gain", self.sun_mesh_force_gain),
             ("housing.direct_gain", self.housing.direct_gain),
+            ("structure.ring_mesh_gain", self.structure.ring_mesh_gain),
+            ("structure.bearing_gain", self.structure.bearing_gain),
         ] {
             check_range(&f(name), v, 0.0, MAX_GAIN, "")?;
         }
@@ -563,6 +756,7 @@ impl SensorConfig {
             )?;
             check_range(&f(&format!("{p}.gain")), r.gain, 0.0, MAX_GAIN, "")?;
         }
+        self.structure.validate()?;
         check_range(
             &f("band.highpass_hz"),
             self.band.highpass_hz,

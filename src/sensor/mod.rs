@@ -69,6 +69,8 @@
 pub mod config;
 pub mod filter;
 pub mod noise;
+pub mod path;
+pub mod structure;
 pub mod tach;
 
 use std::f64::consts::{PI, TAU};
@@ -78,10 +80,12 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 pub use config::{
-    Accelerometer, AdcConfig, Axis, BandConfig, DriftConfig, DriftKind, HousingConfig, NoiseConfig,
-    NoiseMode, Resonance, SensorConfig, TachConfig, VirtualQuantity, WindowConfig, WindowKind,
+    Accelerometer, AdcConfig, Axis, BandConfig, DriftConfig, DriftKind, HousingConfig, ModeConfig,
+    NoiseConfig, NoiseMode, NoiseReference, Resonance, SensorConfig, StructureConfig, TachConfig,
+    VirtualQuantity, WindowConfig, WindowKind,
 };
 use filter::{Biquad, Cascade};
+use structure::{StructuralResponse, StructureInputs};
 
 use crate::config::Gearbox;
 use crate::error::{Error, Result};
@@ -197,6 +201,7 @@ pub fn measure(
 struct Dofs {
     ring: [usize; 3],
     carrier: [usize; 3],
+    sun: [usize; 2],
     planets: Vec<[usize; 2]>,
     ring_mesh: Vec<usize>,
     sun_mesh: Vec<usize>,
@@ -237,6 +242,7 @@ fn find_dofs(sim: &SimResult, n_planets: usize) -> Result<Dofs> {
     Ok(Dofs {
         ring: [dof("ring.x")?, dof("ring.y")?, dof("ring.u")?],
         carrier: [dof("carrier.x")?, dof("carrier.y")?, dof("carrier.u")?],
+        sun: [dof("sun.x")?, dof("sun.y")?],
         virtual_zeta: planets[0][0],
         planets,
         ring_mesh,
@@ -399,6 +405,7 @@ impl Chain<'_> {
     fn impair(
         &self,
         clean: &[f64],
+        reference_var: Option<f64>,
         rng: &mut ChaCha8Rng,
         out: &mut [f64],
         extra: &mut [f64],
@@ -406,9 +413,13 @@ impl Chain<'_> {
         let n = clean.len();
         let cfg = self.cfg;
         let var_c = variance(clean);
+        let var_ref = match cfg.noise.reference {
+            NoiseReference::HealthyTwin => reference_var.unwrap_or(var_c),
+            NoiseReference::SelfPower => var_c,
+        };
         let sigma = match cfg.noise.mode {
             NoiseMode::None => 0.0,
-            NoiseMode::Snr => (var_c / 10f64.powf(cfg.noise.snr_db / 10.0)).sqrt(),
+            NoiseMode::Snr => (var_ref / 10f64.powf(cfg.noise.snr_db / 10.0)).sqrt(),
             NoiseMode::Density => cfg.noise.density_m_s2_per_rthz * (0.5 * self.fs).sqrt(),
         };
         out.copy_from_slice(clean);
@@ -504,13 +515,38 @@ impl Chain<'_> {
 }
 
 /// [`measure`], plus diagnostics (clipping counts, ADC ranges, noise levels, tach pulses).
+/// The SNR refers to the run's own clean channels (no healthy twin given).
 pub fn measure_with_report(
     sim: &SimResult,
     gb: &Gearbox,
     cfg: &SensorConfig,
     seed: u64,
 ) -> Result<(Measurement, SensorReport)> {
+    measure_referenced(sim, gb, cfg, seed, None)
+}
+
+/// [`measure_with_report`] with the noise of `noise.mode = "snr"` set from a healthy twin's
+/// clean channel RMS (`twin_clean_rms`, one per channel as in [`SensorReport::clean_rms`] of
+/// the twin's measurement) when `noise.reference = "healthy_twin"`: the noise level of a
+/// sample is then that of its unit and operating condition, whatever its label.
+pub fn measure_referenced(
+    sim: &SimResult,
+    gb: &Gearbox,
+    cfg: &SensorConfig,
+    seed: u64,
+    twin_clean_rms: Option<&[f64]>,
+) -> Result<(Measurement, SensorReport)> {
     cfg.validate()?;
+    if let Some(r) = twin_clean_rms {
+        let want = cfg.channel_names().len();
+        if r.len() != want {
+            return Err(Error::input(
+                "twin_clean_rms",
+                format!("needs one value per channel ({want}), got {}", r.len()),
+            ));
+        }
+    }
+    let ref_var = |k: usize| twin_clean_rms.map(|r| r[k] * r[k]);
     let np = gb.planets;
     let n = check_shapes(sim, np)?;
     let fs = sim.sampling_rate_hz;
@@ -568,6 +604,27 @@ pub fn measure_with_report(
     };
 
     // --- sources shared by all accelerometers ---------------------------------------------
+    let st = &cfg.structure;
+    let structural = if st.ring_mesh_gain > 0.0 || st.bearing_gain > 0.0 {
+        let inputs = StructureInputs {
+            ring_mesh_force: dofs
+                .ring_mesh
+                .iter()
+                .map(|&j| sim.mesh_force[j].as_slice())
+                .collect(),
+            sun_xy: [
+                &sim.displacement[dofs.sun[0]],
+                &sim.displacement[dofs.sun[1]],
+            ],
+            carrier_xy: [
+                &sim.displacement[dofs.carrier[0]],
+                &sim.displacement[dofs.carrier[1]],
+            ],
+        };
+        Some(StructuralResponse::compute(sim, gb, st, &inputs)?)
+    } else {
+        None
+    };
     let ring = (cfg.ring_gain > 0.0).then(|| {
         let (ax, ay) = body_accel(sim, dofs.ring[0], dofs.ring[1], rates.as_ref());
         (ax, ay, &sim.acceleration[dofs.ring[2]])
@@ -741,6 +798,9 @@ pub fn measure_with_report(
             }
             x[i] = a.gain * v;
         }
+        if let Some(s) = &structural {
+            s.add_at(th, a.axis, a.gain, &mut x);
+        }
         // Housing path.
         let gd = cfg.housing.direct_gain;
         for (o, xi) in acc.iter_mut().zip(&x) {
@@ -761,7 +821,7 @@ pub fn measure_with_report(
         }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(k as u64 + 1);
-        let res = chain.impair(&acc, &mut rng, &mut out, &mut extra);
+        let res = chain.impair(&acc, ref_var(k), &mut rng, &mut out, &mut extra);
         push(res, "m/s^2", &mut channels);
     }
 
@@ -777,7 +837,8 @@ pub fn measure_with_report(
             chain.band(&mut buf);
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(cfg.accelerometers.len() as u64 + 1);
-            let res = chain.impair(&buf, &mut rng, &mut out, &mut extra);
+            let k = cfg.accelerometers.len();
+            let res = chain.impair(&buf, ref_var(k), &mut rng, &mut out, &mut extra);
             push(res, unit, &mut channels);
         } else {
             let samples: Vec<f32> = src.iter().map(|&v| v as f32).collect();
