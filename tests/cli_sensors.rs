@@ -66,7 +66,8 @@ fn simulate_emits_sensor_channels_and_features() {
     );
     let f = hdf5::File::open(&out).unwrap();
     let v = f.dataset("sensors/vibration").unwrap();
-    assert_eq!(v.shape(), vec![2, 4000]);
+    // one housing accelerometer (the virtual channel is off by default)
+    assert_eq!(v.shape(), vec![1, 4000]);
     assert_eq!(f.dataset("features/time").unwrap().shape()[0], 1);
     assert!(std::fs::metadata(&png).unwrap().len() > 10_000);
 }

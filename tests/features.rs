@@ -572,7 +572,8 @@ fn measure_then_compute_end_to_end() {
         assert_eq!(time.units[10 * c + 1], meas.units[c]);
     }
     assert_eq!(group(&g0, "severity").unwrap().values.len(), 8 * nch);
-    assert_eq!(group(&g0, "envelope").unwrap().values.len(), 8 * nch);
+    // `env` (around f_m) and `envhf` (structural band), 8 targets each
+    assert_eq!(group(&g0, "envelope").unwrap().values.len(), 16 * nch);
     assert_eq!(group(&g0, "angle").unwrap().values.len(), 6 + 27 * nch);
     for g in &g0 {
         if g.name != "severity" {
@@ -620,10 +621,12 @@ fn measure_then_compute_end_to_end() {
     let a1 = group(&g1, "angle").unwrap();
     let fm4 = |g: &FeatureGroup| g.get(&format!("{ch}.sun.fm4")).unwrap();
     assert!(fm4(a1) > 1.5 * fm4(a0), "{} vs {}", fm4(a1), fm4(a0));
+    // The synthetic fault rings at 2.5 kHz: through the structural path it lands in the
+    // structural envelope band [3 f_m, 0.4 f_s].
     let env = |g: &[FeatureGroup]| {
         group(g, "envelope")
             .unwrap()
-            .get(&format!("{ch}.env.f_ds"))
+            .get(&format!("{ch}.envhf.f_ds"))
             .unwrap()
     };
     assert!(env(&g1) > 5.0 * env(&g0), "{} vs {}", env(&g1), env(&g0));

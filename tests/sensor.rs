@@ -686,8 +686,10 @@ fn tach_pulse_count_is_revolutions_times_pulses_per_rev() {
 fn same_seed_identical_different_seed_different() {
     let gb = gearbox();
     let sim = ring_signal(&gb, 0.5);
-    let mut cfg = SensorConfig::default();
-    cfg.planet1_radial_virtual = true;
+    let mut cfg = SensorConfig {
+        planet1_radial_virtual: true,
+        ..Default::default()
+    };
     cfg.noise.pink_fraction = 0.3;
     cfg.drift.kind = DriftKind::RandomWalk;
     cfg.tach.jitter_s = 1e-4;

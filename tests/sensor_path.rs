@@ -230,7 +230,7 @@ fn thin_ring_modes_follow_hoppe() {
     let f: Vec<f64> = (2..=5).map(|n| ring.mode(n, 0.02).frequency_hz).collect();
     // Hoppe: f_n ∝ n(n²−1)/√(n²+1), so f_3/f_2 = √8 and f_4/f_2 = √(3600·5/(17·36)) exactly
     assert!((f[1] / f[0] - 8f64.sqrt()).abs() < 1e-12);
-    assert!((f[2] / f[0] - (3600.0 * 5.0 / (17.0 * 36.0) as f64).sqrt()).abs() < 1e-12);
+    assert!((f[2] / f[0] - (3600.0f64 * 5.0 / (17.0 * 36.0)).sqrt()).abs() < 1e-12);
     // closed form for n = 2 from the ring's own numbers
     let w2 = (ring.bending_stiffness / (ring.mass_per_length * ring.mean_radius_m.powi(4)) * 36.0
         / 5.0)

@@ -1,20 +1,31 @@
 #!/usr/bin/env python3
 """Feature baseline for a gearsynth dataset: how well do the stored features separate the labels?
 
-Trains a random forest and a logistic regression on every `/features/*` column (nothing from
+Trains a random forest and a logistic regression on the `/features/*` columns (nothing from
 `/meta`, which carries the operating condition and integrator counters, not measurements) and
-reports balanced accuracy on each split strategy stored in the file, for three tasks:
+reports, for each task, balanced accuracy with its standard error, per-class recall and, for
+two-class tasks, ROC AUC. Everything is counted by runs: the predicted probabilities of the
+windows of one run are averaged, so a run counts once however many windows it has.
 
-  detect    healthy vs cracked                       (labels/fault_component == 0 vs > 0)
-  locate    healthy / sun / planet                   (labels/fault_component)
-  severity  healthy / incipient / moderate / severe  (labels/severity_class)
+Tasks:
+  detect          healthy vs cracked                       (labels/fault_component == 0 vs > 0)
+  healthy_severe  healthy vs severe cracks only            (severity_class 0 vs 3)
+  locate          healthy / sun / planet                   (labels/fault_component)
+  severity        healthy / incipient / moderate / severe  (labels/severity_class)
+For `detect`, the recall of the cracked runs is also broken down by severity class.
 
-Usage:  python3 examples/python/baseline_classifier.py out/quickstart.h5 [--trees 300]
+Evaluation: each split strategy stored in the file (train on `train`, score `test`), and with
+`--cv K` a K-fold cross-validation over runs (stratified by severity class, runs never split),
+which scores every run once and so gives the tightest numbers on a small file.
+
+Usage:  python3 examples/python/baseline_classifier.py out/quickstart.h5 [--cv 5] [--trees 300]
+        [--channels acc_ring_0deg,acc_ring_90deg]   (only features of these channels)
+        [--exclude-channels planet1_radial_virtual]
 Needs:  numpy, h5py, scikit-learn.
 
-A number near the chance level (1/classes for balanced accuracy) means the features do not
-carry the label for that split; a number near 1 on `stratified` but not on `held_out_*` means
-the classifier learned the operating condition or the unit rather than the crack.
+A number near chance (0.5 for two classes, 1/classes in general) means the features do not carry
+the label; near 1 on `stratified` but not on `held_out_*` means the classifier learned the
+operating condition or the unit rather than the crack.
 """
 import argparse
 import sys
@@ -24,34 +35,108 @@ import numpy as np
 from sklearn.ensemble import RandomForestClassifier
 from sklearn.impute import SimpleImputer
 from sklearn.linear_model import LogisticRegression
-from sklearn.metrics import balanced_accuracy_score
+from sklearn.metrics import roc_auc_score
+from sklearn.model_selection import StratifiedKFold
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
+SEVERITY = ["healthy", "incipient", "moderate", "severe"]
 
-def load(path):
+
+def channel_of(name):
+    """Channel prefix of a feature name `group/channel.feature` (None for channel-less ones)."""
+    col = name.split("/", 1)[1]
+    return col.split(".", 1)[0] if "." in col else None
+
+
+def load(path, keep, drop):
     f = h5py.File(path, "r")
     if not f.attrs.get("complete", 0):
         sys.exit(f"{path}: the file is not marked complete")
-    groups = sorted(f["features"].keys())
-    x = np.concatenate([f["features"][g][()].astype(np.float64) for g in groups], axis=1)
-    names = []
-    for g in groups:
-        cols = f["features"][g].attrs.get("names")
-        n = f["features"][g].shape[1]
-        names += [f"{g}/{c.decode() if isinstance(c, bytes) else c}" for c in cols] if cols is not None else [f"{g}/{i}" for i in range(n)]
+    xs, names = [], []
+    for g in sorted(f["features"].keys()):
+        d = f["features"][g]
+        cols = [c.decode() if isinstance(c, bytes) else str(c) for c in d.attrs["names"]]
+        xs.append(d[()].astype(np.float64))
+        names += [f"{g}/{c}" for c in cols]
+    x = np.concatenate(xs, axis=1)
+    names = np.array(names)
+    chans = np.array([channel_of(n) for n in names], dtype=object)
+    mask = np.ones(len(names), bool)
+    if keep:
+        mask &= np.array([c in keep for c in chans])
+    if drop:
+        mask &= np.array([c not in drop for c in chans])
     labels = {k: f["labels"][k][()] for k in f["labels"].keys()}
     splits = {s: {p: f["splits"][s][p][()] for p in f["splits"][s].keys()} for s in f["splits"].keys()}
-    return x, names, labels, splits
+    return x[:, mask], list(names[mask]), labels, splits
 
 
 def tasks(labels):
-    comp = labels["fault_component"]
+    comp = labels["fault_component"].astype(int)
+    sev = labels["severity_class"].astype(int)
+    allrows = np.ones(len(comp), bool)
     return {
-        "detect": (comp > 0).astype(int),
-        "locate": comp.astype(int),
-        "severity": labels["severity_class"].astype(int),
+        "detect": ((comp > 0).astype(int), allrows, ["healthy", "cracked"]),
+        "healthy_severe": ((sev == 3).astype(int), (sev == 0) | (sev == 3), ["healthy", "severe"]),
+        "locate": (comp, allrows, ["healthy", "sun", "planet", "ring"]),
+        "severity": (sev, allrows, SEVERITY),
     }
+
+
+def models(trees, seed):
+    return {
+        "forest": make_pipeline(SimpleImputer(strategy="median"),
+                                RandomForestClassifier(n_estimators=trees, random_state=seed, n_jobs=-1,
+                                                       class_weight="balanced")),
+        "logistic": make_pipeline(SimpleImputer(strategy="median"), StandardScaler(),
+                                  LogisticRegression(max_iter=5000, class_weight="balanced")),
+    }
+
+
+def by_run(idx, proba, runs):
+    """Average the class probabilities of the windows of each run: (run ids, probabilities)."""
+    r = runs[idx]
+    uniq = np.unique(r)
+    return uniq, np.array([proba[r == u].mean(axis=0) for u in uniq])
+
+
+def score(y_run, p_run, classes_fit, class_names, sev_run=None):
+    """Balanced accuracy ± standard error, per-class recall, ROC AUC (two classes)."""
+    pred = classes_fit[np.argmax(p_run, axis=1)]
+    recalls, var = [], 0.0
+    parts = []
+    for c in np.unique(y_run):
+        m = y_run == c
+        r = float(np.mean(pred[m] == c))
+        recalls.append(r)
+        var += r * (1 - r) / m.sum()
+        parts.append(f"{class_names[c]} {r:.2f} (n={m.sum()})")
+    k = len(recalls)
+    ba, se = float(np.mean(recalls)), float(np.sqrt(var) / k)
+    auc = ""
+    if k == 2 and p_run.shape[1] == 2:
+        auc = f", ROC AUC {roc_auc_score(y_run, p_run[:, 1]):.3f}"
+    line = f"balanced accuracy {ba:.3f} ± {se:.3f}{auc}; recall: " + ", ".join(parts)
+    if sev_run is not None:
+        flagged = [f"{SEVERITY[s]} {np.mean(pred[sev_run == s] == 1):.2f}"
+                   for s in range(1, 4) if np.any(sev_run == s)]
+        line += "; cracked recall by severity: " + ", ".join(flagged)
+    return line
+
+
+def evaluate(x, y, rows, runs, sev, train, test, names, trees, seed):
+    out = []
+    tr = np.intersect1d(np.asarray(train, np.int64), np.flatnonzero(rows))
+    te = np.intersect1d(np.asarray(test, np.int64), np.flatnonzero(rows))
+    if len(np.unique(y[tr])) < 2 or len(te) == 0:
+        return None
+    for name, m in models(trees, seed).items():
+        m.fit(x[tr], y[tr])
+        ids, p = by_run(te, m.predict_proba(x[te]), runs)
+        first = np.array([te[runs[te] == u][0] for u in ids])
+        out.append((name, y[first], p, m.classes_, sev[first]))
+    return out
 
 
 def main():
@@ -59,33 +144,62 @@ def main():
     ap.add_argument("file")
     ap.add_argument("--trees", type=int, default=300)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--cv", type=int, default=0, help="K-fold cross-validation over runs (0: off)")
+    ap.add_argument("--channels", default="", help="comma-separated channels whose features to use")
+    ap.add_argument("--exclude-channels", default="", help="comma-separated channels to leave out")
+    ap.add_argument("--tasks", default="detect,healthy_severe,locate,severity")
     a = ap.parse_args()
-    x, names, labels, splits = load(a.file)
-    # Non-finite features (e.g. a ratio with a zero denominator) are imputed by the median.
+    keep = set(filter(None, a.channels.split(",")))
+    drop = set(filter(None, a.exclude_channels.split(",")))
+    x, names, labels, splits = load(a.file, keep, drop)
     x[~np.isfinite(x)] = np.nan
-    print(f"{a.file}: {x.shape[0]} samples, {x.shape[1]} features")
-    for task, y in tasks(labels).items():
-        classes, counts = np.unique(y, return_counts=True)
-        print(f"\n{task}: classes {dict(zip(classes.tolist(), counts.tolist()))}, chance {1 / len(classes):.2f}")
+    runs = labels["run_id"].astype(np.int64)
+    sev = labels["severity_class"].astype(int)
+    chans = sorted({c for c in (channel_of(n) for n in names) if c})
+    print(f"{a.file}: {x.shape[0]} samples of {len(np.unique(runs))} runs, {x.shape[1]} features "
+          f"from channels {chans}")
+    for task, (y, rows, cnames) in tasks(labels).items():
+        if task not in a.tasks.split(","):
+            continue
+        uy, cnt = np.unique(y[rows], return_counts=True)
+        print(f"\n{task}: samples per class {dict((cnames[c], int(n)) for c, n in zip(uy, cnt))}")
+        is_detect = task == "detect"
         for split, parts in sorted(splits.items()):
-            tr, te = parts["train"], parts["test"]
-            if len(np.unique(y[tr])) < 2 or len(te) == 0:
+            res = evaluate(x, y, rows, runs, sev, parts["train"], parts["test"], names, a.trees, a.seed)
+            if res is None:
                 print(f"  {split:22s} skipped (one class in train or empty test)")
                 continue
-            rf = make_pipeline(SimpleImputer(strategy="median"),
-                               RandomForestClassifier(n_estimators=a.trees, random_state=a.seed, n_jobs=-1,
-                                                      class_weight="balanced"))
-            lr = make_pipeline(SimpleImputer(strategy="median"), StandardScaler(),
-                               LogisticRegression(max_iter=5000, class_weight="balanced"))
-            out = []
-            for name, m in (("forest", rf), ("logistic", lr)):
-                m.fit(x[tr], y[tr])
-                out.append(f"{name} {balanced_accuracy_score(y[te], m.predict(x[te])):.2f}")
-            print(f"  {split:22s} train {len(tr):5d} test {len(te):5d}  balanced accuracy: {', '.join(out)}")
-            if split == "stratified" and task == "detect":
-                imp = rf[-1].feature_importances_
-                top = np.argsort(imp)[::-1][:8]
-                print("    most used features: " + ", ".join(f"{names[i]} ({imp[i]:.3f})" for i in top))
+            for name, yr, p, cl, sr in res:
+                print(f"  {split:22s} {name:8s} test runs {len(yr):4d}: "
+                      + score(yr, p, cl, cnames, sr if is_detect else None))
+        if a.cv > 1:
+            # one label per run (the run's first window) for the fold assignment
+            r_ids, first = np.unique(runs[rows], return_index=True)
+            idx_rows = np.flatnonzero(rows)
+            y_run = y[idx_rows[first]]
+            skf = StratifiedKFold(n_splits=a.cv, shuffle=True, random_state=a.seed)
+            pooled = {}
+            for f_tr, f_te in skf.split(r_ids, sev[idx_rows[first]]):
+                tr = idx_rows[np.isin(runs[idx_rows], r_ids[f_tr])]
+                te = idx_rows[np.isin(runs[idx_rows], r_ids[f_te])]
+                for name, yr, p, cl, sr in evaluate(x, y, rows, runs, sev, tr, te, names, a.trees, a.seed):
+                    full = np.zeros((len(yr), len(np.unique(y_run))))
+                    for j, c in enumerate(cl):
+                        full[:, np.searchsorted(np.unique(y_run), c)] = p[:, j]
+                    acc = pooled.setdefault(name, ([], [], []))
+                    acc[0].append(yr)
+                    acc[1].append(full)
+                    acc[2].append(sr)
+            for name, (ys, ps, ss) in pooled.items():
+                print(f"  {'cv' + str(a.cv) + ' (all runs)':22s} {name:8s} runs {sum(map(len, ys)):4d}: "
+                      + score(np.concatenate(ys), np.concatenate(ps), np.unique(y_run), cnames,
+                              np.concatenate(ss) if is_detect else None))
+        if task == "detect":
+            rf = models(a.trees, a.seed)["forest"].fit(x, y)
+            imp = rf[-1].feature_importances_
+            top = np.argsort(imp)[::-1][:8]
+            print("    most used features (forest on all runs): "
+                  + ", ".join(f"{names[i]} ({imp[i]:.3f})" for i in top))
 
 
 if __name__ == "__main__":

@@ -21,15 +21,40 @@ pub struct SensorRun {
     pub measurement: Measurement,
     /// Feature groups of the whole record (one row).
     pub features: Vec<FeatureGroup>,
+    /// The healthy twin's measurement (same gearbox and operating point, independent noise),
+    /// when the run is faulted: the reference of the SNR and the comparison of the plot.
+    pub twin: Option<Measurement>,
 }
 
-/// Measure `res` with `cfg` (noise seed `seed`) and compute every feature of the record.
-pub fn measure(res: &SimResult, gb: &Gearbox, cfg: &SensorConfig, seed: u64) -> Result<SensorRun> {
-    let measurement = sensor::measure(res, gb, cfg, seed)?;
+/// Measure `res` with `cfg` (noise seed `seed`) and compute every feature of the record. With
+/// `twin` (the healthy run of a faulted one) the noise refers to the twin's clean power, as in
+/// a dataset, and the twin is measured too (noise seed from
+/// [`crate::pipeline::baseline_noise_seed`]).
+pub fn measure(
+    res: &SimResult,
+    gb: &Gearbox,
+    cfg: &SensorConfig,
+    seed: u64,
+    twin: Option<&SimResult>,
+) -> Result<SensorRun> {
+    let (twin_m, twin_rms) = match twin {
+        Some(t) => {
+            let (m, r) = sensor::measure_with_report(
+                t,
+                gb,
+                cfg,
+                crate::pipeline::baseline_noise_seed(seed),
+            )?;
+            (Some(m), Some(r.clean_rms))
+        }
+        None => (None, None),
+    };
+    let (measurement, _) = sensor::measure_referenced(res, gb, cfg, seed, twin_rms.as_deref())?;
     let features = features::compute(&measurement, res, gb, None)?;
     Ok(SensorRun {
         measurement,
         features,
+        twin: twin_m,
     })
 }
 
@@ -153,41 +178,70 @@ impl SensorRun {
             .map(|a| (a - c0) / std::f64::consts::TAU)
             .collect();
         let mut engine = FeatureEngine::new(Default::default())?;
-        let spec = engine.amplitude_spectrum(x, fs);
+        let twin = self.twin.as_ref().map(|t| &t.channels[0]);
         let f_c = res.kinematics.f_c;
+        let f_m = res.kinematics.f_m;
+        let f_ds = res.kinematics.f_ds;
         let zr = gb.ring.teeth as f64;
+        // Spectrum in carrier orders, up to 3.5 Z_r.
         let order_max = (3.5 * zr).min(0.5 * fs / f_c);
-        let pts: Vec<(f64, f64)> = (1..spec.amp.len())
-            .map(|k| (spec.frequency(k) / f_c, spec.amp[k]))
-            .take_while(|(o, _)| *o <= order_max)
-            .collect();
-        let zoom: Vec<(f64, f64)> = pts
-            .iter()
-            .copied()
-            .filter(|(o, _)| (*o - zr).abs() <= 12.0)
-            .collect();
+        let orders = |x: &[f32], e: &mut FeatureEngine| -> Vec<(f64, f64)> {
+            let spec = e.amplitude_spectrum(x, fs);
+            (1..spec.amp.len())
+                .map(|k| (spec.frequency(k) / f_c, spec.amp[k]))
+                .take_while(|(o, _)| *o <= order_max)
+                .collect()
+        };
+        // Envelope spectrum of the structural band [3 f_m, 0.4 f_s] (the `envhf` features), up
+        // to 4 f_ds.
+        let envelope = |x: &[f32], e: &mut FeatureEngine| -> Vec<(f64, f64)> {
+            let spec = e.structural_envelope_spectrum(x, fs, f_m);
+            (1..spec.amp.len())
+                .map(|k| (spec.frequency(k), spec.amp[k]))
+                .take_while(|(f, _)| *f <= 4.5 * f_ds)
+                .collect()
+        };
+        let pts = orders(x, &mut engine);
+        let pts_h = twin.map(|t| orders(t, &mut engine));
+        let env = envelope(x, &mut engine);
+        let env_h = twin.map(|t| envelope(t, &mut engine));
+        // Time axis: a readable window of about 3 sun-fault periods (or the whole record).
+        let show = ((3.2 / f_ds * fs) as usize).clamp(16, n);
+        let revs = &revs[..show];
         let root = BitMapBackend::new(path, (1400, 1000)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| perr(&e))?;
         let (top, bottom) = root.split_vertically(450);
         let (bl, br) = bottom.split_horizontally(800);
-        let (lo, hi) = x
+        let (lo, hi) = x[..show]
             .iter()
+            .chain(twin.map_or(&[][..], |t| &t[..show]))
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
                 (a.min(v as f64), b.max(v as f64))
             });
         let pad = 0.05 * (hi - lo).max(1e-12);
+        let legend = if twin.is_some() {
+            " (blue; minus the healthy twin: red)"
+        } else {
+            ""
+        };
         let mut c = ChartBuilder::on(&top)
             .caption(
-                format!("fixed sensor {name} — {fault} ({} planets)", gb.planets),
+                format!(
+                    "fixed sensor {name} — {fault}{legend}, {} planets, f_ds = {f_ds:.2} Hz",
+                    gb.planets
+                ),
                 ("sans-serif", 22),
             )
             .margin(10)
             .x_label_area_size(35)
             .y_label_area_size(70)
-            .build_cartesian_2d(0.0..*revs.last().unwrap_or(&1.0), (lo - pad)..(hi + pad))
+            .build_cartesian_2d(
+                revs[0]..*revs.last().unwrap_or(&1.0),
+                (lo - pad)..(hi + pad),
+            )
             .map_err(|e| perr(&e))?;
         c.configure_mesh()
-            .x_desc("carrier revolutions (planet passes at multiples of 1/N)")
+            .x_desc("carrier revolutions")
             .y_desc(format!("{name} ({unit})"))
             .draw()
             .map_err(|e| perr(&e))?;
@@ -196,37 +250,65 @@ impl SensorRun {
             &BLUE,
         ))
         .map_err(|e| perr(&e))?;
-        for (area, data, title) in [
+        if let Some(t) = twin {
+            c.draw_series(LineSeries::new(
+                revs.iter()
+                    .zip(x.iter().zip(t))
+                    .map(|(&r, (&a, &b))| (r, a as f64 - b as f64)),
+                &RED,
+            ))
+            .map_err(|e| perr(&e))?;
+        }
+        for (area, data, healthy, title, xdesc) in [
             (
                 &bl,
                 &pts,
-                "amplitude spectrum (Hann) in carrier orders".to_string(),
+                &pts_h,
+                "amplitude spectrum (Hann) in carrier orders; healthy twin grey".to_string(),
+                "order of the carrier rotation f / f_c",
             ),
             (
                 &br,
-                &zoom,
-                format!("around the mesh order Z_r = {}", gb.ring.teeth),
+                &env,
+                &env_h,
+                format!("envelope spectrum of [3 f_m, 0.4 f_s]; f_ds = {f_ds:.2} Hz"),
+                "frequency (Hz)",
             ),
         ] {
             let (o0, o1) = (
                 data.first().map_or(0.0, |p| p.0),
                 data.last().map_or(1.0, |p| p.0),
             );
-            let amax = data.iter().map(|p| p.1).fold(1e-30, f64::max);
+            // dB re the largest line of either record, floor −100 dB
+            let amax = data
+                .iter()
+                .chain(healthy.iter().flatten())
+                .map(|p| p.1)
+                .fold(1e-30, f64::max);
+            let db = |v: f64| (20.0 * (v.max(1e-300) / amax).log10()).max(-100.0);
             let mut c = ChartBuilder::on(area)
                 .caption(title, ("sans-serif", 20))
                 .margin(10)
                 .x_label_area_size(35)
                 .y_label_area_size(70)
-                .build_cartesian_2d(o0..o1, 0.0..amax * 1.05)
+                .build_cartesian_2d(o0..o1, -100.0..3.0)
                 .map_err(|e| perr(&e))?;
             c.configure_mesh()
-                .x_desc("order of the carrier rotation f / f_c")
-                .y_desc(format!("amplitude ({unit})"))
+                .x_desc(xdesc)
+                .y_desc(format!("dB re {amax:.3e} {unit}"))
                 .draw()
                 .map_err(|e| perr(&e))?;
-            c.draw_series(LineSeries::new(data.iter().copied(), &RED))
+            // the run in red, the healthy twin drawn over it in grey: red shows where the
+            // crack adds
+            c.draw_series(LineSeries::new(data.iter().map(|&(f, v)| (f, db(v))), &RED))
                 .map_err(|e| perr(&e))?;
+            if let Some(h) = healthy {
+                c.draw_series(LineSeries::new(
+                    h.iter().map(|&(f, v)| (f, db(v))),
+                    &RGBColor(120, 120, 120),
+                ))
+                .map_err(|e| perr(&e))?;
+            }
         }
         root.present().map_err(|e| perr(&e))?;
         Ok(())

@@ -175,8 +175,25 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let tables = crate::stiffness::fault_tables(&gb, fault.as_ref())?;
     let res = crate::antialias::simulate(&gb, &tables, &op, &sim, &aa)?;
     let wall = start.elapsed().as_secs_f64();
+    // With a fault, the sensors also measure the healthy twin (same gearbox and operating
+    // point): the SNR refers to it, as in a dataset, and the sensor plot draws it beside.
     let sensed = match &sensor_cfg {
-        Some(c) => Some(super::sensor_out::measure(&res, &gb, c, args.seed)?),
+        Some(c) => {
+            let twin = match &fault {
+                Some(_) => {
+                    let healthy = crate::stiffness::fault_tables(&gb, None)?;
+                    Some(crate::antialias::simulate(&gb, &healthy, &op, &sim, &aa)?)
+                }
+                None => None,
+            };
+            Some(super::sensor_out::measure(
+                &res,
+                &gb,
+                c,
+                args.seed,
+                twin.as_ref(),
+            )?)
+        }
         None => None,
     };
     if let Some(out) = &args.out {

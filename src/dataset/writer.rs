@@ -762,6 +762,14 @@ impl DatasetWriter {
         };
         attr_strs(&vib, "channels", &rec.channel_names)?;
         attr_strs(&vib, "units", &rec.channel_units)?;
+        // 1 for a channel a rig can record (housing accelerometers), 0 for the paper's
+        // rotating-frame virtual channel.
+        let measurable: Vec<u8> = rec
+            .channel_names
+            .iter()
+            .map(|c| u8::from(!c.ends_with("_virtual")))
+            .collect();
+        attr_nums(&vib, "measurable", &measurable)?;
         attr_num(&vib, "sampling_rate_hz", rec.sampling_rate_hz)?;
         attr_strs(&vib, "dims", &["sample", "channel", "time"])?;
         self.vibration = Some(vib);

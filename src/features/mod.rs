@@ -12,9 +12,9 @@
 //! |---|---|---|
 //! | `time` | mean, RMS, peak, peak-to-peak, crest, kurtosis, skewness, shape, impulse, clearance | [`time`] |
 //! | `severity` | Eq. 25 relative severity (X − X0)/X0 of 8 time statistics (NaN without baseline) | [`time`] |
-//! | `spectrum` | A(k f_m), k = 1..K, and the nearest surviving planet-pass orders around k Z_r | [`spectrum`], [`sideband`] |
+//! | `spectrum` | A(k f_m), k = 1..K, the nearest surviving planet-pass orders around k Z_r, octave band RMS 125 Hz–8 kHz | [`spectrum`], [`sideband`] |
 //! | `sidebands` | A(k f_m ± n f) for f ∈ {f_e, f_dp, f_c}, SLF, sideband index, SER | [`sideband`] |
-//! | `envelope` | envelope spectrum (band f_m(1 ± b)) at f_ds, f_dp, f_e, f_c and their 2× | [`spectrum`] |
+//! | `envelope` | envelope spectrum at f_ds, f_dp, f_e, f_c and their 2×, of the band f_m(1 ± b) (`env`) and of the structural band [3 f_m, 0.4 f_s] (`envhf`) | [`spectrum`] |
 //! | `angle` | TSA grid per domain; FM0, FM4, M6A, M8A, NA4, NB4, ER per channel and domain | [`tsa`], [`indicators`] |
 //!
 //! Frequencies: the characteristic frequencies are those of the record's **mean** sun speed,
@@ -120,6 +120,10 @@ pub struct FeatureConfig {
     pub envelope_half_band: f64,
     /// TSA points per revolution P; None = smallest 2^a 3^b ≥ samples per revolution.
     pub tsa_points_per_rev: Option<usize>,
+    /// Lower edge of the structural envelope band `envhf`, in mesh orders: the band is
+    /// [o f_m, 0.4 f_s]. Default 3 (above the first mesh harmonics that dominate the housing
+    /// channel); [1, 40].
+    pub envelope_hf_from_mesh_orders: f64,
 }
 
 impl Default for FeatureConfig {
@@ -131,6 +135,7 @@ impl Default for FeatureConfig {
             ser_orders: 6,
             envelope_half_band: 0.5,
             tsa_points_per_rev: None,
+            envelope_hf_from_mesh_orders: 3.0,
         }
     }
 }
@@ -157,6 +162,13 @@ impl FeatureConfig {
             self.envelope_half_band,
             0.05,
             0.95,
+            "",
+        )?;
+        check_range(
+            "features.envelope_hf_from_mesh_orders",
+            self.envelope_hf_from_mesh_orders,
+            1.0,
+            40.0,
             "",
         )?;
         if let Some(p) = self.tsa_points_per_rev {
@@ -326,6 +338,32 @@ const REF_SIDEBAND: &str =
     "Lebold et al. 2000 (SLF, sideband index); Hanson et al. 2007 (SER); Chen & Shao 2013 Sec. 4.2";
 const REF_ENVELOPE: &str =
     "Envelope (Hilbert via FFT, band f_m(1±b)); McFadden & Smith 1984; Randall 2011 Ch. 5";
+const REF_ENVELOPE_HF: &str = "High-frequency resonance demodulation (envelope of the band of the structural resonances); McFadden & Smith 1984, Tribology Int. 17(1); Randall 2011 Ch. 5.5";
+const REF_BAND: &str = "Octave band RMS (IEC 61260 octave centres) from the Hann amplitude spectrum; Randall 2011 Ch. 3";
+/// Octave band centres (Hz) of the band-energy features.
+const OCTAVE_CENTRES_HZ: [u32; 7] = [125, 250, 500, 1000, 2000, 4000, 8000];
+
+/// RMS in [lo, min(hi, nyquist)] Hz from a Hann amplitude spectrum: √(Σ A_k²/2 / ENBW),
+/// ENBW = 1.5 bins; NaN when the band starts at or above `nyquist`.
+fn band_rms(spec: &AmplitudeSpectrum, lo: f64, hi: f64, nyquist: f64) -> f64 {
+    if lo >= nyquist {
+        return f64::NAN;
+    }
+    let hi = hi.min(nyquist);
+    let k_lo = (lo / spec.df).ceil() as usize;
+    let k_hi = ((hi / spec.df).floor() as usize).min(spec.amp.len().saturating_sub(1));
+    if k_hi < k_lo {
+        return 0.0;
+    }
+    let p: f64 = spec.amp[k_lo..=k_hi].iter().map(|a| 0.5 * a * a).sum();
+    (p / 1.5).sqrt()
+}
+
+/// Structural envelope band [o f_m, 0.4 f_s] (Hz).
+fn structural_band(f_m: f64, orders: f64, fs: f64) -> (f64, f64) {
+    (orders * f_m, 0.4 * fs)
+}
+
 const REF_SEVERITY: &str = "Chen & Shao 2013, J. Vib. Acoust. 135:031004, Eq. 25";
 
 struct Meta {
@@ -466,9 +504,15 @@ impl FeatureEngine {
     /// Envelope amplitude spectrum of the band (f_lo, f_hi) around f_m, from `self.spec`, left in
     /// `self.env_amp` (Δf = 1/T). The band is shifted to base band and synthesised on a grid of
     /// M ≪ n points (the envelope |z| does not depend on the shift).
-    fn envelope_spectrum_from_spec(&mut self, n: usize, fs: f64, f_m: f64, max_freq: f64) {
+    fn envelope_spectrum_from_spec(
+        &mut self,
+        n: usize,
+        fs: f64,
+        (f_lo, f_hi): (f64, f64),
+        max_freq: f64,
+    ) {
         let df = fs / n as f64;
-        let (f_lo, f_hi) = envelope_band(f_m, self.config.envelope_half_band, fs);
+        let f_m = 0.5 * (f_lo + f_hi);
         let k_lo = (f_lo / df).floor() as usize + 1;
         let k_hi = ((f_hi / df).ceil() as usize).saturating_sub(1).min(n / 2);
         let band = (k_hi + 1).saturating_sub(k_lo);
@@ -507,7 +551,23 @@ impl FeatureEngine {
     pub fn envelope_spectrum(&mut self, x: &[f32], fs: f64, f_m: f64) -> AmplitudeSpectrum {
         let mean = x.iter().map(|&v| v as f64).sum::<f64>() / x.len() as f64;
         self.channel_spectrum(x, mean, fs);
-        self.envelope_spectrum_from_spec(x.len(), fs, f_m, 0.25 * fs);
+        let band = envelope_band(f_m, self.config.envelope_half_band, fs);
+        self.envelope_spectrum_from_spec(x.len(), fs, band, 0.25 * fs);
+        self.env_amp.clone()
+    }
+
+    /// Envelope amplitude spectrum of `x` in the structural band [o f_m, 0.4 f_s] of the
+    /// `envhf` features (o = `envelope_hf_from_mesh_orders`); returns a copy.
+    pub fn structural_envelope_spectrum(
+        &mut self,
+        x: &[f32],
+        fs: f64,
+        f_m: f64,
+    ) -> AmplitudeSpectrum {
+        let mean = x.iter().map(|&v| v as f64).sum::<f64>() / x.len() as f64;
+        self.channel_spectrum(x, mean, fs);
+        let band = structural_band(f_m, self.config.envelope_hf_from_mesh_orders, fs);
+        self.envelope_spectrum_from_spec(x.len(), fs, band, 0.25 * fs);
         self.env_amp.clone()
     }
 
@@ -767,8 +827,26 @@ impl FeatureEngine {
                 });
             }
 
-            // --- envelope
-            self.envelope_spectrum_from_spec(n, fs, f_m, env_max);
+            // --- band energies (octaves): where the structural path puts the crack
+            for &fc in &OCTAVE_CENTRES_HZ {
+                let fcf = fc as f64;
+                let (lo, hi) = (
+                    fcf / std::f64::consts::SQRT_2,
+                    fcf * std::f64::consts::SQRT_2,
+                );
+                out.push(G_SPEC, band_rms(&self.amp, lo, hi, 0.5 * fs), || {
+                    meta(
+                        format!("{ch}.band_rms.oct{fc}"),
+                        unit,
+                        format!("RMS in the octave [{lo:.1}, {hi:.1}] Hz (cut at Nyquist) = √(Σ_k A_k²/2 / 1.5) over the Hann amplitude spectrum (1.5 = Hann ENBW in bins); NaN when the octave starts above Nyquist"),
+                        REF_BAND,
+                    )
+                });
+            }
+
+            // --- envelope: around f_m, then the structural band
+            let band = envelope_band(f_m, cfg.envelope_half_band, fs);
+            self.envelope_spectrum_from_spec(n, fs, band, env_max);
             let b = cfg.envelope_half_band;
             for &(tname, f) in &env_targets {
                 out.push(G_ENV, self.env_amp.amplitude_at(f), || {
@@ -777,6 +855,27 @@ impl FeatureEngine {
                         unit,
                         format!("A_env({tname}): Hann amplitude spectrum of |x_a|, x_a = analytic signal of x band-passed to f_m(1 ± {b})"),
                         REF_ENVELOPE,
+                    )
+                });
+            }
+            let hf = structural_band(f_m, cfg.envelope_hf_from_mesh_orders, fs);
+            let hf_ok = hf.1 > hf.0;
+            if hf_ok {
+                self.envelope_spectrum_from_spec(n, fs, hf, env_max);
+            }
+            let o = cfg.envelope_hf_from_mesh_orders;
+            for &(tname, f) in &env_targets {
+                let v = if hf_ok {
+                    self.env_amp.amplitude_at(f)
+                } else {
+                    f64::NAN
+                };
+                out.push(G_ENV, v, || {
+                    meta(
+                        format!("{ch}.envhf.{tname}"),
+                        unit,
+                        format!("A_env({tname}) of x band-passed to [{o} f_m, 0.4 f_s] (the housing resonances that crack impulses ring; NaN when empty): Hann amplitude spectrum of |x_a|"),
+                        REF_ENVELOPE_HF,
                     )
                 });
             }

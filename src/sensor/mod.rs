@@ -1,42 +1,38 @@
-//! What a fixed sensor measures: accelerometers on the ring housing, a tachometer, and the
-//! paper's rotating-frame planet-1 radial signal as a virtual channel.
+//! What a fixed sensor measures: accelerometers on the ring housing, a tachometer, and (off by
+//! default, not measurable on a rig) the paper's rotating-frame planet-1 radial signal as a
+//! virtual channel.
 //!
-//! # Signal model (physics.md §7)
+//! # Signal model
 //!
-//! For an accelerometer at fixed-frame angle θ_k with unit axis e (radial e_r = (cos θ_k,
-//! sin θ_k) or tangential e_t = (−sin θ_k, cos θ_k)), the vibration arriving at the mount is
+//! An accelerometer at fixed-frame angle θ_k on the ring housing, with unit axis e (radial
+//! e_r = (cos θ_k, sin θ_k) or tangential e_t = (−sin θ_k, cos θ_k)), reads
 //!
-//! x_k(t) = G_k [ g_ring e·a_ring(t) + g_car e·a_car(t)
-//!          + Σ_n w(Δ_n(t)) ( g_pa e·a_n(t) + (g_rm F̃_rn(t) + g_sm F̃_sn(t)) / m_eff ) ],
+//! x_k(t) = G_k [ g_ring e·a_ring(t)                                   (ring body)
+//!          + Σ_n (cos nθ_k A_c,n(t) + sin nθ_k A_s,n(t))               (ring flexural modes)
+//!          + e·B(t)                                                     (bearing reactions)
+//!          + legacy windowed terms (0.2.0; all gains 0 by default) ],
 //!
-//! Δ_n(t) = θ_k − (ψ_n + θ_c(t)) wrapped to (−π, π]: the angle between the sensor and planet n,
-//! whose fixed-frame angle is ψ_n + θ_c (McFadden & Smith 1985; Inalpolat & Kahraman 2009;
-//! Feng & Zuo 2012; Liang, Zuo & Hoseini 2015). The terms:
-//!
-//! - **Ring (and carrier) body**, not windowed: the ring centre's acceleration in the fixed
-//!   frame. The model's x, y are rotating-frame coordinates q = (x, y), so with R(θ_c) the
-//!   rotation by the carrier angle and J = [[0, −1], [1, 0]],
-//!   P = R q ⇒ P̈ = R (q̈ + 2Ω J q̇ + Ω̇ J q − Ω² q),  Ω = θ̇_c, Ω̇ = θ̈_c,
-//!   and e·P̈ = cos(θ_k − θ_c) A_x + sin(θ_k − θ_c) A_y (radial) with A = q̈ + 2ΩJq̇ + Ω̇Jq −
-//!   Ω²q. The frame-rotation terms are included by default (`frame_rotation_terms`); Ω and Ω̇
-//!   come from central differences of the sampled θ_c. They are small at the paper's speed
-//!   (Ω_c = 31.4 rad/s against ω = 2π·1 kHz: Coriolis 2Ω_c/ω ≈ 10⁻², centripetal (Ω_c/ω)² ≈
-//!   2.5·10⁻⁵ of q̈) but not at high carrier speed or at low frequency. On a tangential axis
-//!   the member's rotational vibration ü (u = r_b θ on its base radius; the mount radius is
-//!   taken equal to r_b, any difference goes into the gain) is added: e_t·P̈ + ü.
-//! - **Planets**, windowed: planet n's vibration a_n = (ζ̈_n, η̈_n) (with the same
-//!   frame-rotation terms; its radial axis points at ψ_n + θ_c, so e_r·a_n = cos Δ_n A_ζ +
-//!   sin Δ_n A_η and e_t·a_n = −sin Δ_n A_ζ + cos Δ_n A_η), and the dynamic mesh forces
-//!   F̃ = F − mean(F) of its ring–planet and sun–planet meshes turned into accelerations by an
-//!   effective mass m_eff (default: the ring mass, the body the ring-mesh force acts on). The
-//!   force path is scalar: the direction and the local structural transfer of the mesh force
-//!   are lumped into the window and the gain, as in the cited signal models. The record mean is
-//!   removed because the static mesh load deforms the ring but does not accelerate it; its
-//!   planet-pass modulation is a quasi-static strain, not vibration. Defaults: ring body
-//!   g_ring = 1 and ring-mesh force g_rm = 1 (the physical transmission path from the planets
-//!   to the housing); planet acceleration g_pa = 0, sun-mesh force g_sm = 0, carrier g_car = 0.
-//! - **Window** w: Hann of full support L (default 2π/N), w = ½(1 + cos(2πΔ/L)) for |Δ| < L/2,
-//!   or exponential w = exp(κ(cos Δ − 1)).
+//! - **Ring body**: the ring centre's acceleration in the fixed frame. The model's x, y are
+//!   rotating-frame coordinates q = (x, y), so with R(θ_c) the rotation by the carrier angle and
+//!   J = [[0, −1], [1, 0]], P = R q ⇒ P̈ = R (q̈ + 2Ω J q̇ + Ω̇ J q − Ω² q), Ω = θ̇_c, Ω̇ = θ̈_c,
+//!   and e·P̈ = cos(θ_k − θ_c) A_x + sin(θ_k − θ_c) A_y (radial) with A = q̈ + 2ΩJq̇ + Ω̇Jq − Ω²q
+//!   (`frame_rotation_terms`, default on; Ω and Ω̇ from central differences of θ_c). On a
+//!   tangential axis the ring's rotational vibration ü is added.
+//! - **Ring flexural modes** A_c,n, A_s,n of order n ≥ 2, driven by the ring–planet mesh forces
+//!   of every planet at their moving contact angles ψ_n + θ_c(t) ([`structure`], equations in
+//!   [`path`]): the time-varying path from a mesh to the sensor comes from the ring's mode
+//!   shapes, so the planet-pass modulation is derived, not imposed.
+//! - **Bearing reactions** B: the sun and carrier bearing forces k_b q (fixed frame) on the
+//!   housing through its mount mode(s) ([`structure`]).
+//! - **Sun–planet meshes** reach the housing only through the bodies of the lumped model (the
+//!   planet into its ring mesh, pins and carrier into the carrier bearings, the sun into its
+//!   bearings), so they are in the three sources above and not added a second time.
+//! - **Legacy terms** (gearsynth 0.2.0, off by default): carrier body (`carrier_gain`) and,
+//!   windowed by the planet-pass window w(Δ_n), Δ_n = θ_k − (ψ_n + θ_c) wrapped to (−π, π]
+//!   (McFadden & Smith 1985), the planet accelerations (`planet_acceleration_gain`) and the
+//!   dynamic mesh forces F̃ = F − mean(F) over an effective mass (`ring_mesh_force_gain`,
+//!   `sun_mesh_force_gain`, `effective_mass_kg`, default the ring mass). Window w: Hann of full
+//!   support L (default 2π/N), w = ½(1 + cos(2πΔ/L)) for |Δ| < L/2, or w = exp(κ(cos Δ − 1)).
 //!
 //! Then, per channel, in this order:
 //! 1. housing path y = g_d x + Σ_i g_i BP_i(x), BP_i a resonance at f_i with damping ζ_i and peak
@@ -44,8 +40,9 @@
 //! 2. band limits: Butterworth high-pass (default 10 Hz, order 2) then low-pass (default 0.4 f_s,
 //!    order 4), bilinear prewarped at the corner, both below Nyquist — this is the *clean*
 //!    channel c;
-//! 3. additive noise ν (white Gaussian plus an optional pink fraction): σ² = var(c)/10^(SNR/10)
-//!    (`noise.mode = "snr"`) or σ² = D² f_s/2 (`"density"`, D in channel units per √Hz,
+//! 3. additive noise ν (white Gaussian plus an optional pink fraction): σ² = var(c_ref)/10^(SNR/10)
+//!    (`noise.mode = "snr"`; c_ref the healthy twin's clean channel when one is given to
+//!    [`measure_referenced`] and `noise.reference = "healthy_twin"`, else c itself) or σ² = D² f_s/2 (`"density"`, D in channel units per √Hz,
 //!    one-sided, flat to Nyquist); the noise is added at the ADC input, after the band limits,
 //!    so its white part is flat to Nyquist (electronic noise of the acquisition chain);
 //! 4. drift (none, random walk or low-frequency sinusoid);
