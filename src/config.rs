@@ -1,7 +1,7 @@
 //! Typed configuration: the TOML sections (mm, degrees, rpm at the edge), their validation, and
 //! the SI structures the physics uses.
 //!
-//! Key names follow design.md ("Gearbox section of a config"). Unknown keys are refused. Every
+//! Key names are those of `datasets/chen2013.toml`. Unknown keys are refused. Every
 //! validation error names the file, the dotted field and the allowed range.
 
 use std::collections::BTreeMap;
@@ -623,7 +623,7 @@ impl Gearbox {
             }
         }
         let mm = |x: Option<f64>| x.map(|v| v * MM);
-        Ok(Self {
+        let gb = Self {
             planets: n,
             planet_angles,
             equally_spaced,
@@ -670,7 +670,10 @@ impl Gearbox {
             damping_ratio: s.damping_ratio,
             transmission_error: s.transmission_error_um * UM,
             planet_crack_on_ring_mesh: s.planet_crack_on_ring_mesh,
-        })
+        };
+        // Planets that physically overlap are no gearbox.
+        crate::geometry::check_planet_clearance(&gb)?;
+        Ok(gb)
     }
 }
 
@@ -926,7 +929,8 @@ pub struct Fault {
 impl ConfigFile {
     /// Parse a config from TOML text; `source` names the file in errors.
     pub fn parse(text: &str, source: &str) -> Result<Self> {
-        toml::from_str::<ConfigFile>(text).map_err(|e| toml_error(e, source))
+        toml::from_str::<ConfigFile>(text)
+            .map_err(|e| crate::error::toml_error(&e, text, source, "config"))
     }
 
     /// Read and parse a config file.
@@ -980,7 +984,7 @@ impl ConfigFile {
         Simulation::from_section(&self.simulation)
     }
 
-    /// Resolve a fault spec (design.md): `healthy`, `sun:Q0,WC,Q2,ANGLE`,
+    /// Resolve a fault spec (the README's "Commands"): `healthy`, `sun:Q0,WC,Q2,ANGLE`,
     /// `planetK:Q0,WC,Q2,ANGLE` (mm, ratio, mm, deg; K from 1) or a named case `sun:crack2.Ds`,
     /// `planet1:crack2.Dp` (the trailing s/p must match the location; `crack2.D` is also accepted).
     /// A tooth index other than 0 is written `sun#5:…` or `planet2#7:…`.
@@ -988,20 +992,6 @@ impl ConfigFile {
     pub fn fault(&self, spec: &str) -> Result<Option<Fault>> {
         parse_fault(spec, self)
     }
-}
-
-fn toml_error(e: toml::de::Error, source: &str) -> Error {
-    // toml's message names the key and line; keep it on one line.
-    let msg = e.message().replace('\n', " ");
-    let mut field = "config".to_string();
-    if let Some(span) = e.span() {
-        field = format!("config (byte {}..{})", span.start, span.end);
-    }
-    Error::Input(InputError {
-        source_name: Some(source.to_string()),
-        field,
-        problem: msg,
-    })
 }
 
 fn parse_fault(spec: &str, cfg: &ConfigFile) -> Result<Option<Fault>> {

@@ -1,7 +1,7 @@
 //! Involute spur-gear geometry of the planetary stage: tooth radii, contact paths along the
 //! lines of action, contact ratios, tooth pairs in contact, assembly checks.
 //!
-//! Conventions (physics.md §2):
+//! Conventions (docs/stiffness.md):
 //! - Standard teeth of module m, generation pressure angle α0, addendum h_a* m and dedendum
 //!   (h_a* + c*) m taken from [`Gearbox`] (defaults 1 and 1.25). Pitch radius R_p = mZ/2, base
 //!   radius R_b = R_p cos α0. External: tip R_a = R_p + h_a* m, root R_f = R_p − (h_a*+c*) m.
@@ -10,7 +10,7 @@
 //!   standard centre distance a = m(Z_s + Z_p)/2 = m(Z_r − Z_p)/2, so the working pressure angle
 //!   of both tooth contacts is α_w = α0 (20° for Chen & Shao 2013). The 21.34° of the paper's
 //!   Table 2 (`Gearbox::mesh_pressure_angle`) is only the direction of the mesh springs in the
-//!   lumped model and is *not* used here (physics.md §2 note).
+//!   lumped model and is *not* used here (docs/stiffness.md).
 //! - Contact is parameterised by the roll distance s along the line of action, measured from the
 //!   tangent point on the base circle of each gear; the roll parameter of a gear is φ = s/R_b =
 //!   tan α_c (α_c the pressure angle at the contact radius r = R_b √(1 + φ²)).
@@ -135,7 +135,7 @@ impl GearGeometry {
     }
 
     /// Half tooth angle at the base circle of an external tooth, α2 = π/(2Z) + inv α0 (rad)
-    /// (Tian 2004; physics.md §2). For an internal tooth this is the half *space* angle.
+    /// (Tian 2004; docs/stiffness.md). For an internal tooth this is the half *space* angle.
     pub fn half_angle_at_base(&self) -> f64 {
         PI / (2.0 * self.teeth as f64) + inv(self.pressure_angle)
     }
@@ -362,6 +362,64 @@ pub fn contact_ratio(gb: &Gearbox, kind: MeshKind) -> Result<f64> {
     Ok(MeshGeometry::new(gb, kind)?.contact_ratio)
 }
 
+/// Tip clearance of neighbouring planets: planets i and i+1 (cyclically) at carrier angles
+/// ψ_i, ψ_{i+1} sit on the carrier circle of radius r_c = m (Z_s + Z_p)/2, so their centres are
+/// 2 r_c sin(Δψ/2) apart, and their tip circles (radius R_a,p = r_p + h_a m) clear each other
+/// only when 2 r_c sin(Δψ/2) > 2 R_a,p, i.e. Δψ > 2 asin(R_a,p / r_c). Lengths in m, angles in
+/// rad (the adjacency condition of planetary stages). An error names `gearbox.planets`
+/// (equal spacing) or `gearbox.planet_angles_deg` (given angles) and the smallest gap allowed.
+pub fn check_planet_clearance(gb: &Gearbox) -> Result<()> {
+    let n = gb.planets;
+    if n < 2 {
+        return Ok(());
+    }
+    let rc = gb.carrier_radius();
+    let ra = GearGeometry::planet(gb).tip_radius;
+    let min_gap = if ra < rc { 2.0 * (ra / rc).asin() } else { PI };
+    for i in 0..n {
+        let a = gb.planet_angles[i];
+        let b = if i + 1 < n {
+            gb.planet_angles[i + 1]
+        } else {
+            gb.planet_angles[0] + 2.0 * PI
+        };
+        let gap = b - a;
+        let spacing = 2.0 * rc * (gap / 2.0).sin();
+        if spacing <= 2.0 * ra {
+            let max_planets = (2.0 * PI / min_gap).ceil() as usize - 1;
+            let (field, what) = if gb.equally_spaced {
+                (
+                    "gearbox.planets",
+                    format!(
+                        "{n} equally spaced planets overlap: at most {max_planets} fit this gearbox"
+                    ),
+                )
+            } else {
+                (
+                    "gearbox.planet_angles_deg",
+                    format!(
+                        "planets {} and {} are {:.2}° apart and overlap",
+                        i + 1,
+                        (i + 1) % n + 1,
+                        gap.to_degrees()
+                    ),
+                )
+            };
+            return Err(Error::input(
+                field,
+                format!(
+                    "{what} (centre spacing {:.2} mm ≤ planet tip diameter {:.2} mm); neighbouring \
+                     planets need at least {:.2}° between them",
+                    spacing * 1e3,
+                    2.0 * ra * 1e3,
+                    min_gap.to_degrees()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Assembly checks of the stage: coaxial tooth numbers (Z_r = Z_s + 2Z_p at standard centre
 /// distance), equal-spacing condition (Z_s + Z_r)/N integer when spaced equally, tip clearance
 /// between neighbouring planets (2 r_c sin(Δψ/2) > 2 R_a,p for the smallest angular gap Δψ), and
@@ -384,32 +442,7 @@ pub fn check_assembly(gb: &Gearbox) -> Result<()> {
             format!("equal spacing needs (Z_s + Z_r)/N integer; ({zs} + {zr})/{n} is not"),
         ));
     }
-    if n > 1 {
-        let mut gap = f64::INFINITY;
-        for i in 0..n {
-            let a = gb.planet_angles[i];
-            let b = if i + 1 < n {
-                gb.planet_angles[i + 1]
-            } else {
-                gb.planet_angles[0] + 2.0 * PI
-            };
-            gap = gap.min(b - a);
-        }
-        let rc = gb.carrier_radius();
-        let ra = GearGeometry::planet(gb).tip_radius;
-        let clearance = 2.0 * rc * (gap / 2.0).sin() - 2.0 * ra;
-        if clearance <= 0.0 {
-            return Err(Error::input(
-                "gearbox.planets",
-                format!(
-                    "neighbouring planets overlap: centre spacing {:.2} mm ≤ tip diameter {:.2} mm; \
-                     use fewer planets",
-                    2.0 * rc * (gap / 2.0).sin() * 1e3,
-                    2.0 * ra * 1e3
-                ),
-            ));
-        }
-    }
+    check_planet_clearance(gb)?;
     MeshGeometry::new(gb, MeshKind::SunPlanet)?;
     MeshGeometry::new(gb, MeshKind::RingPlanet)?;
     Ok(())

@@ -25,6 +25,7 @@ pub mod geometry;
 pub mod integrate;
 pub mod kinematics;
 pub mod model;
+pub mod outfile;
 pub mod pipeline;
 pub mod profile;
 pub mod sampling;

@@ -9,7 +9,7 @@
 //! 2. one simulation covering every window, band-limited before decimation to the output
 //!    rate ([`antialias::simulate`]: 4× oversampled integration output, linear-phase FIR);
 //! 3. the sensor model with the run's noise seed ([`sensor::measure`]);
-//! 4. the healthy reference of the relative-severity and NA4/NB4 features (physics.md §9,
+//! 4. the healthy reference of the relative-severity and NA4/NB4 features (docs/features.md,
 //!    Chen & Shao 2013 Eq. 25): the healthy run of the same unit and operating condition,
 //!    measured with an independent noise seed ([`baseline_noise_seed`]) — like a baseline
 //!    recording of the same machine when it was healthy. For a faulted run that is a second
@@ -51,7 +51,7 @@ pub fn sensor_config(value: &toml::Value) -> Result<SensorConfig> {
     let cfg = SensorConfig::deserialize(value.clone()).map_err(|e| {
         Error::input(
             "sensors",
-            e.to_string().replace('\n', " ").trim().to_string(),
+            crate::error::type_names_in_words(e.to_string().replace('\n', " ").trim()),
         )
     })?;
     cfg.validate().map_err(|e| match e {
@@ -63,7 +63,51 @@ pub fn sensor_config(value: &toml::Value) -> Result<SensorConfig> {
         }
         other => other,
     })?;
+    check_channel_names(&cfg.channel_names())?;
     Ok(cfg)
+}
+
+/// Longest channel name accepted.
+pub const MAX_CHANNEL_NAME: usize = 64;
+
+/// Channel names become parts of HDF5 paths (`/meta/snr_db_<name>`, `/sensors/<name>`) and of
+/// feature names (`<channel>.<feature>`): each must start with an ASCII letter, hold only ASCII
+/// letters, digits, `_` and `-`, be at most [`MAX_CHANNEL_NAME`] characters long, and differ
+/// from every other channel name (ignoring case, as some file systems and tools do).
+/// `names` are in [`SensorConfig::channel_names`] order (the accelerometers first).
+pub fn check_channel_names(names: &[String]) -> Result<()> {
+    for (i, name) in names.iter().enumerate() {
+        let field = format!("sensors.accelerometers[{i}].name");
+        let ok_chars = name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+        let starts = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic());
+        if !ok_chars || !starts || name.len() > MAX_CHANNEL_NAME {
+            return Err(Error::input(
+                field,
+                format!(
+                    "must start with a letter and hold only letters, digits, '_' and '-' (at most \
+                     {MAX_CHANNEL_NAME} characters), got `{name}`"
+                ),
+            ));
+        }
+        if let Some(j) = names[..i].iter().position(|o| o.eq_ignore_ascii_case(name)) {
+            // The virtual channel comes last and is always valid: name the accelerometer.
+            let field = if name == "planet1_radial_virtual" {
+                format!("sensors.accelerometers[{j}].name")
+            } else {
+                field
+            };
+            return Err(Error::input(
+                field,
+                format!(
+                    "`{name}` and `{}` name two channels (channel names must differ, ignoring case)",
+                    names[j]
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 impl PhysicsSource {

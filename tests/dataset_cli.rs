@@ -250,7 +250,11 @@ fn inspect_and_merge_command_lines() {
             .unwrap();
     }
     let o = gearsynth(&["inspect", &full]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "a failed audit has its own exit status"
+    );
     assert!(String::from_utf8_lossy(&o.stdout).contains("audit FAILED"));
     assert!(stderr(&o).contains("held_out_unit"), "{}", stderr(&o));
 }

@@ -2,9 +2,11 @@
 //! [`crate::dataset::generate`] with a progress bar (samples/s, ETA).
 //!
 //! The recipe, the shard and the output path are all checked before any simulation; bad input
-//! exits with status 2 and leaves no output file. SIGINT (Ctrl-C) or SIGTERM stops the run
-//! within about one run's time, removes the temporary file and exits with status 130; a second
-//! signal kills at once (the temporary file may then remain).
+//! exits with status 2 and leaves no output file. An existing output is replaced only with
+//! `--force`, and never when it is the recipe itself ([`crate::outfile`]). SIGINT (Ctrl-C),
+//! SIGTERM or SIGHUP (the terminal closing) stops the run within about one run's time, removes
+//! the temporary file and exits with status 130; a second signal kills at once (the temporary
+//! file then remains until the next run on the same output removes it).
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -31,10 +33,15 @@ pub struct GenerateArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Replace an existing output file (never the recipe itself).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Run `gearsynth generate`.
 pub fn run(args: &GenerateArgs) -> Result<()> {
+    // From the start, so that a signal during the checks below still ends in the clean path.
+    install_interrupt_handler();
     let recipe = Recipe::load(&args.recipe)?;
     let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
     let threads = match args.threads {
@@ -60,7 +67,15 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
             ));
         }
     }
-    crate::dataset::writer::prepare_output(&args.out)?;
+    check_memory(&recipe, threads)?;
+    crate::outfile::check_outputs(
+        &[crate::outfile::Output {
+            flag: "--out",
+            path: &args.out,
+        }],
+        &[&args.recipe],
+        args.force,
+    )?;
     let source = physics_source(&recipe)?;
     let bar = if args.quiet {
         ProgressBar::hidden()
@@ -78,7 +93,6 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
         bar.set_length(total);
         bar.set_position(done);
     };
-    install_interrupt_handler();
     let summary = generate(
         &recipe,
         source.as_ref(),
@@ -91,7 +105,7 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
         },
     );
     bar.finish_and_clear();
-    let summary = summary?;
+    let summary = summary.map_err(|e| crate::outfile::write_error("--out", &args.out, e))?;
     eprintln!(
         "gearsynth: wrote {} ({} samples from {} runs{})",
         args.out.display(),
@@ -104,7 +118,50 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
     Ok(())
 }
 
-/// Set by the SIGINT/SIGTERM handler; polled by the dataset writer.
+/// Refuse a recipe whose peak-memory estimate ([`Recipe::peak_memory_bytes`]) exceeds the
+/// memory available now (`MemAvailable` of /proc/meminfo; no check where it cannot be read).
+fn check_memory(recipe: &Recipe, threads: usize) -> Result<()> {
+    let Some(avail) = available_memory_bytes() else {
+        return Ok(());
+    };
+    let need = recipe.peak_memory_bytes(threads);
+    if need <= avail {
+        return Ok(());
+    }
+    let per_thread = recipe.peak_memory_bytes(1) - crate::dataset::recipe::PEAK_MEMORY_BASE_BYTES;
+    let fit = ((avail - crate::dataset::recipe::PEAK_MEMORY_BASE_BYTES) / per_thread).floor();
+    let advice = if fit >= 1.0 {
+        format!("use --threads {fit} or shorten the runs")
+    } else {
+        "shorten the runs (signal.window_length, windows_per_run, window_hop, settle_s)".into()
+    };
+    let gb = |b: f64| b / 1e9;
+    Err(Error::Input(
+        crate::error::InputError::new(
+            "signal.window_length",
+            format!(
+                "a run of {} samples needs about {:.1} GB per worker thread, {:.1} GB with {} \
+                 threads, but {:.1} GB of memory are available: {advice}",
+                recipe.run_samples(),
+                gb(per_thread),
+                gb(need),
+                threads.min(recipe.runs as usize),
+                gb(avail)
+            ),
+        )
+        .in_file(recipe.source_name.clone()),
+    ))
+}
+
+/// `MemAvailable` of /proc/meminfo in bytes (Linux), `None` elsewhere.
+fn available_memory_bytes() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+/// Set by the SIGINT/SIGTERM/SIGHUP handler; polled by the dataset writer.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
 /// Signal handler: record the request and restore the default action, so that a second
@@ -118,7 +175,7 @@ extern "C" fn on_signal(sig: libc::c_int) {
     }
 }
 
-/// Route SIGINT and SIGTERM to [`on_signal`] for the rest of the process.
+/// Route SIGINT, SIGTERM and SIGHUP to [`on_signal`] for the rest of the process.
 fn install_interrupt_handler() {
     #[cfg(unix)]
     // SAFETY: `on_signal` only does async-signal-safe work; the handler stays valid for the
@@ -127,6 +184,7 @@ fn install_interrupt_handler() {
         let h = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
         libc::signal(libc::SIGINT, h);
         libc::signal(libc::SIGTERM, h);
+        libc::signal(libc::SIGHUP, h);
     }
     #[cfg(not(unix))]
     let _ = &INTERRUPTED;

@@ -1,7 +1,9 @@
-//! Command-line interface (design.md "Command line"). Each subcommand lives in its own file and
+//! Command-line interface (the README's "Commands"). Each subcommand lives in its own file and
 //! is a thin shell over library stages; this file parses and dispatches, and maps errors to
-//! exit statuses: 0 success, 2 bad input (clap usage errors included), 130 interrupted
-//! (`generate` after SIGINT/SIGTERM), 1 anything else.
+//! exit statuses: 0 success, 2 bad input (clap usage errors included; unwritable or full
+//! outputs too), 3 a dataset that `inspect` read but whose audit failed, 130 interrupted
+//! (`generate` after SIGINT/SIGTERM/SIGHUP), 1 anything else (a numerical failure, an
+//! unexpected library error).
 
 use clap::{Parser, Subcommand};
 
@@ -54,13 +56,18 @@ pub fn main() -> i32 {
         Ok(()) => 0,
         Err(e) => {
             eprintln!("gearsynth: error: {e}");
-            if e.is_input() {
-                2
-            } else if matches!(e, crate::error::Error::Interrupted(_)) {
-                130
-            } else {
-                1
-            }
+            exit_status(&e)
         }
+    }
+}
+
+/// Exit status of an error (module doc).
+pub fn exit_status(e: &crate::error::Error) -> i32 {
+    use crate::error::Error;
+    match e {
+        Error::Input(_) => 2,
+        Error::AuditFailed(_) => 3,
+        Error::Interrupted(_) => 130,
+        Error::Numerical(_) | Error::Io(_) | Error::Hdf5(_) => 1,
     }
 }

@@ -138,7 +138,7 @@ impl SensorRun {
     /// PNG: the first fixed-sensor channel over carrier revolutions (the planet-pass modulation:
     /// N bursts per carrier revolution), its spectrum in carrier orders, and a zoom on the
     /// mesh order Z_r where equal spacing leaves orders Z_r ± k with (k ≡ −Z_r mod N)
-    /// (physics.md §7: 68 and 72 for the paper's set, not 70).
+    /// (docs/sensor-path.md: 68 and 72 for the paper's set, not 70).
     pub fn plot(&self, path: &Path, res: &SimResult, gb: &Gearbox, fault: &str) -> Result<()> {
         let perr = |e: &dyn std::fmt::Display| Error::Io(std::io::Error::other(e.to_string()));
         let m = &self.measurement;

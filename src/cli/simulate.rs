@@ -14,8 +14,9 @@
 //!
 //! The file is written under a temporary name and renamed at the end; on any error nothing is
 //! left behind. `--json` prints a summary (statistics of planet-1 radial acceleration, mesh
-//! frequency, integrator counters); `--plot` draws planet-1 radial vibration over the sun angle
-//! (Chen & Shao Figs. 8–9 style), its spectrum and the sun-centre orbit (Figs. 10, 12).
+//! frequency, integrator counters); `--plot` draws planet-1 radial vibration over the first
+//! revolution of the sun relative to the carrier (Chen & Shao Figs. 8–9 style), its spectrum
+//! and the sun-centre orbit over the whole record (Figs. 10, 12).
 
 use std::path::{Path, PathBuf};
 
@@ -24,6 +25,7 @@ use serde::Serialize;
 use crate::config::ConfigFile;
 use crate::dataset::h5::{attr_num, attr_str, attr_strs};
 use crate::error::{check_range, Error, Result};
+use crate::outfile::write_atomic;
 use crate::signals::SimResult;
 
 /// Arguments of `gearsynth simulate`.
@@ -64,6 +66,9 @@ pub struct SimulateArgs {
     /// the mesh order (implies --sensors).
     #[arg(long)]
     pub sensor_plot: Option<PathBuf>,
+    /// Replace existing output files (never the config itself).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Time statistics of Chen & Shao (2013) Eqs. 22–24.
@@ -140,30 +145,22 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     } else {
         None
     };
+    let mut outputs = Vec::new();
     for (flag, p, ext) in [
         ("--out", args.out.as_ref(), "h5"),
         ("--plot", args.plot.as_ref(), "png"),
         ("--sensor-plot", args.sensor_plot.as_ref(), "png"),
     ] {
         if let Some(p) = p {
-            let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
-            // Like `generate`: a missing output folder is created, one that cannot be is bad
-            // input.
-            if let Some(d) = dir {
-                if !d.is_dir() {
-                    std::fs::create_dir_all(d).map_err(|e| {
-                        Error::input(
-                            flag,
-                            format!("cannot create directory {}: {e}", d.display()),
-                        )
-                    })?;
-                }
-            }
             if flag != "--out" && p.extension().and_then(|e| e.to_str()) != Some(ext) {
                 return Err(Error::input(flag, format!("must name a .{ext} file")));
             }
+            outputs.push(crate::outfile::Output { flag, path: p });
         }
     }
+    // Like `generate`: never over the config, an existing file only with --force, a missing
+    // folder created, an unwritable one refused before the simulation.
+    crate::outfile::check_outputs(&outputs, &[&args.config], args.force)?;
     let start = std::time::Instant::now();
     let aa = crate::antialias::AntiAlias::with_oversampling(args.oversampling);
     aa.validate().map_err(|_| {
@@ -180,7 +177,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         None => None,
     };
     if let Some(out) = &args.out {
-        write_atomic(out, |tmp| {
+        write_atomic("--out", out, |tmp| {
             write_h5(tmp, &res, &args.fault, &src, &op)?;
             if let Some(s) = &sensed {
                 s.write_h5(&hdf5::File::append(tmp)?)?;
@@ -189,10 +186,12 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         })?;
     }
     if let Some(p) = &args.plot {
-        write_atomic(p, |tmp| plot(tmp, &res, &args.fault))?;
+        write_atomic("--plot", p, |tmp| plot(tmp, &res, &args.fault))?;
     }
     if let (Some(p), Some(s)) = (&args.sensor_plot, &sensed) {
-        write_atomic(p, |tmp| s.plot(tmp, &res, &gb, &args.fault))?;
+        write_atomic("--sensor-plot", p, |tmp| {
+            s.plot(tmp, &res, &gb, &args.fault)
+        })?;
     }
     if args.json {
         let zeta = res.dof("planet1.zeta").unwrap_or(9);
@@ -214,25 +213,6 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&s).expect("summary"));
     }
     Ok(())
-}
-
-/// Write through `f` to a temporary sibling of `path`, then rename; remove it on failure.
-fn write_atomic(path: &Path, f: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_else(|| "out".into());
-    // Keep the extension last (the PNG encoder picks the format from it).
-    let ext = path
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}{ext}", std::process::id()));
-    let r = f(&tmp).and_then(|_| std::fs::rename(&tmp, path).map_err(Error::from));
-    if r.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    r
 }
 
 fn write_h5(
@@ -371,7 +351,17 @@ fn plot(path: &Path, r: &SimResult, fault: &str) -> Result<()> {
     root.fill(&WHITE).map_err(|e| perr(&e))?;
     let (top, bottom) = root.split_vertically(450);
     let (bl, br) = bottom.split_horizontally(900);
-    let (ymin, ymax) = x
+    // The time trace shows one revolution of the sun relative to the carrier (Z_s mesh cycles,
+    // the period of a sun-tooth fault, as in the paper's Figs. 8–9); a whole record of hundreds
+    // of mesh cycles would draw a solid band. The spectrum and the orbit use the whole record.
+    let shown = rel
+        .iter()
+        .position(|&a| a - rel[0] > 360.0)
+        .unwrap_or(rel.len())
+        .max(2)
+        .min(rel.len());
+    let (rel, x_shown) = (&rel[..shown], &x[..shown]);
+    let (ymin, ymax) = x_shown
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
             (a.min(um(v)), b.max(um(v)))
@@ -379,7 +369,10 @@ fn plot(path: &Path, r: &SimResult, fault: &str) -> Result<()> {
     let pad = 0.05 * (ymax - ymin).max(1e-9);
     let mut c = ChartBuilder::on(&top)
         .caption(
-            format!("planet 1 radial displacement — {fault}"),
+            format!(
+                "planet 1 radial displacement — {fault} (first {:.0}° of θ_s − θ_c)",
+                rel[rel.len() - 1] - rel[0]
+            ),
             ("sans-serif", 22),
         )
         .margin(10)
@@ -396,7 +389,7 @@ fn plot(path: &Path, r: &SimResult, fault: &str) -> Result<()> {
         .draw()
         .map_err(|e| perr(&e))?;
     c.draw_series(LineSeries::new(
-        rel.iter().zip(x).map(|(&a, &v)| (a, um(v))),
+        rel.iter().zip(x_shown).map(|(&a, &v)| (a, um(v))),
         &BLUE,
     ))
     .map_err(|e| perr(&e))?;

@@ -4,7 +4,8 @@
 //! Output: a summary (text or `--json`), optionally the curve as CSV (`--csv`) and a PNG plot
 //! (`--plot`). Everything is computed and validated before any file is written; files are
 //! written under a temporary name in the target directory and renamed into place, so bad input
-//! (exit 2) or a failure leaves no output file.
+//! (exit 2) or a failure leaves no output file. Outputs follow [`crate::outfile`]: never the
+//! config, an existing file only with `--force`, write failures one line on the flag.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -15,6 +16,7 @@ use serde_json::json;
 
 use crate::config::{ConfigFile, CrackSite, Fault};
 use crate::error::{Error, Result};
+use crate::outfile::write_atomic;
 use crate::stiffness::{
     contact_ratio, fault_tables, stiffness_warnings, FaultTables, MeshKind, MeshTable,
 };
@@ -43,6 +45,9 @@ pub struct StiffnessArgs {
     /// Samples per mesh cycle in the CSV and plot.
     #[arg(long, default_value_t = 100)]
     pub samples_per_cycle: u32,
+    /// Replace existing output files (never the config itself).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// What the command computed, before any output.
@@ -333,46 +338,27 @@ fn curve_pieces(t: &MeshTable, n: u32, per_cycle: u32, z_sun: u32) -> Vec<Vec<(f
     pieces
 }
 
-/// Temporary sibling of `path` (same directory, same extension so image encoders still know
-/// the format).
-fn temp_path(path: &Path) -> PathBuf {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let ext = path
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    let name = format!(".{stem}.tmp{}{ext}", std::process::id());
-    match dir {
-        Some(d) => d.join(name),
-        None => PathBuf::from(name),
-    }
-}
-
-/// Write through `write(tmp)` then rename to `path`; the temporary file is removed on failure.
-fn write_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    let tmp = temp_path(path);
-    let r = write(&tmp).and_then(|_| std::fs::rename(&tmp, path).map_err(Error::from));
-    if r.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    r
-}
-
 /// Run `gearsynth stiffness`.
 pub fn run(args: &StiffnessArgs) -> Result<()> {
     let rep = compute(args)?;
+    let outputs: Vec<crate::outfile::Output> = [("--csv", &args.csv), ("--plot", &args.plot)]
+        .into_iter()
+        .filter_map(|(flag, p)| {
+            p.as_deref()
+                .map(|path| crate::outfile::Output { flag, path })
+        })
+        .collect();
+    crate::outfile::check_outputs(&outputs, &[&args.config], args.force)?;
     if let Some(p) = &args.csv {
         let text = rep.csv(args.samples_per_cycle);
-        write_atomic(p, |tmp| {
+        write_atomic("--csv", p, |tmp| {
             std::fs::write(tmp, text.as_bytes()).map_err(Error::from)
         })?;
     }
     if let Some(p) = &args.plot {
-        write_atomic(p, |tmp| rep.plot(tmp, args.samples_per_cycle.min(200)))?;
+        write_atomic("--plot", p, |tmp| {
+            rep.plot(tmp, args.samples_per_cycle.min(200))
+        })?;
     }
     if args.json {
         println!(

@@ -89,6 +89,10 @@ impl Column {
             if v.len() >= 4096 {
                 b = b.chunk(v.len().min(65_536)).shuffle().deflate(4);
             }
+            // Fletcher-32 checksum of every chunk (an empty dataset has no chunk to protect).
+            if !v.is_empty() {
+                b = b.fletcher32();
+            }
             Ok(b.with_data(v).create(name)?)
         }
         match self {

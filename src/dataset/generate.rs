@@ -79,6 +79,11 @@ pub fn generate(
             ),
         ));
     }
+    // Draw and check every run of this file before any simulation (a crack through its tooth,
+    // a unit gearbox out of range): bad input fails in seconds, not after hours.
+    for k in 0..n_local {
+        recipe.sample_run(shard.index + k * shard.count)?;
+    }
     let mut writer = DatasetWriter::create(
         out,
         FileInfo {

@@ -416,3 +416,338 @@ pub fn inspect(path: &Path) -> Result<Report> {
         problems,
     })
 }
+
+/// What `inspect --verify` found (see [`verify`]).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct VerifyReport {
+    /// Datasets read in full.
+    pub datasets: u64,
+    /// Of those, datasets that carry the Fletcher-32 checksum filter.
+    pub with_checksum: u64,
+    /// Chunks read (signals: one per sample).
+    pub chunks: u64,
+    /// Bytes of stored (decoded) data read.
+    pub bytes: u64,
+    /// Problems found (empty when the file verifies).
+    pub problems: Vec<String>,
+}
+
+impl VerifyReport {
+    /// Human-readable summary.
+    pub fn text(&self) -> String {
+        let mut o = format!(
+            "verify          {} datasets ({} with Fletcher-32 checksums), {} chunks, {:.1} MB read\n",
+            self.datasets,
+            self.with_checksum,
+            self.chunks,
+            self.bytes as f64 / 1e6
+        );
+        if self.problems.is_empty() {
+            o.push_str(
+                "verify          OK (every chunk read; labels, runs and splits consistent)\n",
+            );
+        } else {
+            for p in &self.problems {
+                o.push_str(&format!("verify FAILED   {p}\n"));
+            }
+        }
+        o
+    }
+}
+
+fn has_checksum(ds: &hdf5::Dataset) -> bool {
+    ds.filters()
+        .iter()
+        .any(|f| matches!(f, hdf5::filters::Filter::Fletcher32))
+}
+
+/// Read every chunk of every dataset of a gearsynth file and check that its contents agree
+/// with each other (`gearsynth inspect --verify`).
+///
+/// What passes guarantees:
+/// - every chunk of `/signals`, `/features`, `/labels`, `/meta`, `/splits` and `/recipe`
+///   decodes; for datasets with the Fletcher-32 filter (every non-empty dataset gearsynth
+///   ≥ 0.2.0 writes, except virtual ones) HDF5 checks each chunk's checksum on read, so a
+///   changed byte fails (a random corruption passes with probability about 2⁻³² per chunk);
+/// - every signal value is finite, and no feature is ±∞ (undefined features are NaN);
+/// - the labels agree with each other: healthy ⇔ fault_component = healthy ⇔
+///   severity_class = healthy ⇔ tooth_index = −1, crack sizes 0 on healthy samples and
+///   0 < q0, 0 < wc_ratio ≤ 1, 0 ≤ q2 ≤ q0 on faulted ones, planet_index set exactly for
+///   planet faults, severity in [0, 1] and severity_class its bin (labels/schema.toml);
+/// - the windows of each run are consecutive samples with window_index 0, 1, … and the same
+///   run-level labels;
+/// - every split equals the one the stored recipe builds from these labels (so no run is on
+///   two sides and no sample is missing or repeated).
+///
+/// It does not re-run the physics: a file whose signals were replaced consistently, with
+/// checksums recomputed, passes.
+pub fn verify(path: &Path) -> Result<VerifyReport> {
+    let file = hdf5::File::open(path).map_err(|e| {
+        Error::Input(InputError::new(
+            "FILE",
+            format!("cannot open {}: {e}", path.display()),
+        ))
+    })?;
+    let mut rep = VerifyReport::default();
+    let mut problems = Vec::new();
+    // Signals, one chunk (sample) at a time.
+    let mut n = 0usize;
+    for name in ["signals/vibration", "signals/tach"] {
+        let Ok(ds) = file.dataset(name) else {
+            if name == "signals/vibration" {
+                problems.push("no /signals/vibration".into());
+            }
+            continue;
+        };
+        rep.datasets += 1;
+        rep.with_checksum += has_checksum(&ds) as u64;
+        let shape = ds.shape();
+        if name == "signals/vibration" {
+            n = shape.first().copied().unwrap_or(0);
+        }
+        for i in 0..shape.first().copied().unwrap_or(0) {
+            let read = if shape.len() == 3 {
+                ds.read_slice::<f32, _, ndarray::Ix3>((i..i + 1, .., ..))
+                    .map(|a| a.into_raw_vec_and_offset().0)
+            } else {
+                ds.read_slice::<f32, _, ndarray::Ix2>((i..i + 1, ..))
+                    .map(|a| a.into_raw_vec_and_offset().0)
+            };
+            match read {
+                Ok(v) => {
+                    rep.chunks += 1;
+                    rep.bytes += 4 * v.len() as u64;
+                    if v.iter().any(|x| !x.is_finite()) {
+                        problems.push(format!("{name}: sample {i} holds non-finite values"));
+                    }
+                }
+                Err(e) => problems.push(format!("{name}: sample {i} cannot be read: {e}")),
+            }
+        }
+    }
+    // Features.
+    if let Ok(fg) = file.group("features") {
+        for g in fg.member_names()? {
+            let ds = fg.dataset(&g)?;
+            rep.datasets += 1;
+            rep.with_checksum += has_checksum(&ds) as u64;
+            rep.chunks += ds.num_chunks().unwrap_or(1) as u64;
+            match ds.read_raw::<f32>() {
+                Ok(v) => {
+                    rep.bytes += 4 * v.len() as u64;
+                    if v.iter().any(|x| x.is_infinite()) {
+                        problems.push(format!("features/{g} holds ±inf"));
+                    }
+                    let names = read_attr_strs(&ds, "names").unwrap_or_default();
+                    if ds.shape().get(1) != Some(&names.len()) {
+                        problems.push(format!(
+                            "features/{g}: {} names for {:?} columns",
+                            names.len(),
+                            ds.shape().get(1)
+                        ));
+                    }
+                }
+                Err(e) => problems.push(format!("features/{g} cannot be read: {e}")),
+            }
+        }
+    }
+    // Labels and metadata.
+    let mut labels: Vec<(String, Column)> = Vec::new();
+    for group in ["labels", "meta"] {
+        let Ok(g) = file.group(group) else {
+            problems.push(format!("no /{group} group"));
+            continue;
+        };
+        for name in g.member_names()? {
+            let ds = g.dataset(&name)?;
+            rep.datasets += 1;
+            rep.with_checksum += has_checksum(&ds) as u64;
+            rep.chunks += ds.num_chunks().unwrap_or(1) as u64;
+            match Column::read_native(&ds) {
+                Ok(c) => {
+                    rep.bytes += 8 * c.len() as u64;
+                    if c.len() != n {
+                        problems.push(format!("{group}/{name} has {} rows, expected {n}", c.len()));
+                    } else if group == "labels" {
+                        labels.push((name, c));
+                    }
+                }
+                Err(e) => problems.push(format!("{group}/{name} cannot be read: {e}")),
+            }
+        }
+    }
+    let recipe_text = match crate::dataset::h5::read_str_dataset(&file, "recipe") {
+        Ok(t) => {
+            rep.datasets += 1;
+            rep.bytes += t.len() as u64;
+            Some(t)
+        }
+        Err(e) => {
+            problems.push(format!("/recipe cannot be read: {e}"));
+            None
+        }
+    };
+    check_labels(&labels, &mut problems);
+    // Splits: stored == rebuilt from the stored recipe and the labels.
+    let rebuilt = match (&recipe_text, crate::dataset::writer::run_infos(&labels)) {
+        (Some(t), Ok(runs)) => match crate::dataset::recipe::Recipe::parse_stored(t, "/recipe") {
+            Ok(r) => match crate::dataset::splits::build_splits(&r, &runs) {
+                Ok(s) => Some(s),
+                Err(e) => {
+                    problems.push(format!("splits cannot be rebuilt: {e}"));
+                    None
+                }
+            },
+            Err(e) => {
+                problems.push(format!("the stored recipe does not parse: {e}"));
+                None
+            }
+        },
+        (_, Err(e)) => {
+            problems.push(format!("runs: {e}"));
+            None
+        }
+        _ => None,
+    };
+    if let Ok(sg) = file.group("splits") {
+        let mut names = sg.member_names()?;
+        names.sort();
+        let mut expected: Vec<String> = rebuilt
+            .iter()
+            .flatten()
+            .map(|s| s.strategy.clone())
+            .collect();
+        expected.sort();
+        if rebuilt.is_some() && names != expected {
+            problems.push(format!(
+                "splits {names:?} differ from the recipe's strategies {expected:?}"
+            ));
+        }
+        for strategy in names {
+            let g = sg.group(&strategy)?;
+            let want = rebuilt.iter().flatten().find(|s| s.strategy == strategy);
+            for part in ["train", "val", "test"] {
+                let Ok(ds) = g.dataset(part) else {
+                    problems.push(format!("splits/{strategy}/{part} missing"));
+                    continue;
+                };
+                rep.datasets += 1;
+                rep.with_checksum += has_checksum(&ds) as u64;
+                match ds.read_raw::<u64>() {
+                    Ok(idx) => {
+                        rep.bytes += 8 * idx.len() as u64;
+                        let expect = want.map(|w| match part {
+                            "train" => &w.train,
+                            "val" => &w.val,
+                            _ => &w.test,
+                        });
+                        if let Some(e) = expect {
+                            if *e != idx {
+                                problems.push(format!(
+                                    "splits/{strategy}/{part} ({} samples) differs from the split \
+                                     the stored recipe builds from the labels ({} samples)",
+                                    idx.len(),
+                                    e.len()
+                                ));
+                            }
+                        }
+                    }
+                    Err(e) => {
+                        problems.push(format!("splits/{strategy}/{part} cannot be read: {e}"))
+                    }
+                }
+            }
+        }
+    } else {
+        problems.push("no /splits group".into());
+    }
+    rep.problems = problems;
+    Ok(rep)
+}
+
+/// Cross-checks of the label columns (see [`verify`]).
+fn check_labels(labels: &[(String, Column)], problems: &mut Vec<String>) {
+    let col = |name: &str| labels.iter().find(|(n, _)| n == name).map(|(_, c)| c);
+    let names = [
+        "fault_component",
+        "planet_index",
+        "tooth_index",
+        "q0_mm",
+        "wc_ratio",
+        "q2_mm",
+        "severity",
+        "severity_class",
+        "run_id",
+        "window_index",
+    ];
+    let cols: Vec<Option<&Column>> = names.iter().map(|n| col(n)).collect();
+    if let Some(i) = cols.iter().position(|c| c.is_none()) {
+        problems.push(format!("labels/{} missing", names[i]));
+        return;
+    }
+    let c: Vec<&Column> = cols.into_iter().flatten().collect();
+    let [fc, pi, ti, q0, wc, q2, sev, sc, run, win] =
+        [c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9]];
+    let bins = &crate::dataset::schema::LabelSchema::builtin().severity_classes;
+    let mut bad = 0usize;
+    let mut first: Option<String> = None;
+    let mut flag = |i: usize, what: &str| {
+        bad += 1;
+        if first.is_none() {
+            first = Some(format!("sample {i}: {what}"));
+        }
+    };
+    let n = fc.len();
+    for i in 0..n {
+        let f = fc.get_f64(i) as i64;
+        let healthy = f == 0;
+        let (q0v, wcv, q2v, s) = (q0.get_f64(i), wc.get_f64(i), q2.get_f64(i), sev.get_f64(i));
+        if !(0..=3).contains(&f) {
+            flag(i, "fault_component out of range");
+        }
+        if healthy != (ti.get_f64(i) as i64 == -1) {
+            flag(i, "tooth_index is -1 exactly when healthy");
+        }
+        if (f == 2) != (pi.get_f64(i) as i64 >= 0) {
+            flag(i, "planet_index is set exactly for planet faults");
+        }
+        if healthy && (q0v != 0.0 || wcv != 0.0 || q2v != 0.0 || s != 0.0) {
+            flag(i, "a healthy sample has a crack size or severity");
+        }
+        let crack_ok = q0v > 0.0 && wcv > 0.0 && wcv <= 1.0 && (0.0..=q0v).contains(&q2v);
+        if !healthy && !crack_ok {
+            flag(
+                i,
+                "crack sizes outside 0 < q0, 0 < wc_ratio <= 1, 0 <= q2 <= q0",
+            );
+        }
+        if !(0.0..=1.0).contains(&s) {
+            flag(i, "severity outside [0, 1]");
+        }
+        if sc.get_f64(i) as i64 != bins.classify(!healthy, s) as i64 {
+            flag(i, "severity_class is not the bin of severity");
+        }
+        // Runs: consecutive windows 0, 1, … with the same run-level labels.
+        let w = win.get_f64(i) as i64;
+        let same_run = i > 0 && run.get_f64(i) == run.get_f64(i - 1);
+        if same_run {
+            if w != win.get_f64(i - 1) as i64 + 1 {
+                flag(
+                    i,
+                    "window_index does not follow the previous window of its run",
+                );
+            }
+            if fc.get_f64(i) != fc.get_f64(i - 1) || sev.get_f64(i) != sev.get_f64(i - 1) {
+                flag(i, "run-level labels differ within a run");
+            }
+        } else if w != 0 {
+            flag(i, "a run does not start at window_index 0");
+        }
+    }
+    if bad > 0 {
+        problems.push(format!(
+            "labels: {bad} inconsistencies, first at {}",
+            first.unwrap_or_default()
+        ));
+    }
+}

@@ -47,6 +47,10 @@ fn input_err(path: &Path, problem: impl Into<String>) -> Error {
     Error::Input(InputError::new("SHARD", problem).in_file(path.display().to_string()))
 }
 
+fn read_err(path: &Path, e: hdf5::Error) -> Error {
+    input_err(path, format!("cannot read: {e}"))
+}
+
 fn read_columns(group: &hdf5::Group, order: &[String]) -> Result<Vec<(String, Column)>> {
     let mut names = group.member_names()?;
     // Schema order first (labels), then the rest alphabetically.
@@ -69,6 +73,20 @@ fn read_columns(group: &hdf5::Group, order: &[String]) -> Result<Vec<(String, Co
 pub fn merge(inputs: &[PathBuf], out: &Path, virtual_signals: bool) -> Result<MergeSummary> {
     if inputs.is_empty() {
         return Err(Error::input("SHARD", "no input files given"));
+    }
+    // The output must be none of the shards (through any path or link): a virtual merge over
+    // itself would point at itself, a copy would replace a shard being read.
+    for p in inputs {
+        if crate::outfile::same_file(out, p) {
+            return Err(Error::input(
+                "--out",
+                format!(
+                    "{} is also an input ({}): choose another output path",
+                    out.display(),
+                    p.display()
+                ),
+            ));
+        }
     }
     crate::dataset::writer::prepare_output(out)?;
     let schema = LabelSchema::builtin();
@@ -103,7 +121,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path, virtual_signals: bool) -> Result<Me
             Some(_) => {}
         }
         let text = read_str_dataset(&file, "recipe")?;
-        let r = Recipe::parse(&text, &p.display().to_string())?;
+        let r = Recipe::parse_stored(&text, &p.display().to_string())?;
         let index: u64 = read_attr_num(&file, "shard_index")?;
         let n: u64 = read_attr_num(&file, "shard_count")?;
         let runs: u64 = read_attr_num(&file, "runs_in_file")?;
@@ -199,6 +217,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path, virtual_signals: bool) -> Result<Me
         .map(|p| p.display().to_string())
         .collect::<Vec<_>>()
         .join(", ");
+    let werr = |e: Error| crate::outfile::write_error("--out", out, e);
     let mut writer = DatasetWriter::create(
         out,
         FileInfo {
@@ -213,7 +232,8 @@ pub fn merge(inputs: &[PathBuf], out: &Path, virtual_signals: bool) -> Result<Me
                 ),
             ],
         },
-    )?;
+    )
+    .map_err(werr)?;
     let vib0 = shards[0].file.dataset("signals/vibration")?;
     let shape = vib0.shape();
     let (nch, len) = (shape[1], shape[2]);
@@ -272,14 +292,16 @@ pub fn merge(inputs: &[PathBuf], out: &Path, virtual_signals: bool) -> Result<Me
             let v = s
                 .file
                 .dataset("signals/vibration")?
-                .read_slice::<f32, _, ndarray::Ix3>((a..b, .., ..))?
+                .read_slice::<f32, _, ndarray::Ix3>((a..b, .., ..))
+                .map_err(|e| read_err(&s.path, e))?
                 .into_raw_vec_and_offset()
                 .0;
             let t = if has_tach {
                 Some(
                     s.file
                         .dataset("signals/tach")?
-                        .read_slice::<f32, _, ndarray::Ix2>((a..b, ..))?
+                        .read_slice::<f32, _, ndarray::Ix2>((a..b, ..))
+                        .map_err(|e| read_err(&s.path, e))?
                         .into_raw_vec_and_offset()
                         .0,
                 )
@@ -294,7 +316,8 @@ pub fn merge(inputs: &[PathBuf], out: &Path, virtual_signals: bool) -> Result<Me
             .map(|(spec, ds)| {
                 let mut blk = spec.clone();
                 blk.values = ds
-                    .read_slice::<f32, _, ndarray::Ix2>((a..b, ..))?
+                    .read_slice::<f32, _, ndarray::Ix2>((a..b, ..))
+                    .map_err(|e| read_err(&s.path, e))?
                     .into_raw_vec_and_offset()
                     .0;
                 Ok(blk)
@@ -320,11 +343,11 @@ pub fn merge(inputs: &[PathBuf], out: &Path, virtual_signals: bool) -> Result<Me
                 "signals/vibration has an unexpected shape",
             ));
         }
-        writer.push(&rec)?;
+        writer.push(&rec).map_err(werr)?;
     }
     let samples = writer.n_samples() as u64;
     drop(shards);
-    writer.finish()?;
+    writer.finish().map_err(werr)?;
     Ok(MergeSummary {
         runs: total_runs,
         samples,

@@ -1,6 +1,6 @@
 //! Datasets: recipes, sampling of runs, the label schema, the streaming HDF5 writer, splits,
-//! merging of shards and inspection (design.md "HDF5 file", "Labels", "Splits",
-//! "Reproducibility and scale"). The only module besides the CLI that touches files.
+//! merging of shards and inspection (the README's "The dataset file", "Labels", "Splits",
+//! "Reproducibility"). The only module besides the CLI that touches files.
 //!
 //! The physics enters through one boundary, [`source::SampleSource`]: given a
 //! [`recipe::RunCase`] it returns the run's windows. Everything here is tested against a

@@ -132,8 +132,10 @@ fn default_angle() -> Dist {
 /// `[faults]`: fault prevalence, location and crack-size distributions.
 ///
 /// Crack sizes follow Chen & Shao (2013) Eqs. 18–19: when a drawn `wc_ratio` is below 1, q2 is
-/// set to 0 (Eq. 18 has no q2); otherwise q2 = min(drawn q2, q0). Checks that need the tooth
-/// geometry (a crack through the tooth) are made by the stiffness stage when the run is built.
+/// set to 0 (Eq. 18 has no q2); otherwise q2 is the drawn value, which must not exceed q0 (see
+/// `q2_rule`). A drawn crack that would go through its tooth is refused by
+/// [`Recipe::sample_run`] with the recipe fields and the run named; `generate` draws every run
+/// before it simulates any.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaultsSection {
@@ -155,12 +157,28 @@ pub struct FaultsSection {
     /// Cracked width fraction Wc/W, every value in (0, 1]. Default choice [0.5, 1.0].
     #[serde(default = "default_wc")]
     pub wc_ratio: Dist,
-    /// Depth at x = 0 when Wc = W (mm), in [0, 100], clipped to q0. Default 0.
+    /// Depth at x = 0 when Wc = W (mm), in [0, 100], at most q0 (Eq. 19). Default 0.
     #[serde(default = "zero_dist")]
     pub q2_mm: Dist,
+    /// What to do when a q2_mm draw can exceed the q0_mm draw of the same run: `"refuse"`
+    /// (default: the recipe is refused unless every q2_mm value is ≤ every q0_mm value) or
+    /// `"clip_to_q0"` (q2 = min(q2 draw, q0), stored as clipped in `/labels/q2_mm`).
+    #[serde(default)]
+    pub q2_rule: Q2Rule,
     /// Crack inclination (deg), in [0, 89]. Default 60 (Table 1).
     #[serde(default = "default_angle")]
     pub angle_deg: Dist,
+}
+
+/// `faults.q2_rule`: how a q2 draw above q0 is handled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Q2Rule {
+    /// Refuse a recipe whose q2_mm can exceed its q0_mm (default).
+    #[default]
+    Refuse,
+    /// Clip q2 to the run's q0.
+    ClipToQ0,
 }
 
 fn zero_dist() -> Dist {
@@ -177,6 +195,7 @@ impl Default for FaultsSection {
             q0_mm: default_q0(),
             wc_ratio: default_wc(),
             q2_mm: zero_dist(),
+            q2_rule: Q2Rule::Refuse,
             angle_deg: default_angle(),
         }
     }
@@ -284,7 +303,9 @@ pub struct SignalSection {
     /// Output sampling rate (Hz), in [100, 1e6]. Default 20000.
     #[serde(default = "default_fs")]
     pub sampling_rate_hz: f64,
-    /// Samples per window, in [16, 10^7]. Default 20000 (1 s at 20 kHz).
+    /// Samples per window, in [64, 10^7] (64 = `features::MIN_SAMPLES`). Default 20000 (1 s at
+    /// 20 kHz). The run must also fit in memory: `gearsynth generate` refuses a recipe whose
+    /// peak-memory estimate ([`Recipe::peak_memory_bytes`]) exceeds the available memory.
     #[serde(default = "default_len")]
     pub window_length: usize,
     /// Windows cut from each run, in [1, 10^5]. Default 1.
@@ -352,7 +373,7 @@ pub struct DatasetSection {
     pub description: String,
 }
 
-/// Split strategies (design.md "Splits").
+/// Split strategies (the README's "Splits").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, PartialOrd, Ord)]
 #[serde(rename_all = "snake_case")]
 pub enum Strategy {
@@ -362,7 +383,7 @@ pub enum Strategy {
     HeldOutSpeed,
     /// Test = runs of the held-out gearbox units.
     HeldOutUnit,
-    /// Train on severe faults, validate on moderate, test on incipient (healthy runs shared).
+    /// Train on severe faults, validate on moderate, test on incipient (healthy runs split with the recipe fractions).
     SevereToIncipient,
 }
 
@@ -445,7 +466,7 @@ impl Default for SplitsSection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RecipeFile {
-    /// `[gearbox]`: the nominal gearbox (design.md key names).
+    /// `[gearbox]`: the nominal gearbox (the key names of a config).
     pub gearbox: GearboxSection,
     /// `[units]`.
     #[serde(default)]
@@ -506,6 +527,17 @@ pub struct Recipe {
     /// Unit factors, one per unit.
     pub units: Vec<UnitFactors>,
 }
+
+/// Fixed part of the peak-memory estimate [`Recipe::peak_memory_bytes`] (bytes): the process,
+/// stiffness tables and writer. Measured 18 MB (`/usr/bin/time -v`, 1 thread), rounded up.
+pub const PEAK_MEMORY_BASE_BYTES: f64 = 32e6;
+
+/// Bytes per output sample and degree of freedom of one run in flight, for the estimate
+/// [`Recipe::peak_memory_bytes`]. Measured on 2026-12-16 (gearsynth 0.2.0, chen2013 gearbox,
+/// 21 DOF, faulted runs with their healthy twin, 4× oversampling, 1 thread): peak RSS 85, 285 and
+/// 553 MB for runs of 20 000, 80 000 and 160 000 samples, a slope of 3.35 kB per sample, i.e.
+/// 160 B per DOF-sample; 200 B leaves 25% margin.
+pub const PEAK_BYTES_PER_DOF_SAMPLE: f64 = 200.0;
 
 /// One simulated run: a gearbox unit, a fault, an operating condition and a noise seed.
 #[derive(Debug, Clone)]
@@ -569,19 +601,6 @@ impl RunCase {
     }
 }
 
-fn toml_err(e: toml::de::Error, source: &str) -> Error {
-    let msg = e.message().replace('\n', " ");
-    let field = match e.span() {
-        Some(span) => format!("recipe (byte {}..{})", span.start, span.end),
-        None => "recipe".to_string(),
-    };
-    Error::Input(InputError {
-        source_name: Some(source.to_string()),
-        field,
-        problem: msg,
-    })
-}
-
 impl Recipe {
     /// Read, parse and validate a recipe file.
     pub fn load(path: &Path) -> Result<Self> {
@@ -595,9 +614,26 @@ impl Recipe {
         Self::parse(&text, &source)
     }
 
+    /// Parse and validate the recipe stored in a dataset file (`/recipe`, for `merge` and
+    /// `inspect --verify`). Recipes written before `faults.q2_rule` existed clipped q2 to q0,
+    /// so a stored recipe without that key is read with `q2_rule = "clip_to_q0"`.
+    pub fn parse_stored(text: &str, source: &str) -> Result<Self> {
+        let mut file: RecipeFile = toml::from_str(text)
+            .map_err(|e| crate::error::toml_error(&e, text, source, "recipe"))?;
+        let has_rule = toml::from_str::<toml::Table>(text)
+            .ok()
+            .and_then(|t| t.get("faults").and_then(|f| f.get("q2_rule")).cloned())
+            .is_some();
+        if !has_rule {
+            file.faults.q2_rule = Q2Rule::ClipToQ0;
+        }
+        Self::validate(file, text, source).map_err(|e| e.in_file(source))
+    }
+
     /// Parse and validate recipe text; `source` names the file in errors.
     pub fn parse(text: &str, source: &str) -> Result<Self> {
-        let file: RecipeFile = toml::from_str(text).map_err(|e| toml_err(e, source))?;
+        let file: RecipeFile = toml::from_str(text)
+            .map_err(|e| crate::error::toml_error(&e, text, source, "recipe"))?;
         Self::validate(file, text, source).map_err(|e| e.in_file(source))
     }
 
@@ -682,6 +718,20 @@ impl Recipe {
         }
         f.q2_mm.validate("faults.q2_mm", 0.0, 100.0, "mm")?;
         f.angle_deg.validate("faults.angle_deg", 0.0, 89.0, "deg")?;
+        // q2 is used only when Wc = W (Eq. 19), and there 0 ≤ q2 ≤ q0.
+        let (q0_lo, _) = f.q0_mm.support();
+        let (_, q2_hi) = f.q2_mm.support();
+        if f.q2_rule == Q2Rule::Refuse && f.wc_ratio.support().1 >= 1.0 && q2_hi > q0_lo {
+            return Err(Error::input(
+                "faults.q2_mm",
+                format!(
+                    "can exceed faults.q0_mm (q2 up to {q2_hi} mm, q0 from {q0_lo} mm) but Eq. 19 \
+                     needs q2 ≤ q0: keep q2_mm ≤ {q0_lo} mm, or set faults.q2_rule = \"clip_to_q0\" \
+                     to clip each draw to its run's q0"
+                ),
+            ));
+        }
+
         // [operating]
         let o = &file.operating;
         o.speed_rpm
@@ -752,7 +802,12 @@ impl Recipe {
                 Ok(())
             }
         };
-        int_range("signal.window_length", s.window_length, 16, 10_000_000)?;
+        int_range(
+            "signal.window_length",
+            s.window_length,
+            crate::features::MIN_SAMPLES,
+            10_000_000,
+        )?;
         int_range("signal.windows_per_run", s.windows_per_run, 1, 100_000)?;
         let hop = s.window_hop.unwrap_or(s.window_length);
         int_range("signal.window_hop", hop, 1, 10_000_000)?;
@@ -784,6 +839,18 @@ impl Recipe {
             }
             other => other,
         })?;
+        // Every spectral feature must lie below Nyquist at the fastest speed a run can reach.
+        let fastest =
+            smax + if pw.ramp > 0.0 {
+                o.ramp_delta_rpm.support().1.max(0.0)
+            } else {
+                0.0
+            } + if pw.sinusoidal > 0.0 {
+                o.speed_fluctuation_rpm.support().1
+            } else {
+                0.0
+            };
+        check_nyquist(&gearbox, fastest, s.sampling_rate_hz)?;
         // [dataset]
         let d = &file.dataset;
         let runs = match (d.runs, d.samples) {
@@ -915,6 +982,28 @@ impl Recipe {
         Ok((g, si))
     }
 
+    /// Output-rate samples one run simulates: settle_s·f_s + (windows_per_run − 1)·hop +
+    /// window_length.
+    pub fn run_samples(&self) -> u64 {
+        let s = &self.file.signal;
+        (s.settle_s * s.sampling_rate_hz).ceil() as u64
+            + (s.windows_per_run as u64 - 1) * self.window_hop as u64
+            + s.window_length as u64
+    }
+
+    /// Estimated peak memory (bytes) of `generate` with `threads` workers on this recipe:
+    /// M = M0 + T · n_run · n_dof · b, with n_run = [`Recipe::run_samples`], n_dof = 3(N + 3),
+    /// T = min(threads, runs) and M0 = [`PEAK_MEMORY_BASE_BYTES`], b =
+    /// [`PEAK_BYTES_PER_DOF_SAMPLE`]. Each worker holds one run's band-limited simulation (and,
+    /// for a faulted run, its healthy twin), which grows with the run length and the number of
+    /// degrees of freedom; the buffered runs waiting for the writer (f32 windows) are small
+    /// beside it.
+    pub fn peak_memory_bytes(&self, threads: usize) -> f64 {
+        let t = (threads as u64).min(self.runs).max(1) as f64;
+        let n_dof = 3.0 * (self.gearbox.planets as f64 + 3.0);
+        PEAK_MEMORY_BASE_BYTES + t * self.run_samples() as f64 * n_dof * PEAK_BYTES_PER_DOF_SAMPLE
+    }
+
     /// Samples per run.
     pub fn windows_per_run(&self) -> usize {
         self.file.signal.windows_per_run
@@ -1011,6 +1100,9 @@ impl Recipe {
         let operating = Operating::from_section(&operating_section).map_err(ctx)?;
         let unit_id = (run % self.units.len() as u64) as usize;
         let (gearbox_section, gearbox) = self.unit_gearbox(unit_id).map_err(ctx)?;
+        if let Some(f) = &fault {
+            check_crack_on_tooth(&gearbox, f).map_err(ctx)?;
+        }
         let s = &self.file.signal;
         Ok(RunCase {
             run_id: run,
@@ -1034,6 +1126,60 @@ impl Recipe {
             sensors: self.file.sensors.clone(),
         })
     }
+}
+
+/// Refuse a recipe whose fastest speed `fastest_rpm` puts a spectral feature above the Nyquist
+/// frequency f_s/2 ([`FeatureConfig::highest_frequency_hz`], default feature settings as the
+/// pipeline uses them); the message gives the highest valid speed, speed · (f_s/2)/f_max.
+fn check_nyquist(gearbox: &Gearbox, fastest_rpm: f64, fs: f64) -> Result<()> {
+    let features = crate::features::FeatureConfig::default();
+    let f_max = features.highest_frequency_hz(
+        &gearbox.kinematics(fastest_rpm),
+        gearbox.ring.teeth,
+        gearbox.planets,
+    );
+    let nyquist = 0.5 * fs;
+    if f_max > nyquist {
+        let highest = (fastest_rpm * nyquist / f_max).floor();
+        return Err(Error::input(
+            "operating.speed_rpm",
+            format!(
+                "runs reach {fastest_rpm} rpm (speed_rpm plus ramp and fluctuation), where the \
+                 features read spectrum lines up to {f_max:.0} Hz, above the Nyquist frequency \
+                 {nyquist} Hz of signal.sampling_rate_hz = {fs}: the highest valid speed is \
+                 {highest} rpm (or raise sampling_rate_hz to at least {:.0} Hz)",
+                (2.0 * f_max).ceil()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Refuse a sampled crack that goes through its tooth (q0 sin α_c ≥ h_root, Chen & Shao 2013
+/// Fig. 3; `stiffness::crack::validate_crack`), naming the recipe fields `faults.q0_mm` /
+/// `faults.angle_deg` and the drawn values.
+fn check_crack_on_tooth(gearbox: &Gearbox, fault: &Fault) -> Result<()> {
+    use crate::stiffness::{crack::validate_crack, mesh_model, CrackedGear, MeshKind};
+    let gear = match fault.site {
+        CrackSite::Sun { .. } => CrackedGear::Sun,
+        CrackSite::Planet { .. } => CrackedGear::Planet,
+    };
+    let model = mesh_model(gearbox, MeshKind::SunPlanet)?;
+    let Some(tooth) = model.cracked_tooth_model(gear) else {
+        return Ok(());
+    };
+    validate_crack(tooth, &fault.crack, "faults.").map_err(|e| match e {
+        Error::Input(mut ie) => {
+            ie.problem = format!(
+                "{}; drawn q0_mm = {:.4}, angle_deg = {:.2}: narrow faults.q0_mm or faults.angle_deg",
+                ie.problem,
+                fault.crack.q0 * 1e3,
+                fault.crack.angle.to_degrees()
+            );
+            Error::Input(ie)
+        }
+        other => other,
+    })
 }
 
 /// z ~ N(0, 1) truncated to [−t, t] (t = 0 gives 0).
@@ -1077,7 +1223,8 @@ location_weights = { sun = 1.0, planet = 1.0, ring = 0.0 }   # ring cracks are n
 tooth_index = "uniform"        # or "zero"
 q0_mm = { type = "uniform", min = 0.1, max = 1.5 }
 wc_ratio = { type = "choice", values = [0.5, 1.0] }
-q2_mm = { type = "uniform", min = 0.0, max = 1.0 }           # 0 when wc_ratio < 1, ≤ q0
+q2_mm = { type = "uniform", min = 0.0, max = 1.0 }           # 0 when wc_ratio < 1
+q2_rule = "clip_to_q0"         # each q2 draw clipped to its run's q0 (default "refuse")
 angle_deg = 60.0
 
 [operating]

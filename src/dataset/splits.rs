@@ -1,4 +1,4 @@
-//! Train/val/test splits (design.md "Splits"), grouped by run: the windows of one simulated
+//! Train/val/test splits (the README's "Splits"), grouped by run: the windows of one simulated
 //! run are always on the same side, because windows of one run share the unit, the fault, the
 //! operating condition and the noise realisation and would leak between splits otherwise.
 //!

@@ -1,11 +1,12 @@
-//! The streaming, atomic HDF5 writer (design.md "HDF5 file").
+//! The streaming, atomic HDF5 writer (the README's "The dataset file").
 //!
 //! Layout: root attributes (schema_version, generator, recipe_sha256, seed, created_utc,
 //! license, citation, shard info, `complete`), `/recipe`, `/gearbox` attributes,
 //! `/signals/vibration` f32 `[n_samples, n_channels, length]` (one sample per chunk, gzip +
 //! shuffle), optional `/signals/tach` f32 `[n_samples, length]`, `/labels/<field>`,
 //! `/meta/<field>`, `/features/<group>` f32 `[n_samples, n_features]`,
-//! `/splits/<strategy>/{train,val,test}` u64.
+//! `/splits/<strategy>/{train,val,test}` u64. Every non-empty dataset carries the HDF5
+//! Fletcher-32 checksum filter, so a corrupted chunk fails to read (`inspect --verify`).
 //!
 //! Signals and features are written run by run as they arrive (in sample order); labels and
 //! metadata (a few scalars per sample) are kept in memory and written by [`DatasetWriter::finish`],
@@ -480,16 +481,18 @@ impl Drop for TempPath {
 }
 
 /// Check an output path before any work: not a directory, parent directory exists (created
-/// when missing) and is writable. Returns the temporary name `<out>.tmp-<pid>`.
+/// when missing) and is writable. Returns the temporary name `<out>.tmp-<pid>`
+/// ([`crate::outfile::temp_path`]). The command line adds the input, overwrite and stale-file
+/// rules of [`crate::outfile::check_outputs`].
 pub fn prepare_output(out: &Path) -> Result<PathBuf> {
     let name = out.display().to_string();
     let bad = |p: String| Error::Input(InputError::new("--out", p));
     if out.is_dir() {
         return Err(bad(format!("{name} is a directory")));
     }
-    let file_name = out
-        .file_name()
-        .ok_or_else(|| bad(format!("{name} has no file name")))?;
+    if out.file_name().is_none() {
+        return Err(bad(format!("{name} has no file name")));
+    }
     let parent = match out.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
@@ -500,12 +503,10 @@ pub fn prepare_output(out: &Path) -> Result<PathBuf> {
         std::fs::create_dir_all(&parent)
             .map_err(|e| bad(format!("cannot create directory {}: {e}", parent.display())))?;
     }
-    let mut tmp_name = file_name.to_os_string();
-    tmp_name.push(format!(".tmp-{}", std::process::id()));
-    let tmp = parent.join(tmp_name);
+    let tmp = crate::outfile::temp_path(out);
     // Probe writability now so that a bad path fails before any simulation.
     std::fs::File::create(&tmp)
-        .map_err(|e| bad(format!("cannot write in {}: {e}", parent.display())))?;
+        .map_err(|e| crate::outfile::write_error("--out", out, Error::Io(e)))?;
     let _ = std::fs::remove_file(&tmp);
     Ok(tmp)
 }
@@ -680,6 +681,7 @@ impl DatasetWriter {
                     .chunk((1, nch, len))
                     .shuffle()
                     .deflate(4)
+                    .fletcher32()
                     .create("vibration")?;
                 let tach = if rec.tach.is_some() {
                     Some(
@@ -688,6 +690,7 @@ impl DatasetWriter {
                             .chunk((1, len))
                             .shuffle()
                             .deflate(4)
+                            .fletcher32()
                             .create("tach")?,
                     )
                 } else {
@@ -781,6 +784,7 @@ impl DatasetWriter {
                     .chunk((rows, nf))
                     .shuffle()
                     .deflate(4)
+                    .fletcher32()
                     .create(b.name.as_str())?;
                 attr_strs(&ds, "names", &b.names)?;
                 attr_strs(&ds, "units", &b.units)?;
@@ -992,10 +996,11 @@ fn write_splits(file: &hdf5::File, splits: &[SplitSet]) -> Result<()> {
             attr_str(&g, k, v)?;
         }
         for (part, idx) in [("train", &s.train), ("val", &s.val), ("test", &s.test)] {
-            let ds = g
-                .new_dataset_builder()
-                .with_data(idx.as_slice())
-                .create(part)?;
+            let mut b = g.new_dataset_builder();
+            if !idx.is_empty() {
+                b = b.fletcher32();
+            }
+            let ds = b.with_data(idx.as_slice()).create(part)?;
             attr_num(&ds, "n_runs", s.runs_in(part) as u64)?;
         }
     }

@@ -135,7 +135,41 @@ impl Default for FeatureConfig {
     }
 }
 
+/// Fewest samples per channel [`compute`] accepts (the spectra, envelope and TSA need at least
+/// this many).
+pub const MIN_SAMPLES: usize = 64;
+
 impl FeatureConfig {
+    /// Highest frequency (Hz) that a spectral feature reads at the kinematics `kin` of a stage
+    /// with `ring_teeth` ring teeth and `planets` planets:
+    ///
+    /// f_max = max( K f_m,                                  mesh harmonics A(k f_m), k ≤ K
+    ///              o_K f_c,                                 planet-pass order o_K ≥ K Z_r
+    ///              K_sb f_m + n_sb f_max,fam,               individual sidebands
+    ///              f_m + n_ser f_max,fam,                   first SER harmonic
+    ///              f_m (1 + b) )                            envelope band
+    ///
+    /// with f_max,fam = max(f_e, f_dp, f_c) the sideband families, K = `mesh_harmonics`,
+    /// K_sb = `sideband_harmonics`, n_sb = `sideband_orders`, n_ser = `ser_orders`, b =
+    /// `envelope_half_band` (module doc; Chen & Shao 2013 Eqs. 5–7 for the frequencies). A
+    /// spectral feature is NaN above Nyquist, so every feature is defined iff f_max ≤ f_s/2.
+    /// Every term is proportional to the speed, so the highest valid speed is
+    /// speed · (f_s/2) / f_max.
+    pub fn highest_frequency_hz(&self, kin: &Kinematics, ring_teeth: u32, planets: usize) -> f64 {
+        let fam = kin.f_e.max(kin.f_dp).max(kin.f_c);
+        let k = self.mesh_harmonics;
+        let (_, o_hi) = surviving_orders_around(k, ring_teeth, planets);
+        [
+            k as f64 * kin.f_m,
+            o_hi as f64 * kin.f_c,
+            self.sideband_harmonics as f64 * kin.f_m + self.sideband_orders as f64 * fam,
+            kin.f_m + self.ser_orders as f64 * fam,
+            kin.f_m * (1.0 + self.envelope_half_band),
+        ]
+        .into_iter()
+        .fold(0.0, f64::max)
+    }
+
     /// Check every field against its allowed range.
     pub fn validate(&self) -> Result<()> {
         let int = |field: &str, v: usize, lo: usize, hi: usize| {
@@ -238,10 +272,10 @@ impl FeatureInput<'_> {
             ));
         }
         let n = self.len();
-        if n < 64 {
+        if n < MIN_SAMPLES {
             return Err(Error::input(
                 "channels",
-                format!("need at least 64 samples per channel, got {n}"),
+                format!("need at least {MIN_SAMPLES} samples per channel, got {n}"),
             ));
         }
         if let Some((i, c)) = self.channels.iter().enumerate().find(|(_, c)| c.len() != n) {
@@ -321,7 +355,7 @@ impl Baseline {
 }
 
 const REF_SPECTRUM: &str = "Hann amplitude spectrum, picking rule of gearsynth::features::spectrum (Grandke 1983); Chen & Shao 2013 Sec. 4.2";
-const REF_PLANET_PASS: &str = "McFadden & Smith 1985, J. Sound Vib. 101(1); physics.md §7";
+const REF_PLANET_PASS: &str = "McFadden & Smith 1985, J. Sound Vib. 101(1); docs/sensor-path.md";
 const REF_SIDEBAND: &str =
     "Lebold et al. 2000 (SLF, sideband index); Hanson et al. 2007 (SER); Chen & Shao 2013 Sec. 4.2";
 const REF_ENVELOPE: &str =
@@ -561,7 +595,7 @@ impl FeatureEngine {
             g.values.reserve(g.names.len());
         }
 
-        // Angle-domain plans, shared by every channel.
+        // Angle-domain plans, common to every channel.
         let ratio_p = zs as f64 / zp as f64;
         let (ca, sa) = (input.carrier_angle, input.sun_angle);
         let ppr = self.config.tsa_points_per_rev;

@@ -39,6 +39,7 @@ location_weights = { sun = 1.0, planet = 1.0 }
 q0_mm = { type = "uniform", min = 0.1, max = 1.5 }
 wc_ratio = { type = "choice", values = [0.5, 1.0] }
 q2_mm = { type = "uniform", min = 0.0, max = 1.0 }
+q2_rule = "clip_to_q0"
 angle_deg = { type = "normal", mean = 50.0, sd = 10.0, min = 20.0, max = 70.0 }
 
 [operating]
