@@ -1,6 +1,6 @@
 //! Rigid-body kinematics of a planetary stage with the ring fixed, sun input and carrier output.
 //!
-//! Reference: Chen & Shao (2013) Eqs. 5–7; physics.md §1. All frequencies in Hz.
+//! Reference: Chen & Shao (2013) Eqs. 5–7; docs/kinematics.md. All frequencies in Hz.
 
 /// Characteristic frequencies of a planetary stage at one sun speed.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]

@@ -1,6 +1,6 @@
 //! Lumped planetary model (Lin & Parker 1999; Chen & Shao 2013 Eq. 3) and its modal analysis.
 //!
-//! Rotating carrier frame, 3 DOF per member (physics.md §6): carrier, ring, sun, planets 1..N,
+//! Rotating carrier frame, 3 DOF per member (docs/phasing.md): carrier, ring, sun, planets 1..N,
 //! each `x, y, u = r θ` (planets: radial ζ_n, tangential η_n, u_n), r the base radius of a gear
 //! and the planet-centre radius r_c for the carrier. 3(N + 3) DOF in all.
 //!
@@ -15,7 +15,7 @@
 //!   −x_c sin ψ_n + y_c cos ψ_n + u_c − η_n (stiffness k_p each).
 //!
 //! Summing k v vᵀ over these reproduces the block matrices K_c1..3, K_r1..3, K_s1..3 of
-//! Lin & Parker (physics.md §6); `tests/model_invariants.rs` checks it against
+//! Lin & Parker (docs/phasing.md); `tests/model_invariants.rs` checks it against
 //! [`PlanetaryModel::block_formula_km`], which is written from the block formulas.
 //!
 //! Sign conventions (used by [`mesh_phasing`]): angles positive anticlockwise (the paper), the
@@ -329,7 +329,7 @@ impl PlanetaryModel {
     }
 
     /// K_m written directly from the block formulas of Lin & Parker (1999) as listed in
-    /// physics.md §6 (K_c1..3, K_r1..3, K_s1..3); `k` = per-mesh stiffnesses (model order).
+    /// docs/phasing.md (K_c1..3, K_r1..3, K_s1..3); `k` = per-mesh stiffnesses (model order).
     /// Used to check the rank-one assembly.
     pub fn block_formula_km(&self, k: &[f64]) -> DMatrix<f64> {
         let n = self.planets;
@@ -436,7 +436,7 @@ pub enum ModeKind {
 
 impl ModeKind {
     /// Name used by `gearsynth modes --json`: the rigid-body mode is reported as
-    /// "rotational" at 0 Hz (design.md).
+    /// "rotational" at 0 Hz.
     pub fn json_name(self) -> &'static str {
         match self {
             ModeKind::Rotational | ModeKind::RigidBody => "rotational",
@@ -609,7 +609,7 @@ fn mean_from_tables(gb: &Gearbox) -> Result<(f64, f64)> {
 // Mesh phasing
 // ---------------------------------------------------------------------------------------------
 
-/// Mesh phases of every mesh (Parker & Lin 2004; physics.md §5), integer parts included.
+/// Mesh phases of every mesh (Parker & Lin 2004; docs/phasing.md), integer parts included.
 ///
 /// Mesh-cycle coordinate of the sun–planet mesh of planet n:
 ///   h_sp,n = Z_s (θ_s − θ_c)/2π + γ_sp,n,  γ_sp,n = −Z_s ψ_n / 2π,

@@ -2,7 +2,7 @@
 //! rotation, the input torque T_s(t), and the breakpoint times at which mesh-stiffness
 //! transitions occur.
 //!
-//! Kinematics (physics.md §1, Chen & Shao 2013 Eq. 5; ring fixed, sun input, carrier output):
+//! Kinematics (docs/kinematics.md, Chen & Shao 2013 Eq. 5; ring fixed, sun input, carrier output):
 //!
 //! ```text
 //! ω_c = ρ ω_s,  ρ = Z_s / (Z_s + Z_r)          carrier speed (rad/s)

@@ -1,6 +1,6 @@
 //! The data a simulation hands to the sensor model, the features and the writers.
 //!
-//! Pure data, no I/O. Coordinates follow the lumped model (physics.md §6): per member x, y, u in
+//! Pure data, no I/O. Coordinates follow the lumped model (docs/phasing.md): per member x, y, u in
 //! the rotating carrier frame (planets: radial ζ, tangential η, u), u = r θ on the base radius.
 
 use serde::Serialize;

@@ -1,4 +1,4 @@
-//! Gear condition indicators on a time-synchronous average (physics.md §9).
+//! Gear condition indicators on a time-synchronous average (docs/features.md).
 //!
 //! References: Stewart (1977) FM0/FM4; Zakrajsek, Townsend & Decker (1994) NA4, NB4;
 //! Martin (1989) M6A, M8A; Lebold, McClintic, Campbell, Byington & Maynard (2000) review;
@@ -53,7 +53,7 @@ pub const INDICATOR_FORMULAS: [&str; 9] = [
 ];
 
 /// Reference of the indicators.
-pub const INDICATOR_REFERENCE: &str = "Stewart 1977 (FM0, FM4); Martin 1989 (M6A, M8A); Zakrajsek, Townsend & Decker 1994 (NA4, NB4); Vecer, Kreidl & Smid 2005 (ER); Lebold et al. 2000; planetary regular orders: McFadden & Smith 1985, physics.md §7, §9";
+pub const INDICATOR_REFERENCE: &str = "Stewart 1977 (FM0, FM4); Martin 1989 (M6A, M8A); Zakrajsek, Townsend & Decker 1994 (NA4, NB4); Vecer, Kreidl & Smid 2005 (ER); Lebold et al. 2000; planetary regular orders: McFadden & Smith 1985, docs/sensor-path.md, docs/features.md";
 
 /// Condition indicators of one TSA.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,7 +1,7 @@
 //! Mesh-harmonic and sideband measures on an amplitude spectrum.
 //!
 //! All amplitudes are picked with [`AmplitudeSpectrum::amplitude_at`] (Hann, amplitude-correct,
-//! see the spectrum module). Sideband families (physics.md §1, §8): sun-fault modulation at
+//! see the spectrum module). Sideband families (docs/kinematics.md, docs/features.md): sun-fault modulation at
 //! f_e = f_s − f_c (Chen & Shao 2013 Sec. 4.2: sun-crack sidebands are spaced by f_e, not f_ds),
 //! planet-fault modulation at f_dp = f_m/Z_p (Eq. 7) and planet-pass/carrier modulation at f_c.
 
@@ -68,7 +68,7 @@ pub fn sideband_energy_ratio(
 }
 
 /// Nearest carrier orders that survive the planet-pass cancellation around mesh harmonic k
-/// (physics.md §7, McFadden & Smith 1985): with N equally spaced planets the healthy fixed-sensor
+/// (docs/sensor-path.md, McFadden & Smith 1985): with N equally spaced planets the healthy fixed-sensor
 /// signal only holds carrier orders o ≡ 0 (mod N). Returns (largest such o ≤ k Z_r, smallest
 /// such o ≥ k Z_r); both equal k Z_r when k Z_r ≡ 0 (mod N). For Z_r = 70, N = 4: (68, 72).
 pub fn surviving_orders_around(k: usize, z_r: u32, planets: usize) -> (usize, usize) {

@@ -278,7 +278,7 @@ pub struct OrderSets {
 ///
 /// - Sun-relative and planet-spin domains (Stewart 1977; Zakrajsek et al. 1994): mesh orders
 ///   m Z, regular orders m Z and m Z ± 1 (the first sidebands).
-/// - Carrier domain, N equally spaced planets (physics.md §7, McFadden & Smith 1985): a fixed
+/// - Carrier domain, N equally spaced planets (docs/sensor-path.md, McFadden & Smith 1985): a fixed
 ///   sensor sees the mesh only at the surviving carrier orders o ≡ 0 (mod N) around m Z_r (for
 ///   Z_r = 70, N = 4: 68 and 72, not 70). Mesh orders: m Z_r and the surviving o with
 ///   |o − m Z_r| ≤ N/2; regular: those, m Z_r ± 1, and the surviving o with |o − m Z_r| ≤ N. With

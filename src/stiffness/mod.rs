@@ -1,5 +1,5 @@
 //! Mesh stiffness: potential-energy tooth compliance, root crack, angle-dependent tables
-//! (Chen & Shao 2013 Sec. 2.2, Eqs. 8–21; physics.md §3–5).
+//! (Chen & Shao 2013 Sec. 2.2, Eqs. 8–21; docs/stiffness.md, docs/phasing.md).
 //!
 //! One tooth pair in contact at roll position τ (mesh cycles since the pair entered contact):
 //!
@@ -481,7 +481,7 @@ pub fn contact_ratio(gb: &Gearbox, mesh: MeshKind) -> f64 {
 }
 
 /// Stiffness tables of every mesh of the stage for one fault: one table per planet, in planet
-/// order; healthy tables are shared (the same `Arc`).
+/// order; healthy tables are one `Arc` reused.
 #[derive(Debug, Clone)]
 pub struct FaultTables {
     /// Sun–planet mesh of planets 1..N.

@@ -2,7 +2,7 @@
 //!
 //! h is the mesh-cycle coordinate: it advances by 1 per mesh period (one base pitch of roll).
 //! A healthy mesh repeats every cycle; a cracked tooth makes the curve periodic over the Z
-//! teeth of the cracked gear (physics.md §5, Chen & Shao 2013 Eqs. 20–21).
+//! teeth of the cracked gear (docs/phasing.md, Chen & Shao 2013 Eqs. 20–21).
 //!
 //! The curve jumps where the number of tooth pairs in contact changes. The table stores, for
 //! each uniform cell of width 1/`cells_per_cycle`, one cubic polynomial per smooth piece of the

@@ -1,4 +1,4 @@
-//! Potential-energy compliance of one spur tooth (Chen & Shao 2013 Eqs. 8–12; physics.md §3).
+//! Potential-energy compliance of one spur tooth (Chen & Shao 2013 Eqs. 8–12; docs/stiffness.md).
 //!
 //! The tooth is a non-uniform cantilever on its centreline. Coordinates: x along the centreline
 //! from the gear centre, h the half-thickness of the section at x. A section is located through
@@ -21,7 +21,7 @@
 //!
 //! Root circle below the base circle (external, Z ≲ 41 at 20°): between R_f and R_b the tooth is a
 //! straight segment of constant half-thickness h_b = R_b sin α2 from x_f = √(R_f² − h_b²) to
-//! x_b = R_b cos α2 (physics.md §3). Root above the base circle: only the involute above R_f.
+//! x_b = R_b cos α2 (docs/stiffness.md). Root above the base circle: only the involute above R_f.
 //! Internal (ring) teeth are involute from their tip R_a to their root R_f > R_b and widen
 //! toward the root; the load acts on the tip side, so the span is [x_c, x_root].
 
@@ -388,7 +388,7 @@ impl ToothModel {
     /// - c_a = ∫ (α2 − α) cos α sin²α1 / (2E[sin α + (α2 − α) cos α]) dα
     ///
     /// over α from −α1 (contact) to α2 − φ_root (α2 at the base circle), plus the straight root
-    /// segment below the base circle, whose closed-form contribution is shared with the general
+    /// segment below the base circle, whose closed-form contribution is common to the general
     /// method.
     pub fn compliance_tian(&self, phi_c: f64) -> Compliance {
         assert_eq!(self.gear.kind, GearKind::External);
@@ -436,7 +436,7 @@ pub fn hertz_compliance_per_width(e: f64, nu: f64) -> f64 {
 }
 
 /// Sainsot, Velex & Duverger (2004) coefficients (A, B, C, D, E, F) for L*, M*, P*, Q*
-/// (physics.md §3, paper Eq. 12).
+/// (docs/stiffness.md, paper Eq. 12).
 const SAINSOT: [[f64; 6]; 4] = [
     [-5.574e-5, -1.9986e-3, -2.3015e-4, 4.7702e-3, 0.0271, 6.8045],
     [60.111e-5, 28.100e-3, -83.431e-4, -9.9256e-3, 0.1624, 0.9086],
@@ -446,7 +446,7 @@ const SAINSOT: [[f64; 6]; 4] = [
     ],
 ];
 
-/// Validity ranges of the Sainsot fit, as quoted in physics.md §3.
+/// Validity ranges of the Sainsot fit, as quoted in docs/stiffness.md.
 const SAINSOT_RANGE: [(&str, f64, f64); 4] = [
     ("L*", 6.82, 6.94),
     ("M*", 1.08, 3.29),
@@ -636,7 +636,7 @@ mod tests {
         // Tian's α1 = tan α_c − α2 is the load angle β.
         let l = t.load(phi);
         assert!((l.beta - (phi - g.half_angle_at_base())).abs() < 1e-12);
-        // The load line crosses the centreline at R_b / cos β (physics.md §3, u_f).
+        // The load line crosses the centreline at R_b / cos β (docs/stiffness.md, u_f).
         assert!((l.x_cross - g.base_radius / l.beta.cos()).abs() < 1e-12);
     }
 }
