@@ -21,7 +21,7 @@
 //!
 //! ## Breakpoints (discontinuities of the right-hand side)
 //! A mesh-stiffness jump makes f discontinuous in t. An adaptive method stepping blindly across
-//! it rejects steps until h is tiny (physics.md §5). `integrate` therefore asks the caller for
+//! it rejects steps until h is tiny (docs/phasing.md). `integrate` therefore asks the caller for
 //! the next discontinuity time t_b > t (`next_break`) and
 //! - shortens the step that would cross t_b so that it ends exactly on t_b (a step that would
 //!   overshoot by less than 1 % is stretched to t_b; one that would end within one further step

@@ -1,5 +1,5 @@
 //! Time simulation of the lumped planetary model with angle-dependent mesh stiffness
-//! (Chen & Shao 2013 Eq. 3 with Eqs. 20–21; physics.md §5–6).
+//! (Chen & Shao 2013 Eq. 3 with Eqs. 20–21; docs/phasing.md).
 //!
 //! State y = [q, q̇] of the elastic motion in the rotating carrier frame:
 //!
@@ -412,7 +412,7 @@ pub struct PlanetarySystem {
 }
 
 impl PlanetarySystem {
-    /// Mesh coordinate h_nom(t) + h_vib,static shared by all meshes before their offsets.
+    /// Mesh coordinate h_nom(t) + h_vib,static common to all meshes before their offsets.
     #[inline]
     fn h_ref(&self, t: f64) -> f64 {
         self.nominal.rel(t) * self.zs_over_2pi + self.hvib_static

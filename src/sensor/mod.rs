@@ -1,7 +1,7 @@
 //! What a fixed sensor measures: accelerometers on the ring housing, a tachometer, and the
 //! paper's rotating-frame planet-1 radial signal as a virtual channel.
 //!
-//! # Signal model (physics.md §7)
+//! # Signal model (docs/sensor-path.md)
 //!
 //! For an accelerometer at fixed-frame angle θ_k with unit axis e (radial e_r = (cos θ_k,
 //! sin θ_k) or tangential e_t = (−sin θ_k, cos θ_k)), the vibration arriving at the mount is
@@ -567,7 +567,7 @@ pub fn measure_with_report(
             .then(|| Cascade::butterworth_lowpass(cfg.band.lowpass_order, lp_hz, fs)),
     };
 
-    // --- sources shared by all accelerometers ---------------------------------------------
+    // --- sources common to all accelerometers ------------------------------------------
     let ring = (cfg.ring_gain > 0.0).then(|| {
         let (ax, ay) = body_accel(sim, dofs.ring[0], dofs.ring[1], rates.as_ref());
         (ax, ay, &sim.acceleration[dofs.ring[2]])
