@@ -2,8 +2,10 @@
 //! tests/python/read_dataset.py on it (three-line load, shapes, labels, run-disjoint splits,
 //! features recomputed in numpy).
 //!
-//! When python3, h5py or numpy is missing the test prints a loud SKIPPED and passes — unless
-//! the environment variable CI is set, in which case it fails.
+//! The interpreter is `$GEARSYNTH_PYTHON` if set, else the repository's virtual environment
+//! `.venv/bin/python` (the README's install line creates it), else `python3`. When it lacks
+//! h5py or numpy the test prints a loud SKIPPED and passes — unless the environment variable
+//! CI is set, in which case it fails.
 
 mod dataset_support;
 
@@ -12,16 +14,30 @@ use std::process::Command;
 use dataset_support::*;
 use gearsynth::dataset::{generate, GenerateOptions};
 
+/// The Python interpreter to use (module doc).
+fn python() -> String {
+    if let Some(p) = std::env::var_os("GEARSYNTH_PYTHON") {
+        return p.to_string_lossy().into_owned();
+    }
+    let venv = concat!(env!("CARGO_MANIFEST_DIR"), "/.venv/bin/python");
+    if std::path::Path::new(venv).exists() {
+        venv.to_string()
+    } else {
+        "python3".to_string()
+    }
+}
+
 fn python_ready() -> Result<(), String> {
-    let out = Command::new("python3")
+    let out = Command::new(python())
         .args(["-c", "import h5py, numpy"])
         .output()
-        .map_err(|e| format!("python3 not runnable: {e}"))?;
+        .map_err(|e| format!("{} not runnable: {e}", python()))?;
     if out.status.success() {
         Ok(())
     } else {
         Err(format!(
-            "python3 lacks h5py/numpy: {}",
+            "{} lacks h5py/numpy: {}",
+            python(),
             String::from_utf8_lossy(&out.stderr).trim()
         ))
     }
@@ -49,7 +65,7 @@ fn h5py_reads_the_dataset() {
     )
     .unwrap();
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/read_dataset.py");
-    let res = Command::new("python3")
+    let res = Command::new(python())
         .arg(script)
         .arg(&out)
         .output()
@@ -75,7 +91,7 @@ fn h5py_reads_the_dataset() {
         let arr = ndarray::Array2::from_shape_vec((v.len() / nf, nf), v).unwrap();
         ds.write(&arr).unwrap();
     }
-    let res = Command::new("python3")
+    let res = Command::new(python())
         .arg(script)
         .arg(&out)
         .output()
