@@ -9,7 +9,7 @@
 //! 2. one simulation covering every window, band-limited before decimation to the output
 //!    rate ([`antialias::simulate`]: 4× oversampled integration output, linear-phase FIR);
 //! 3. the sensor model with the run's noise seed ([`sensor::measure`]);
-//! 4. the healthy reference of the relative-severity and NA4/NB4 features (physics.md §9,
+//! 4. the healthy reference of the relative-severity and NA4/NB4 features (docs/features.md,
 //!    Chen & Shao 2013 Eq. 25): the healthy run of the same unit and operating condition,
 //!    measured with an independent noise seed ([`baseline_noise_seed`]) — like a baseline
 //!    recording of the same machine when it was healthy. For a faulted run that is a second

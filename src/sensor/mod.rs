@@ -2,7 +2,7 @@
 //! default, not measurable on a rig) the paper's rotating-frame planet-1 radial signal as a
 //! virtual channel.
 //!
-//! # Signal model
+//! # Signal model (docs/housing-sensor.md)
 //!
 //! An accelerometer at fixed-frame angle θ_k on the ring housing, with unit axis e (radial
 //! e_r = (cos θ_k, sin θ_k) or tangential e_t = (−sin θ_k, cos θ_k)), reads
