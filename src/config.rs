@@ -240,27 +240,42 @@ fn default_fs() -> f64 {
 fn default_duration() -> f64 {
     1.0
 }
-fn default_settle() -> f64 {
-    0.1
+/// Default settling interval (s): 0.05.
+///
+/// Every run starts from the static deflection under the mean load; the start transient decays
+/// with the modal damping. Measured on the band-limited outputs (test
+/// `accuracy_contract::settling_study`, healthy chen2013 at f_m = 400 Hz, 150 and 300 N·m): the
+/// change over one mesh period, relative to the RMS, of planet-1 radial acceleration is
+/// 7.6e-10 at 0.02 s and ≤ 5e-12 (rounding) from 0.03 s on with the paper's damping ratio 0.05;
+/// with 0.03 it is 1.1e-8 at 0.03 s and ≤ 5e-12 from 0.05 s on. 0.05 s therefore leaves no
+/// measurable transient for damping ratios down to ≈ 0.03 (the decay rate scales with the
+/// damping ratio: lower ones need proportionally longer).
+pub fn default_settle() -> f64 {
+    0.05
 }
-/// Default relative tolerance of the DOPRI5 time integration: 1e-5.
+/// Default relative tolerance of the DOPRI5 time integration: 3e-5.
 ///
-/// Chosen by accuracy against a tight reference (rtol 1e-9), chen2013 with the sun crack
-/// crack2.Ds at 1000 rpm, 0.5 s recorded, planet-1 radial acceleration (test
-/// `simulate::tests::rtol_accuracy`, 2026-12-13):
+/// Chosen on what users get, the band-limited accelerations of every DOF and the band-limited
+/// mesh forces of every mesh (`antialias::simulate`, 4× oversampling), against the same outputs
+/// with rtol 1e-9, over the nine cases of the accuracy contract (`tests/accuracy_contract.rs`:
+/// chen2013 healthy, Crack2 H on a sun and on a planet-1 tooth, ±200 rpm ramps, a sinusoidal
+/// speed fluctuation, a torque fluctuation, N = 3 and N = 5; 0.05 s settled, 0.2 s recorded;
+/// test `dopri5_tolerance_study`, 2026-12-16). Worst case over all channels and cases:
 ///
-/// | rtol | steps/s | RMS error | worst line error / A(f_m) | waveform error < 8 kHz, 20 kHz grid |
-/// |------|---------|-----------|---------------------------|-------------------------------------|
-/// | 1e-6 | 164 k   | 1.6e-4    | 1.7e-4                    | 5.6e-4                              |
-/// | 1e-5 | 107 k   | 9.4e-4    | 2.1e-3                    | 6.4e-3                              |
-/// | 1e-4 | 74 k    | 6.7e-3    | 1.7e-2                    | 7.7e-2                              |
+/// | rtol | steps per simulated s | waveform error < 0.4 f_s | worst mesh line (> 5 % of largest) |
+/// |------|-----------------------|--------------------------|------------------------------------|
+/// | 1e-6 | 164 k                 | 2.9e-5                   | 1.6e-4                             |
+/// | 1e-5 | 107 k                 | 2.6e-4                   | 2.6e-3                             |
+/// | 3e-5 | 89 k                  | 6.8e-4                   | 6.4e-3                             |
+/// | 1e-4 | 74 k                  | 2.5e-3                   | 1.4e-2 (fails: sun crack, sun.y)   |
+/// | 3e-4 | 64 k                  | 7.8e-3                   | 4.1e-2                             |
 ///
-/// (lines: m·f_m and m·f_m ± k·f_ds, m = 1..3, k = 1, 2; the waveform error is the RMS of the
-/// difference below 8 kHz relative to the reference there, on the aliased 20 kHz output grid
-/// the sensor receives.) 1e-5 keeps every measure below 1 % for 1.5× fewer steps than 1e-6;
-/// 1e-4 lets the in-band waveform err by 8 % and single small sidebands by up to 19 %.
+/// The contract is a waveform error ≤ 0.5 % and every mesh line within 1 %; 3e-5 is the
+/// loosest tolerance measured that meets it with margin (1.6× on the lines), for 1.2× fewer steps
+/// than 1e-5. (An earlier study on aliased point samples, whose error is dominated by the
+/// 13–21 kHz ringing that the anti-alias filter removes, had asked for 1e-5.)
 pub fn default_rtol() -> f64 {
-    1e-5
+    3e-5
 }
 
 /// `[simulation]`: output sampling and integrator settings.
@@ -273,10 +288,11 @@ pub struct SimulationSection {
     /// Recorded duration after settling (s). Default 1.
     #[serde(default = "default_duration")]
     pub duration_s: f64,
-    /// Settling interval integrated and discarded before recording (s). Default 0.1.
+    /// Settling interval integrated and discarded before recording (s). Default 0.05
+    /// (evidence at `default_settle`).
     #[serde(default = "default_settle")]
     pub settle_s: f64,
-    /// Relative tolerance of the adaptive integrator. Default 1e-5 (evidence at `default_rtol`).
+    /// Relative tolerance of the adaptive integrator. Default 3e-5 (evidence at `default_rtol`).
     #[serde(default = "default_rtol")]
     pub rtol: f64,
 }

@@ -40,14 +40,11 @@
 //!   Band-limited outputs come from [`crate::antialias::simulate`], which uses
 //!   [`simulate_with_impulse`]; the literature tests use point samples at 49 kHz only for
 //!   displacements and for cracked − healthy differences.
-//! - **Tolerances**: per-component atol = rtol × (|q_static,i| floored at 10% of the largest
-//!   static deflection and at the transmission-error amplitude), × ω_max for velocities.
-//!   Against a rtol 1e-9 reference (chen2013, sun crack crack2.Ds, test `rtol_accuracy`):
-//!   rtol 1e-6 takes ≈164k steps per simulated second, 1e-5 (the default) ≈107k with
-//!   planet-1 radial RMS within 0.1 %, mesh-line amplitudes within 0.2 % of the f_m line and
-//!   the in-band (< 8 kHz) waveform within 0.7 %, 1e-4 ≈74k but 8 % waveform error; the
-//!   stability floor of the 21 kHz mode is ≈40k. The step count is set by the accuracy of the
-//!   11–21 kHz ringing that every stiffness jump excites, not by stability.
+//! - **Tolerances** (DOPRI5): per-component atol = rtol × (|q_static,i| floored at 10% of the
+//!   largest static deflection and at the transmission-error amplitude), × ω_max for
+//!   velocities. The step count is set by the accuracy of the 11–21 kHz ringing that every
+//!   stiffness jump excites, not by stability; the default rtol and its accuracy on the
+//!   band-limited outputs are documented at [`crate::config::default_rtol`].
 //!
 //! The right-hand side does not allocate: all buffers live in [`PlanetarySystem`].
 
@@ -1432,137 +1429,5 @@ mod tests {
             worst = worst.max((s - s0).abs()).max((c - c0).abs());
         }
         assert!(worst < 5e-15, "worst error {worst:e}");
-    }
-
-    /// Amplitude spectrum (Hann window, single-sided, amplitude-corrected) of `x` sampled at fs.
-    fn spectrum(x: &[f64]) -> Vec<f64> {
-        use realfft::RealFftPlanner;
-        let n = x.len();
-        let mut buf: Vec<f64> = x
-            .iter()
-            .enumerate()
-            .map(|(i, v)| v * (0.5 - 0.5 * (TWO_PI * i as f64 / n as f64).cos()))
-            .collect();
-        let fft = RealFftPlanner::<f64>::new().plan_fft_forward(n);
-        let mut out = fft.make_output_vec();
-        fft.process(&mut buf, &mut out).unwrap();
-        out.iter().map(|c| 4.0 * c.norm() / n as f64).collect()
-    }
-
-    /// Peak amplitude within ±1 bin of f.
-    fn peak(spec: &[f64], df: f64, f: f64) -> f64 {
-        let i = (f / df).round() as usize;
-        spec[i.saturating_sub(1)..(i + 2).min(spec.len())]
-            .iter()
-            .cloned()
-            .fold(0.0, f64::max)
-    }
-
-    /// Relative RMS of (x − r) over the spectral bins below f_hi (Hz), relative to r there.
-    fn band_error(x: &[f64], r: &[f64], fs: f64, f_hi: f64) -> f64 {
-        let d: Vec<f64> = x.iter().zip(r).map(|(a, b)| a - b).collect();
-        let (sd, sr) = (spectrum(&d), spectrum(r));
-        let df = fs / x.len() as f64;
-        let m = ((f_hi / df) as usize).min(sd.len());
-        let e: f64 = sd[..m].iter().map(|v| v * v).sum();
-        let p: f64 = sr[..m].iter().map(|v| v * v).sum();
-        (e / p).sqrt()
-    }
-
-    /// Accuracy of the integrator tolerance against a tight reference (rtol 1e-9), chen2013 with
-    /// the sun crack crack2.Ds, 1000 rpm, 0.5 s after 0.1 s settling, output at 40 kHz (so the
-    /// 11–21 kHz modes are resolved) and decimated to the 20 kHz production grid (aliased, as the
-    /// sensor receives it). Metrics on planet-1 radial acceleration: RMS, amplitudes at m·f_m
-    /// (m = 1..3) and the sidebands m·f_m ± k·f_ds (k = 1, 2), relative error of the waveform
-    /// below 8 kHz and over the whole band. The evidence behind `config::default_rtol`.
-    /// Run: `cargo test --release --lib rtol_accuracy -- --ignored --nocapture`.
-    #[test]
-    #[ignore = "accuracy study, ~1 min in release"]
-    fn rtol_accuracy() {
-        let c = chen();
-        let gb = c.gearbox().unwrap();
-        let op = c.operating().unwrap();
-        let fault = c.fault("sun:crack2.Ds").unwrap();
-        let tables = crate::stiffness::fault_tables(&gb, fault.as_ref()).unwrap();
-        let kin = gb.kinematics(op.speed_rpm);
-        let run = |rtol: f64| {
-            let sim = Simulation {
-                sampling_rate_hz: 40_000.0,
-                duration_s: 0.5,
-                settle_s: 0.1,
-                rtol,
-            };
-            let r = simulate(&gb, &tables, &op, &sim).unwrap();
-            let i = r
-                .dof_names
-                .iter()
-                .position(|d| d == "planet1.zeta")
-                .unwrap();
-            (r.acceleration[i].clone(), r.stats)
-        };
-        let (aref, sref) = run(1e-9);
-        let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
-        let dec = |x: &[f64]| x.iter().step_by(2).cloned().collect::<Vec<f64>>();
-        let fs = 40_000.0;
-        let df = fs / aref.len() as f64;
-        let spec_ref = spectrum(&aref);
-        let mut lines: Vec<(String, f64)> = Vec::new();
-        for m in 1..=3 {
-            let fm = m as f64 * kin.f_m;
-            lines.push((format!("{m}f_m"), fm));
-            for k in [-2i32, -1, 1, 2] {
-                lines.push((format!("{m}f_m{:+}f_ds", k), fm + k as f64 * kin.f_ds));
-            }
-        }
-        println!(
-            "reference rtol 1e-9: {} steps, {} RHS ({:.0} steps per simulated s); f_m {:.2} Hz, f_ds {:.3} Hz",
-            sref.steps,
-            sref.rhs_evals,
-            sref.steps as f64 / 0.6,
-            kin.f_m,
-            kin.f_ds
-        );
-        let mut worst_default = 0.0f64;
-        for rtol in [1e-7, 1e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3] {
-            let (a, st) = run(rtol);
-            let rms_err = rms(&a) / rms(&aref) - 1.0;
-            let spec = spectrum(&a);
-            let mut worst_line = 0.0f64;
-            let mut worst_name = String::new();
-            let a_fm = peak(&spec_ref, df, kin.f_m);
-            let mut worst_rel_fm = 0.0f64;
-            for (name, f) in &lines {
-                let (x, r) = (peak(&spec, df, *f), peak(&spec_ref, df, *f));
-                let e = (x - r).abs() / r;
-                if e > worst_line {
-                    worst_line = e;
-                    worst_name = name.clone();
-                }
-                worst_rel_fm = worst_rel_fm.max((x - r).abs() / a_fm);
-            }
-            let b8 = band_error(&a, &aref, fs, 8000.0);
-            let ball = band_error(&a, &aref, fs, fs / 2.0);
-            let b8_20 = band_error(&dec(&a), &dec(&aref), fs / 2.0, 8000.0);
-            println!(
-                "rtol {rtol:.0e}: {:>7.0} steps/s, {:>8.0} RHS/s, rejected {:>5}; RMS {:+.2e}; \
-                 lines: worst {:.2e} ({worst_name}), worst/|A(f_m)| {:.2e}; \
-                 waveform error <8 kHz {:.2e} (40 kHz grid) {:.2e} (20 kHz grid, aliased), full band {:.2e}",
-                st.steps as f64 / 0.6,
-                st.rhs_evals as f64 / 0.6,
-                st.rejected,
-                rms_err,
-                worst_line,
-                worst_rel_fm,
-                b8,
-                b8_20,
-                ball
-            );
-            if rtol == crate::config::SimulationSection::default().rtol {
-                worst_default = rms_err.abs().max(worst_rel_fm).max(b8_20);
-            }
-        }
-        // The default tolerance keeps RMS, line amplitudes (relative to the f_m line) and the
-        // in-band waveform within 1 % of the reference.
-        assert!(worst_default < 0.01, "default rtol error {worst_default}");
     }
 }

@@ -266,7 +266,7 @@ fn default_len() -> usize {
     20_000
 }
 fn default_settle() -> f64 {
-    0.1
+    crate::config::default_settle()
 }
 /// The integrator tolerance of `[simulation]` configs, [`crate::config::default_rtol`] (its
 /// doc gives the accuracy study behind the value).
@@ -293,10 +293,11 @@ pub struct SignalSection {
     /// Start-to-start distance of windows (samples), in [1, 10^7]. Default window_length.
     #[serde(default)]
     pub window_hop: Option<usize>,
-    /// Settling interval simulated and discarded (s), in [0, 60]. Default 0.1.
+    /// Settling interval simulated and discarded (s), in [0, 60]. Default 0.05
+    /// (`config::default_settle`).
     #[serde(default = "default_settle")]
     pub settle_s: f64,
-    /// Integrator relative tolerance, in [1e-12, 1e-2]. Default 1e-5 (`config::default_rtol`).
+    /// Integrator relative tolerance, in [1e-12, 1e-2]. Default 3e-5 (`config::default_rtol`).
     #[serde(default = "default_rtol")]
     pub rtol: f64,
 }
