@@ -69,6 +69,7 @@ fn bench(c: &mut Criterion) {
         duration_s: 0.9,
         settle_s: 0.1,
         rtol,
+        integrator: Default::default(),
     };
     let cases = [("rtol_1e-5_default", base.rtol), ("rtol_1e-6", 1e-6)];
     // Counters from a second run of each case (the first call also warms caches and the

@@ -1,5 +1,6 @@
 //! Profiling driver: the chen2013 healthy case, 1 simulated second at 20 kHz, repeated.
-//! `cargo run --release --example sim_profile -- [repeats]` (use under `perf record`).
+//! `cargo run --release --example sim_profile -- [repeats] [exponential|dopri5]` (use under
+//! `perf record`).
 use gearsynth::config::{ConfigFile, Simulation};
 use gearsynth::simulate::simulate;
 use gearsynth::stiffness::fault_tables;
@@ -21,6 +22,10 @@ fn main() {
         duration_s: 0.9,
         settle_s: 0.1,
         rtol: base.rtol,
+        integrator: match std::env::args().nth(2).as_deref() {
+            Some("dopri5") => gearsynth::config::IntegratorKind::Dopri5,
+            _ => gearsynth::config::IntegratorKind::Exponential,
+        },
     };
     for _ in 0..reps {
         let t0 = Instant::now();

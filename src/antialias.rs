@@ -252,6 +252,7 @@ pub fn simulate(
         duration_s: n_fine as f64 / f_in,
         settle_s: sim.settle_s - left as f64 / f_in,
         rtol: sim.rtol,
+        integrator: sim.integrator,
     };
     let (fine, impulse) = simulate::simulate_with_impulse(gb, tables, op, &fine_sim)?;
     if fine.len() < n_fine {

@@ -278,6 +278,42 @@ pub fn default_rtol() -> f64 {
     3e-5
 }
 
+/// Time integrator of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum IntegratorKind {
+    /// Adaptive Dormand–Prince 5(4) at `rtol` ([`crate::integrate`]): the default and the
+    /// reference.
+    #[default]
+    Dopri5,
+    /// Exponential integrator, exact per contact state, fixed step of at most 1/160 000 s
+    /// ([`crate::expint`]). Meets the accuracy contract of `tests/accuracy_contract.rs` but is
+    /// not yet faster than DOPRI5 (see the module doc), so it is opt-in.
+    Exponential,
+}
+
+impl IntegratorKind {
+    /// Name as written in configs, recipes and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            IntegratorKind::Exponential => "exponential",
+            IntegratorKind::Dopri5 => "dopri5",
+        }
+    }
+
+    /// Parse a name (`dopri5` or `exponential`); `Error::Input` naming `field` otherwise.
+    pub fn parse(name: &str, field: &str) -> Result<Self> {
+        match name {
+            "dopri5" => Ok(IntegratorKind::Dopri5),
+            "exponential" => Ok(IntegratorKind::Exponential),
+            other => Err(Error::input(
+                field,
+                format!("must be dopri5 or exponential, got {other:?}"),
+            )),
+        }
+    }
+}
+
 /// `[simulation]`: output sampling and integrator settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -295,6 +331,9 @@ pub struct SimulationSection {
     /// Relative tolerance of the adaptive integrator. Default 3e-5 (evidence at `default_rtol`).
     #[serde(default = "default_rtol")]
     pub rtol: f64,
+    /// Time integrator: `"dopri5"` (default, adaptive, at `rtol`) or `"exponential"`.
+    #[serde(default)]
+    pub integrator: IntegratorKind,
 }
 
 impl Default for SimulationSection {
@@ -304,6 +343,7 @@ impl Default for SimulationSection {
             duration_s: default_duration(),
             settle_s: default_settle(),
             rtol: default_rtol(),
+            integrator: IntegratorKind::default(),
         }
     }
 }
@@ -797,8 +837,10 @@ pub struct Simulation {
     pub duration_s: f64,
     /// Discarded settling interval (s).
     pub settle_s: f64,
-    /// Integrator relative tolerance.
+    /// Integrator relative tolerance (DOPRI5 only).
     pub rtol: f64,
+    /// Time integrator.
+    pub integrator: IntegratorKind,
 }
 
 impl Simulation {
@@ -814,6 +856,7 @@ impl Simulation {
             duration_s: s.duration_s,
             settle_s: s.settle_s,
             rtol: s.rtol,
+            integrator: s.integrator,
         })
     }
 }

@@ -94,6 +94,46 @@ impl<S: OdeSystem + ?Sized> OdeSystem for &mut S {
     }
 }
 
+/// A system whose right-hand side is smooth between known breakpoints.
+pub trait Breakpoints {
+    /// The next discontinuity of the right-hand side strictly after t (s), if any.
+    fn next_break(&self, t: f64) -> Option<f64>;
+}
+
+/// The one interface of the time integrators ([`Dopri5`], [`crate::expint::ExpIntegrator`]):
+/// integrate a system `S` from (t0, y0) to t_end and report the state at every point of a
+/// uniform output grid through `out(i, t_i, y(t_i))`, in order.
+pub trait Integrator<S: ?Sized> {
+    /// Integrate (see the trait doc); returns the step counters. Errors: `Error::Input` for
+    /// inconsistent arguments, `Error::Numerical` for a NaN/∞ or diverging solution.
+    fn integrate_grid(
+        &mut self,
+        sys: &mut S,
+        t0: f64,
+        y0: &[f64],
+        t_end: f64,
+        grid: OutputGrid,
+        out: &mut dyn FnMut(usize, f64, &[f64]),
+    ) -> Result<IntegrationStats>;
+}
+
+impl<S: OdeSystem + Breakpoints + Clone> Integrator<S> for Dopri5 {
+    /// [`Dopri5::integrate`] with the system's own breakpoints (asked of a clone, so that the
+    /// system can be borrowed mutably by the stepper).
+    fn integrate_grid(
+        &mut self,
+        sys: &mut S,
+        t0: f64,
+        y0: &[f64],
+        t_end: f64,
+        grid: OutputGrid,
+        out: &mut dyn FnMut(usize, f64, &[f64]),
+    ) -> Result<IntegrationStats> {
+        let breaker = sys.clone();
+        self.integrate(sys, t0, y0, t_end, grid, |t| breaker.next_break(t), out)
+    }
+}
+
 /// Options of [`Dopri5`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dopri5Options {

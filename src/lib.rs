@@ -20,6 +20,7 @@ pub mod cli;
 pub mod config;
 pub mod dataset;
 pub mod error;
+pub mod expint;
 pub mod features;
 pub mod geometry;
 pub mod integrate;

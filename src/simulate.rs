@@ -50,9 +50,10 @@
 
 use std::sync::Arc;
 
-use crate::config::{Gearbox, Operating, Simulation, SpeedProfileKind};
+use crate::config::{Gearbox, IntegratorKind, Operating, Simulation, SpeedProfileKind};
 use crate::error::{Error, Result};
-use crate::integrate::{Dopri5, Dopri5Options, OdeSystem, OutputGrid};
+use crate::expint::{ContactSystem, ExpIntegrator, ModalModel};
+use crate::integrate::{Breakpoints, Dopri5, Dopri5Options, Integrator, OdeSystem, OutputGrid};
 use crate::model::{dof, mesh_phasing, modal_basis, Spring, CARRIER, RING, SUN};
 use crate::profile::{carrier_ratio, SpeedProfile, TorqueProfile};
 use crate::signals::SimResult;
@@ -366,6 +367,12 @@ pub struct PlanetarySystem {
     cos_off: Vec<f64>,
     sin_off: Vec<f64>,
     seg: Vec<(f64, f64)>,
+    /// Per mesh: number of contact classes c (pieces i and i + c alike), the frozen stiffness
+    /// of each class and the own class of odd pieces (exponential integrator,
+    /// [`frozen_classes`]).
+    classes: Vec<(usize, Vec<f64>, Vec<usize>)>,
+    /// The reduced modal model of the exponential integrator.
+    modal: Arc<ModalModel>,
     /// Dense C, row-major (symmetric).
     damping: Vec<f64>,
     load: Vec<f64>,
@@ -961,6 +968,18 @@ pub fn prepare(
             damping_acc[k * damping_stride + i] = damping[i * n + k] * minv[i];
         }
     }
+    let classes: Vec<(usize, Vec<f64>, Vec<usize>)> =
+        tables.iter().map(|t| frozen_classes(t)).collect();
+    let modal = modal_model(
+        &model,
+        &basis,
+        &load,
+        (ksp, krp),
+        zeta,
+        &nominal,
+        (r_s, r_c),
+        zs_over_2pi,
+    )?;
     let system = PlanetarySystem {
         planet_springs,
         load_acc: load.iter().zip(&minv).map(|(l, m)| l * m).collect(),
@@ -1012,6 +1031,8 @@ pub fn prepare(
         k_last: vec![0.0; nm],
         d_last: vec![0.0; nm],
         rhs_calls: 0,
+        classes,
+        modal: Arc::new(modal),
     };
     // Tolerances: displacement scale per DOF from the static deflection (floored at 10 % of the
     // largest and at the transmission-error amplitude), velocity scale = that × ω_max (the top mode:
@@ -1097,6 +1118,209 @@ pub fn simulate_fault(
     simulate(gb, &tables, op, sim)
 }
 
+/// Contact classes of one mesh table for the exponential integrator: pieces i and i + c of the
+/// period are alike (c = jumps per mesh cycle, 2 for a contact ratio between 1 and 2: the double-
+/// and the single-pair zone), and the frozen stiffness of a class is the median over its
+/// pieces of the stiffness at the piece midpoint (N/m), the healthy value when a crack changes
+/// a few teeth only. A piece more than 1 % off its class (a cracked tooth in contact) is a class
+/// of its own, frozen at its own midpoint value (third element: the own class of each piece, or
+/// `usize::MAX`). A table without jumps has one class, its mean over 64 points.
+pub fn frozen_classes(table: &MeshTable) -> (usize, Vec<f64>, Vec<usize>) {
+    let tr = table.transitions();
+    let p = table.period_cycles() as f64;
+    if tr.is_empty() {
+        let v = (0..64)
+            .map(|i| table.eval((i as f64 + 0.5) / 64.0 * p))
+            .sum::<f64>()
+            / 64.0;
+        return (1, vec![v], Vec::new());
+    }
+    let np = tr.len();
+    let per = table.period_cycles() as usize;
+    let c = if np % per == 0 { np / per } else { np };
+    let mut vals = vec![Vec::new(); c];
+    for i in 0..np {
+        let lo = tr[i];
+        let hi = if i + 1 < np { tr[i + 1] } else { tr[0] + p };
+        vals[i % c].push(table.eval(0.5 * (lo + hi)));
+    }
+    let mut med: Vec<f64> = vals
+        .iter()
+        .map(|v| {
+            let mut v = v.clone();
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        })
+        .collect();
+    // A piece more than 1 % off its class (a cracked tooth in contact) is a class of its own,
+    // frozen at its own midpoint: the implicit input then carries only the within-piece
+    // variation (a large frozen deviation costs accuracy: measured 2 % in-band on Crack2 H).
+    let mut own = vec![usize::MAX; np];
+    for i in 0..np {
+        let lo = tr[i];
+        let hi = if i + 1 < np { tr[i + 1] } else { tr[0] + p };
+        let v = table.eval(0.5 * (lo + hi));
+        if (v - med[i % c]).abs() > 0.01 * med[i % c] {
+            own[i] = med.len();
+            med.push(v);
+        }
+    }
+    (c, med, own)
+}
+
+/// The reduced modal model of the exponential integrator ([`crate::expint`] module doc): the
+/// elastic modes Φ of the mean-stiffness system (mass-normalised), ω, modal damping 2ζω,
+/// mesh vectors w_j = Φᵀ v_j, Φᵀ(load), Ĝ = ΦᵀGΦ, K̂_Ω = ΦᵀK_ΩΦ and the h_vib row
+/// Z_s/2π (Φ_sun,u/r_s − Φ_carrier,u/r_c). The reference speed Ω_r is the middle of the carrier
+/// speed range of the profile.
+#[allow(clippy::too_many_arguments)]
+fn modal_model(
+    model: &crate::model::PlanetaryModel,
+    basis: &crate::model::ModalBasis,
+    load: &[f64],
+    (ksp, krp): (f64, f64),
+    zeta: f64,
+    nominal: &Nominal,
+    (r_s, r_c): (f64, f64),
+    zs_over_2pi: f64,
+) -> Result<ModalModel> {
+    let n = model.ndof;
+    let r0 = basis.rigid;
+    let m = n - r0;
+    let nm = model.meshes.len();
+    let phi: Vec<f64> = (0..n)
+        .flat_map(|d| (0..m).map(move |k| (d, k)))
+        .map(|(d, k)| basis.phi[(d, r0 + k)])
+        .collect();
+    let proj = |v: &[f64]| -> Vec<f64> {
+        (0..m)
+            .map(|k| (0..n).map(|d| phi[d * m + k] * v[d]).sum())
+            .collect()
+    };
+    let mut w = Vec::with_capacity(nm * m);
+    for mesh in &model.meshes {
+        let v: Vec<f64> = mesh.v.dense(n).iter().cloned().collect();
+        w.extend(proj(&v));
+    }
+    let g = model.gyroscopic_matrix();
+    let mut gyro = vec![0.0; m * m];
+    let mut centripetal = vec![0.0; m * m];
+    for i in 0..m {
+        for k in 0..m {
+            let (mut sg, mut sc) = (0.0, 0.0);
+            for a in 0..n {
+                let pa = phi[a * m + i];
+                sc += pa * model.centripetal[a] * phi[a * m + k];
+                for b in 0..n {
+                    let gab = g[(a, b)];
+                    if gab != 0.0 {
+                        sg += pa * gab * phi[b * m + k];
+                    }
+                }
+            }
+            gyro[i * m + k] = sg;
+            centripetal[i * m + k] = sc;
+        }
+    }
+    let hvib = (0..m)
+        .map(|k| {
+            zs_over_2pi * (phi[dof(SUN, 2) * m + k] / r_s - phi[dof(CARRIER, 2) * m + k] / r_c)
+        })
+        .collect();
+    let omega: Vec<f64> = basis.omega[r0..].to_vec();
+    let (wmin, wmax) = nominal.prof.speed_bounds();
+    let omega_ref = 0.5 * (wmin + wmax) * nominal.ratio_c;
+    let constant_speed = nominal.prof.kind() == SpeedProfileKind::Constant || wmin == wmax;
+    if !phi.iter().all(|v| v.is_finite()) {
+        return Err(Error::Numerical("simulate: non-finite modal basis".into()));
+    }
+    let load = proj(load);
+    Ok(ModalModel {
+        ndof: n,
+        modes: m,
+        meshes: nm,
+        phi,
+        mass: model.mass.clone(),
+        damping: omega.iter().map(|w| 2.0 * zeta * w).collect(),
+        omega,
+        w,
+        k_mean: (0..nm)
+            .map(|j| if j < nm / 2 { ksp } else { krp })
+            .collect(),
+        load,
+        gyro,
+        centripetal,
+        hvib,
+        omega_ref,
+        constant_speed,
+    })
+}
+
+impl Breakpoints for PlanetarySystem {
+    fn next_break(&self, t: f64) -> Option<f64> {
+        PlanetarySystem::next_break(self, t)
+    }
+}
+
+impl ContactSystem for PlanetarySystem {
+    fn modal(&self) -> &ModalModel {
+        &self.modal
+    }
+
+    fn next_break(&self, t: f64) -> Option<f64> {
+        PlanetarySystem::next_break(self, t)
+    }
+
+    /// Pieces by the reference coordinate h_ref(t) + γ_j (as the DOPRI5 right-hand side);
+    /// class = piece index mod c ([`frozen_classes`]).
+    fn select_contact(&mut self, t: f64, key: &mut [u16], k_frozen: &mut [f64]) {
+        let h0 = self.h_ref(t);
+        for j in 0..self.tables.len() {
+            let hr = h0 + self.offsets[j];
+            let tab = &self.tables[j];
+            self.seg[j] = segment(tab, hr);
+            let (c, ref vals, ref own) = self.classes[j];
+            let tr = tab.transitions();
+            let class = if tr.is_empty() {
+                0
+            } else {
+                let p = tab.period_cycles() as f64;
+                let x = hr - p * (hr / p).floor();
+                let idx = tr.partition_point(|&v| v <= x);
+                let piece = if idx == 0 { tr.len() - 1 } else { idx - 1 };
+                if own[piece] != usize::MAX {
+                    own[piece]
+                } else {
+                    piece % c
+                }
+            };
+            key[j] = class as u16;
+            k_frozen[j] = vals[class];
+        }
+    }
+
+    /// k_j on the selected piece at the true coordinate h_nom + h_vib + γ_j (clamped into the
+    /// piece, as [`PlanetarySystem::mesh_k`]) and e_j = e₀ cos 2π(h_true + γ_j).
+    fn mesh_state(&mut self, t: f64, h_vib: f64, k: &mut [f64], e: &mut [f64]) {
+        let h_true = self.nominal.rel(t) * self.zs_over_2pi + h_vib;
+        let (s2, c2) = sin_cos_cycles(h_true);
+        for j in 0..self.tables.len() {
+            let (lo, hi) = self.seg[j];
+            let hl = (h_true + self.offsets[j]).clamp(lo + PIECE_MARGIN, hi - PIECE_MARGIN);
+            k[j] = self.tables[j].eval(hl);
+            e[j] = self.e0 * (c2 * self.cos_off[j] - s2 * self.sin_off[j]);
+        }
+    }
+
+    fn omega_c(&self, t: f64) -> f64 {
+        self.nominal.omega_c(t)
+    }
+
+    fn torque(&self, t: f64) -> f64 {
+        self.nominal.torque(t)
+    }
+}
+
 fn case_name(gb: &Gearbox, op: &Operating, sys: &PlanetarySystem) -> String {
     let periods: Vec<String> = sys
         .tables
@@ -1155,7 +1379,10 @@ fn run(
     opts.error_components = Some(2 * n);
     opts.max_steps =
         (2_000_000.0 * (t_end + 0.01) * (op.speed_rpm / 1000.0).max(1.0)) as u64 + 10_000;
-    let mut dopri = Dopri5::new(dim, opts)?;
+    let mut integrator: Box<dyn Integrator<PlanetarySystem>> = match sim.integrator {
+        IntegratorKind::Dopri5 => Box::new(Dopri5::new(dim, opts)?),
+        IntegratorKind::Exponential => Box::new(ExpIntegrator::new()),
+    };
     let mut displacement = vec![vec![0.0; ns]; n];
     let mut velocity = vec![vec![0.0; ns]; n];
     // The band-limited path (impulse) derives accelerations and forces itself: skip the
@@ -1177,44 +1404,35 @@ fn run(
     } else {
         Vec::new()
     };
-    let breaker = system.clone();
     let mut dy = vec![0.0; 2 * n];
     let (r_s, r_c) = radii;
     let name = case_name(gb, op, &system);
-    let stats = dopri
-        .integrate(
-            &mut system,
-            0.0,
-            &y0,
-            t_end,
-            grid,
-            |t| breaker.next_break(t),
-            |i, t, y| {
+    let stats = integrator
+        .integrate_grid(&mut system, 0.0, &y0, t_end, grid, &mut |i, t, y| {
+            for d in 0..n {
+                displacement[d][i] = y[d];
+                velocity[d][i] = y[n + d];
+            }
+            if impulse {
+                probe.mesh_stiffness_at(t, &y[..n]);
+            } else {
+                probe.rhs(t, y, &mut dy);
                 for d in 0..n {
-                    displacement[d][i] = y[d];
-                    velocity[d][i] = y[n + d];
+                    acceleration[d][i] = dy[n + d];
                 }
-                if impulse {
-                    probe.mesh_stiffness_at(t, &y[..n]);
-                } else {
-                    probe.rhs(t, y, &mut dy);
-                    for d in 0..n {
-                        acceleration[d][i] = dy[n + d];
-                    }
-                    for ((f, k), d) in mesh_force.iter_mut().zip(&probe.k_last).zip(&probe.d_last) {
-                        f[i] = k * d;
-                    }
+                for ((f, k), d) in mesh_force.iter_mut().zip(&probe.k_last).zip(&probe.d_last) {
+                    f[i] = k * d;
                 }
-                for (s, k) in mesh_stiffness.iter_mut().zip(&probe.k_last) {
-                    s[i] = *k;
-                }
-                carrier_angle[i] = probe.nominal.theta_c(t) + y[dof(CARRIER, 2)] / r_c;
-                sun_angle[i] = probe.nominal.theta_s(t) + y[dof(SUN, 2)] / r_s;
-                for (j, series) in impulses.iter_mut().enumerate() {
-                    series[i] = y[2 * n + j];
-                }
-            },
-        )
+            }
+            for (s, k) in mesh_stiffness.iter_mut().zip(&probe.k_last) {
+                s[i] = *k;
+            }
+            carrier_angle[i] = probe.nominal.theta_c(t) + y[dof(CARRIER, 2)] / r_c;
+            sun_angle[i] = probe.nominal.theta_s(t) + y[dof(SUN, 2)] / r_s;
+            for (j, series) in impulses.iter_mut().enumerate() {
+                series[i] = y[2 * n + j];
+            }
+        })
         .map_err(|e| match e {
             Error::Numerical(m) => Error::Numerical(format!("simulate ({name}): {m}")),
             other => other,

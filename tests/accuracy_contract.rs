@@ -20,7 +20,9 @@
 //! the worst errors of each case are printed (`-- --nocapture`).
 
 use gearsynth::antialias::{self, AntiAlias};
-use gearsynth::config::{ConfigFile, Gearbox, Operating, Simulation, SpeedProfileKind};
+use gearsynth::config::{
+    ConfigFile, Gearbox, IntegratorKind, Operating, Simulation, SpeedProfileKind,
+};
 use gearsynth::signals::SimResult;
 use gearsynth::stiffness::{fault_tables, FaultTables};
 use realfft::RealFftPlanner;
@@ -99,12 +101,20 @@ fn cases() -> Vec<Case> {
     out
 }
 
-fn simulation(rtol: f64) -> Simulation {
+/// The test's record with the default integrator settings.
+fn default_simulation() -> Simulation {
     let mut s = chen().simulation().unwrap();
     s.sampling_rate_hz = FS;
     s.duration_s = RECORD_S;
     s.settle_s = SETTLE_S;
+    s
+}
+
+/// The same record with DOPRI5 at `rtol`.
+fn simulation(rtol: f64) -> Simulation {
+    let mut s = default_simulation();
     s.rtol = rtol;
+    s.integrator = IntegratorKind::Dopri5;
     s
 }
 
@@ -210,8 +220,25 @@ fn check(sim: &Simulation, label: &str) -> Vec<(String, f64, f64)> {
 /// The default settings meet the contract in every case.
 #[test]
 fn default_integration_meets_the_accuracy_contract() {
-    let sim = simulation(chen().simulation().unwrap().rtol);
-    let rows = check(&sim, "default");
+    let rows = check(&default_simulation(), "default");
+    for (name, w, l) in rows {
+        assert!(
+            w <= WAVE_LIMIT,
+            "{name}: in-band waveform error {w:.3e} > {WAVE_LIMIT}"
+        );
+        assert!(
+            l <= LINE_LIMIT,
+            "{name}: mesh-line error {l:.3e} > {LINE_LIMIT}"
+        );
+    }
+}
+
+/// The exponential integrator (opt-in, `integrator = "exponential"`) meets the contract too.
+#[test]
+fn exponential_integrator_meets_the_accuracy_contract() {
+    let mut sim = default_simulation();
+    sim.integrator = IntegratorKind::Exponential;
+    let rows = check(&sim, "exponential");
     for (name, w, l) in rows {
         assert!(
             w <= WAVE_LIMIT,
@@ -259,7 +286,7 @@ fn dopri5_tolerance_study() {
 #[ignore = "settling study, ~10 s in release"]
 fn settling_study() {
     let c = chen();
-    let mut sim = simulation(REF_RTOL.max(1e-7));
+    let mut sim = simulation(1e-7);
     sim.settle_s = 0.005;
     sim.duration_s = 0.2;
     for zeta in [0.05, 0.03] {

@@ -35,6 +35,7 @@ fn healthy_chen2013() -> SimResult {
         duration_s: 0.4,
         settle_s: 0.1,
         rtol: base.rtol,
+        integrator: Default::default(),
     };
     antialias::simulate(&gb, &tables, &op, &sim, &AntiAlias::default()).unwrap()
 }

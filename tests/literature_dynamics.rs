@@ -34,6 +34,7 @@ fn run(spec: &str, samples: usize) -> SimResult {
         duration_s: samples as f64 / FS,
         settle_s: 0.05,
         rtol: 1e-6,
+        integrator: Default::default(),
     };
     let fault = c.fault(spec).unwrap();
     let r = simulate_fault(&gb, fault.as_ref(), &op, &sim).unwrap();

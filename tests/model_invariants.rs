@@ -220,6 +220,7 @@ fn mean_mesh_forces_carry_the_input_torque() {
         duration_s: 0.02,
         settle_s: 0.03,
         rtol: 1e-6,
+        integrator: Default::default(),
     };
     let r = simulate_fault(&gb, None, &op, &sim).unwrap();
     let rs = gb.base_radius(gb.sun.teeth);

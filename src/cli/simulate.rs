@@ -52,6 +52,10 @@ pub struct SimulateArgs {
     /// modes at a 20 kHz rate). See `gearsynth::antialias`.
     #[arg(long, default_value_t = 4)]
     pub oversampling: usize,
+    /// Time integrator, overriding `[simulation] integrator`: dopri5 (the default, adaptive
+    /// reference at `rtol`) or exponential (`gearsynth::expint`).
+    #[arg(long)]
+    pub integrator: Option<String>,
     /// Also run the fixed-sensor model (the config's `[sensors]` table, defaults otherwise) and
     /// compute every feature: channels and features go to --out (/sensors, /features) and to
     /// the --json summary.
@@ -126,6 +130,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     if let Some(d) = args.duration {
         check_range("--duration", d, 1e-3, 3600.0, "s")?;
         sim.duration_s = d;
+    }
+    if let Some(name) = &args.integrator {
+        sim.integrator = crate::config::IntegratorKind::parse(name, "--integrator")?;
     }
     let fault = cfg.fault(&args.fault).map_err(|e| e.in_file(&src))?;
     if args.out.is_none() && !args.json && args.plot.is_none() && args.sensor_plot.is_none() {

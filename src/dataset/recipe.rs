@@ -21,8 +21,8 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::config::{
-    Crack, CrackSite, Fault, Gearbox, GearboxSection, Operating, OperatingSection, Simulation,
-    SimulationSection, SpeedProfileKind,
+    Crack, CrackSite, Fault, Gearbox, GearboxSection, IntegratorKind, Operating, OperatingSection,
+    Simulation, SimulationSection, SpeedProfileKind,
 };
 use crate::error::{check_range, Error, InputError, Result};
 use crate::sampling::{choose_weighted, run_rng, stream_rng, Dist, UNIT_STREAM_BASE};
@@ -300,6 +300,10 @@ pub struct SignalSection {
     /// Integrator relative tolerance, in [1e-12, 1e-2]. Default 3e-5 (`config::default_rtol`).
     #[serde(default = "default_rtol")]
     pub rtol: f64,
+    /// Time integrator, `"dopri5"` (default, adaptive, at `rtol`) or `"exponential"`
+    /// (`config::IntegratorKind`).
+    #[serde(default)]
+    pub integrator: IntegratorKind,
 }
 
 impl Default for SignalSection {
@@ -311,6 +315,7 @@ impl Default for SignalSection {
             window_hop: None,
             settle_s: default_settle(),
             rtol: default_rtol(),
+            integrator: IntegratorKind::default(),
         }
     }
 }
@@ -770,6 +775,7 @@ impl Recipe {
             duration_s: total / s.sampling_rate_hz,
             settle_s: s.settle_s,
             rtol: s.rtol,
+            integrator: s.integrator,
         })
         .map_err(|e| match e {
             Error::Input(mut ie) => {
