@@ -3,18 +3,19 @@
 //! recorded) with 20 kHz output, on one core; plus one right-hand-side evaluation, in the
 //! time-loop (block) form and in the generic reference form.
 //!
-//! The simulate group runs at the default rtol (1e-5, see `config::default_rtol`) and at the
-//! former default 1e-6. Criterion's throughput line ("elem/s", one element = one simulated
-//! second) is the real-time factor: simulated seconds per wall-clock second (goal ≥ 20). Before
-//! the timings, one run per rtol prints the integrator counters: steps, rejected steps, RHS
-//! evaluations, and the wall-clock ns per RHS evaluation including the stepping.
+//! The simulate group runs DOPRI5 at the default rtol (3e-5, see `config::default_rtol`) and at
+//! gearsynth 0.2.0's default 1e-5 (old and new side by side in one session), the exponential
+//! integrator (`gearsynth::expint`), and the default on a Crack2 H sun tooth and at 2400 rpm.
+//! Criterion's throughput line ("elem/s", one element = one simulated second) is the real-time
+//! factor: simulated seconds per wall-clock second (goal ≥ 20). Before the timings, one run per
+//! case prints the integrator counters.
 //!
 //! Run: `cargo bench --bench simulate -- --warm-up-time 1 --measurement-time 3`.
 
 use std::time::Instant;
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
-use gearsynth::config::{ConfigFile, Simulation};
+use gearsynth::config::{ConfigFile, IntegratorKind, Simulation};
 use gearsynth::integrate::OdeSystem;
 use gearsynth::simulate::{prepare, simulate};
 use gearsynth::stiffness::fault_tables;
@@ -64,43 +65,76 @@ fn bench(c: &mut Criterion) {
     });
 
     // 1 simulated second: 0.1 s settling + 0.9 s recorded at 20 kHz.
-    let sim_at = |rtol: f64| Simulation {
+    let sim_at = |rtol: f64, integrator: IntegratorKind| Simulation {
         sampling_rate_hz: 20_000.0,
         duration_s: 0.9,
         settle_s: 0.1,
         rtol,
-        integrator: Default::default(),
+        integrator,
     };
-    let cases = [("rtol_1e-5_default", base.rtol), ("rtol_1e-6", 1e-6)];
-    // Counters from a second run of each case (the first call also warms caches and the
-    // allocator).
-    for (name, rtol) in cases.iter().chain(&cases).copied() {
-        let sim = sim_at(rtol);
+    let dopri = IntegratorKind::Dopri5;
+    let expo = IntegratorKind::Exponential;
+    let sun_crack = fault_tables(&gb, cfg.fault("sun:crack2.H").unwrap().as_ref()).unwrap();
+    let mut op2400 = op;
+    op2400.speed_rpm = 2400.0;
+    // (name, rtol, integrator, tables, operating point)
+    let cases = [
+        (
+            "healthy_dopri5_rtol_1e-5_v0.2.0_default",
+            1e-5,
+            dopri,
+            &tables,
+            op,
+        ),
+        (
+            "healthy_dopri5_rtol_3e-5_default",
+            base.rtol,
+            dopri,
+            &tables,
+            op,
+        ),
+        ("healthy_exponential", base.rtol, expo, &tables, op),
+        (
+            "sun_crack2H_dopri5_rtol_3e-5_default",
+            base.rtol,
+            dopri,
+            &sun_crack,
+            op,
+        ),
+        (
+            "healthy_2400rpm_dopri5_rtol_3e-5_default",
+            base.rtol,
+            dopri,
+            &tables,
+            op2400,
+        ),
+    ];
+    // Counters from one run of each case.
+    for &(name, rtol, integrator, tab, o) in &cases {
+        let sim = sim_at(rtol, integrator);
         let simulated = sim.duration_s + sim.settle_s;
         let t0 = Instant::now();
-        let r = simulate(&gb, &tables, &op, &sim).unwrap();
+        let r = simulate(&gb, tab, &o, &sim).unwrap();
         let wall = t0.elapsed().as_secs_f64();
         let s = r.stats;
         eprintln!(
-            "chen2013 healthy {name} (rtol {rtol:e}): {simulated:.3} s simulated in {wall:.3} s wall \
-             ({:.2}× real time); steps {} (rejected {}), RHS evaluations {} ({:.0} per simulated s), \
-             {:.0} ns per evaluation incl. stepping",
+            "chen2013 {name}: {simulated:.3} s simulated in {wall:.3} s wall \
+             ({:.2}× real time); steps {} (rejected {}), RHS evaluations {} ({:.0} per simulated s)",
             simulated / wall,
             s.steps,
             s.rejected,
             s.rhs_evals,
             s.rhs_evals as f64 / simulated,
-            wall * 1e9 / s.rhs_evals as f64
         );
     }
-    let mut g = c.benchmark_group("simulate_chen2013_healthy_1s_20kHz");
+    let mut g = c.benchmark_group("simulate_chen2013_1s_20kHz");
     g.sample_size(10);
     // One element = one simulated second: elem/s is the real-time factor.
     g.throughput(Throughput::Elements(1));
-    for (name, rtol) in cases {
-        let sim = sim_at(rtol);
+    for &(name, rtol, integrator, tab, o) in &cases {
+        let sim = sim_at(rtol, integrator);
         g.bench_function(name, |b| {
-            b.iter(|| black_box(simulate(&gb, &tables, &op, &sim).unwrap().len()))
+            b.iter(|| black_box(simulate(&gb, tab, &o, &sim).unwrap().len()))
         });
     }
     g.finish();
