@@ -40,22 +40,20 @@
 //!   Band-limited outputs come from [`crate::antialias::simulate`], which uses
 //!   [`simulate_with_impulse`]; the literature tests use point samples at 49 kHz only for
 //!   displacements and for cracked − healthy differences.
-//! - **Tolerances**: per-component atol = rtol × (|q_static,i| floored at 10% of the largest
-//!   static deflection and at the transmission-error amplitude), × ω_max for velocities.
-//!   Against a rtol 1e-9 reference (chen2013, sun crack crack2.Ds, test `rtol_accuracy`):
-//!   rtol 1e-6 takes ≈164k steps per simulated second, 1e-5 (the default) ≈107k with
-//!   planet-1 radial RMS within 0.1 %, mesh-line amplitudes within 0.2 % of the f_m line and
-//!   the in-band (< 8 kHz) waveform within 0.7 %, 1e-4 ≈74k but 8 % waveform error; the
-//!   stability floor of the 21 kHz mode is ≈40k. The step count is set by the accuracy of the
-//!   11–21 kHz ringing that every stiffness jump excites, not by stability.
+//! - **Tolerances** (DOPRI5): per-component atol = rtol × (|q_static,i| floored at 10% of the
+//!   largest static deflection and at the transmission-error amplitude), × ω_max for
+//!   velocities. The step count is set by the accuracy of the 11–21 kHz ringing that every
+//!   stiffness jump excites, not by stability; the default rtol and its accuracy on the
+//!   band-limited outputs are documented at [`crate::config::default_rtol`].
 //!
 //! The right-hand side does not allocate: all buffers live in [`PlanetarySystem`].
 
 use std::sync::Arc;
 
-use crate::config::{Gearbox, Operating, Simulation, SpeedProfileKind};
+use crate::config::{Gearbox, IntegratorKind, Operating, Simulation, SpeedProfileKind};
 use crate::error::{Error, Result};
-use crate::integrate::{Dopri5, Dopri5Options, OdeSystem, OutputGrid};
+use crate::expint::{ContactSystem, ExpIntegrator, ModalModel};
+use crate::integrate::{Breakpoints, Dopri5, Dopri5Options, Integrator, OdeSystem, OutputGrid};
 use crate::model::{dof, mesh_phasing, modal_basis, Spring, CARRIER, RING, SUN};
 use crate::profile::{carrier_ratio, SpeedProfile, TorqueProfile};
 use crate::signals::SimResult;
@@ -369,6 +367,12 @@ pub struct PlanetarySystem {
     cos_off: Vec<f64>,
     sin_off: Vec<f64>,
     seg: Vec<(f64, f64)>,
+    /// Per mesh: number of contact classes c (pieces i and i + c alike), the frozen stiffness
+    /// of each class and the own class of odd pieces (exponential integrator,
+    /// [`frozen_classes`]).
+    classes: Vec<(usize, Vec<f64>, Vec<usize>)>,
+    /// The reduced modal model of the exponential integrator.
+    modal: Arc<ModalModel>,
     /// Dense C, row-major (symmetric).
     damping: Vec<f64>,
     load: Vec<f64>,
@@ -964,6 +968,18 @@ pub fn prepare(
             damping_acc[k * damping_stride + i] = damping[i * n + k] * minv[i];
         }
     }
+    let classes: Vec<(usize, Vec<f64>, Vec<usize>)> =
+        tables.iter().map(|t| frozen_classes(t)).collect();
+    let modal = modal_model(
+        &model,
+        &basis,
+        &load,
+        (ksp, krp),
+        zeta,
+        &nominal,
+        (r_s, r_c),
+        zs_over_2pi,
+    )?;
     let system = PlanetarySystem {
         planet_springs,
         load_acc: load.iter().zip(&minv).map(|(l, m)| l * m).collect(),
@@ -1015,6 +1031,8 @@ pub fn prepare(
         k_last: vec![0.0; nm],
         d_last: vec![0.0; nm],
         rhs_calls: 0,
+        classes,
+        modal: Arc::new(modal),
     };
     // Tolerances: displacement scale per DOF from the static deflection (floored at 10 % of the
     // largest and at the transmission-error amplitude), velocity scale = that × ω_max (the top mode:
@@ -1100,6 +1118,209 @@ pub fn simulate_fault(
     simulate(gb, &tables, op, sim)
 }
 
+/// Contact classes of one mesh table for the exponential integrator: pieces i and i + c of the
+/// period are alike (c = jumps per mesh cycle, 2 for a contact ratio between 1 and 2: the double-
+/// and the single-pair zone), and the frozen stiffness of a class is the median over its
+/// pieces of the stiffness at the piece midpoint (N/m), the healthy value when a crack changes
+/// a few teeth only. A piece more than 1 % off its class (a cracked tooth in contact) is a class
+/// of its own, frozen at its own midpoint value (third element: the own class of each piece, or
+/// `usize::MAX`). A table without jumps has one class, its mean over 64 points.
+pub fn frozen_classes(table: &MeshTable) -> (usize, Vec<f64>, Vec<usize>) {
+    let tr = table.transitions();
+    let p = table.period_cycles() as f64;
+    if tr.is_empty() {
+        let v = (0..64)
+            .map(|i| table.eval((i as f64 + 0.5) / 64.0 * p))
+            .sum::<f64>()
+            / 64.0;
+        return (1, vec![v], Vec::new());
+    }
+    let np = tr.len();
+    let per = table.period_cycles() as usize;
+    let c = if np % per == 0 { np / per } else { np };
+    let mut vals = vec![Vec::new(); c];
+    for i in 0..np {
+        let lo = tr[i];
+        let hi = if i + 1 < np { tr[i + 1] } else { tr[0] + p };
+        vals[i % c].push(table.eval(0.5 * (lo + hi)));
+    }
+    let mut med: Vec<f64> = vals
+        .iter()
+        .map(|v| {
+            let mut v = v.clone();
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        })
+        .collect();
+    // A piece more than 1 % off its class (a cracked tooth in contact) is a class of its own,
+    // frozen at its own midpoint: the implicit input then carries only the within-piece
+    // variation (a large frozen deviation costs accuracy: measured 2 % in-band on Crack2 H).
+    let mut own = vec![usize::MAX; np];
+    for i in 0..np {
+        let lo = tr[i];
+        let hi = if i + 1 < np { tr[i + 1] } else { tr[0] + p };
+        let v = table.eval(0.5 * (lo + hi));
+        if (v - med[i % c]).abs() > 0.01 * med[i % c] {
+            own[i] = med.len();
+            med.push(v);
+        }
+    }
+    (c, med, own)
+}
+
+/// The reduced modal model of the exponential integrator ([`crate::expint`] module doc): the
+/// elastic modes Φ of the mean-stiffness system (mass-normalised), ω, modal damping 2ζω,
+/// mesh vectors w_j = Φᵀ v_j, Φᵀ(load), Ĝ = ΦᵀGΦ, K̂_Ω = ΦᵀK_ΩΦ and the h_vib row
+/// Z_s/2π (Φ_sun,u/r_s − Φ_carrier,u/r_c). The reference speed Ω_r is the middle of the carrier
+/// speed range of the profile.
+#[allow(clippy::too_many_arguments)]
+fn modal_model(
+    model: &crate::model::PlanetaryModel,
+    basis: &crate::model::ModalBasis,
+    load: &[f64],
+    (ksp, krp): (f64, f64),
+    zeta: f64,
+    nominal: &Nominal,
+    (r_s, r_c): (f64, f64),
+    zs_over_2pi: f64,
+) -> Result<ModalModel> {
+    let n = model.ndof;
+    let r0 = basis.rigid;
+    let m = n - r0;
+    let nm = model.meshes.len();
+    let phi: Vec<f64> = (0..n)
+        .flat_map(|d| (0..m).map(move |k| (d, k)))
+        .map(|(d, k)| basis.phi[(d, r0 + k)])
+        .collect();
+    let proj = |v: &[f64]| -> Vec<f64> {
+        (0..m)
+            .map(|k| (0..n).map(|d| phi[d * m + k] * v[d]).sum())
+            .collect()
+    };
+    let mut w = Vec::with_capacity(nm * m);
+    for mesh in &model.meshes {
+        let v: Vec<f64> = mesh.v.dense(n).iter().cloned().collect();
+        w.extend(proj(&v));
+    }
+    let g = model.gyroscopic_matrix();
+    let mut gyro = vec![0.0; m * m];
+    let mut centripetal = vec![0.0; m * m];
+    for i in 0..m {
+        for k in 0..m {
+            let (mut sg, mut sc) = (0.0, 0.0);
+            for a in 0..n {
+                let pa = phi[a * m + i];
+                sc += pa * model.centripetal[a] * phi[a * m + k];
+                for b in 0..n {
+                    let gab = g[(a, b)];
+                    if gab != 0.0 {
+                        sg += pa * gab * phi[b * m + k];
+                    }
+                }
+            }
+            gyro[i * m + k] = sg;
+            centripetal[i * m + k] = sc;
+        }
+    }
+    let hvib = (0..m)
+        .map(|k| {
+            zs_over_2pi * (phi[dof(SUN, 2) * m + k] / r_s - phi[dof(CARRIER, 2) * m + k] / r_c)
+        })
+        .collect();
+    let omega: Vec<f64> = basis.omega[r0..].to_vec();
+    let (wmin, wmax) = nominal.prof.speed_bounds();
+    let omega_ref = 0.5 * (wmin + wmax) * nominal.ratio_c;
+    let constant_speed = nominal.prof.kind() == SpeedProfileKind::Constant || wmin == wmax;
+    if !phi.iter().all(|v| v.is_finite()) {
+        return Err(Error::Numerical("simulate: non-finite modal basis".into()));
+    }
+    let load = proj(load);
+    Ok(ModalModel {
+        ndof: n,
+        modes: m,
+        meshes: nm,
+        phi,
+        mass: model.mass.clone(),
+        damping: omega.iter().map(|w| 2.0 * zeta * w).collect(),
+        omega,
+        w,
+        k_mean: (0..nm)
+            .map(|j| if j < nm / 2 { ksp } else { krp })
+            .collect(),
+        load,
+        gyro,
+        centripetal,
+        hvib,
+        omega_ref,
+        constant_speed,
+    })
+}
+
+impl Breakpoints for PlanetarySystem {
+    fn next_break(&self, t: f64) -> Option<f64> {
+        PlanetarySystem::next_break(self, t)
+    }
+}
+
+impl ContactSystem for PlanetarySystem {
+    fn modal(&self) -> &ModalModel {
+        &self.modal
+    }
+
+    fn next_break(&self, t: f64) -> Option<f64> {
+        PlanetarySystem::next_break(self, t)
+    }
+
+    /// Pieces by the reference coordinate h_ref(t) + γ_j (as the DOPRI5 right-hand side);
+    /// class = piece index mod c ([`frozen_classes`]).
+    fn select_contact(&mut self, t: f64, key: &mut [u16], k_frozen: &mut [f64]) {
+        let h0 = self.h_ref(t);
+        for j in 0..self.tables.len() {
+            let hr = h0 + self.offsets[j];
+            let tab = &self.tables[j];
+            self.seg[j] = segment(tab, hr);
+            let (c, ref vals, ref own) = self.classes[j];
+            let tr = tab.transitions();
+            let class = if tr.is_empty() {
+                0
+            } else {
+                let p = tab.period_cycles() as f64;
+                let x = hr - p * (hr / p).floor();
+                let idx = tr.partition_point(|&v| v <= x);
+                let piece = if idx == 0 { tr.len() - 1 } else { idx - 1 };
+                if own[piece] != usize::MAX {
+                    own[piece]
+                } else {
+                    piece % c
+                }
+            };
+            key[j] = class as u16;
+            k_frozen[j] = vals[class];
+        }
+    }
+
+    /// k_j on the selected piece at the true coordinate h_nom + h_vib + γ_j (clamped into the
+    /// piece, as [`PlanetarySystem::mesh_k`]) and e_j = e₀ cos 2π(h_true + γ_j).
+    fn mesh_state(&mut self, t: f64, h_vib: f64, k: &mut [f64], e: &mut [f64]) {
+        let h_true = self.nominal.rel(t) * self.zs_over_2pi + h_vib;
+        let (s2, c2) = sin_cos_cycles(h_true);
+        for j in 0..self.tables.len() {
+            let (lo, hi) = self.seg[j];
+            let hl = (h_true + self.offsets[j]).clamp(lo + PIECE_MARGIN, hi - PIECE_MARGIN);
+            k[j] = self.tables[j].eval(hl);
+            e[j] = self.e0 * (c2 * self.cos_off[j] - s2 * self.sin_off[j]);
+        }
+    }
+
+    fn omega_c(&self, t: f64) -> f64 {
+        self.nominal.omega_c(t)
+    }
+
+    fn torque(&self, t: f64) -> f64 {
+        self.nominal.torque(t)
+    }
+}
+
 fn case_name(gb: &Gearbox, op: &Operating, sys: &PlanetarySystem) -> String {
     let periods: Vec<String> = sys
         .tables
@@ -1158,7 +1379,10 @@ fn run(
     opts.error_components = Some(2 * n);
     opts.max_steps =
         (2_000_000.0 * (t_end + 0.01) * (op.speed_rpm / 1000.0).max(1.0)) as u64 + 10_000;
-    let mut dopri = Dopri5::new(dim, opts)?;
+    let mut integrator: Box<dyn Integrator<PlanetarySystem>> = match sim.integrator {
+        IntegratorKind::Dopri5 => Box::new(Dopri5::new(dim, opts)?),
+        IntegratorKind::Exponential => Box::new(ExpIntegrator::new()),
+    };
     let mut displacement = vec![vec![0.0; ns]; n];
     let mut velocity = vec![vec![0.0; ns]; n];
     // The band-limited path (impulse) derives accelerations and forces itself: skip the
@@ -1180,44 +1404,35 @@ fn run(
     } else {
         Vec::new()
     };
-    let breaker = system.clone();
     let mut dy = vec![0.0; 2 * n];
     let (r_s, r_c) = radii;
     let name = case_name(gb, op, &system);
-    let stats = dopri
-        .integrate(
-            &mut system,
-            0.0,
-            &y0,
-            t_end,
-            grid,
-            |t| breaker.next_break(t),
-            |i, t, y| {
+    let stats = integrator
+        .integrate_grid(&mut system, 0.0, &y0, t_end, grid, &mut |i, t, y| {
+            for d in 0..n {
+                displacement[d][i] = y[d];
+                velocity[d][i] = y[n + d];
+            }
+            if impulse {
+                probe.mesh_stiffness_at(t, &y[..n]);
+            } else {
+                probe.rhs(t, y, &mut dy);
                 for d in 0..n {
-                    displacement[d][i] = y[d];
-                    velocity[d][i] = y[n + d];
+                    acceleration[d][i] = dy[n + d];
                 }
-                if impulse {
-                    probe.mesh_stiffness_at(t, &y[..n]);
-                } else {
-                    probe.rhs(t, y, &mut dy);
-                    for d in 0..n {
-                        acceleration[d][i] = dy[n + d];
-                    }
-                    for ((f, k), d) in mesh_force.iter_mut().zip(&probe.k_last).zip(&probe.d_last) {
-                        f[i] = k * d;
-                    }
+                for ((f, k), d) in mesh_force.iter_mut().zip(&probe.k_last).zip(&probe.d_last) {
+                    f[i] = k * d;
                 }
-                for (s, k) in mesh_stiffness.iter_mut().zip(&probe.k_last) {
-                    s[i] = *k;
-                }
-                carrier_angle[i] = probe.nominal.theta_c(t) + y[dof(CARRIER, 2)] / r_c;
-                sun_angle[i] = probe.nominal.theta_s(t) + y[dof(SUN, 2)] / r_s;
-                for (j, series) in impulses.iter_mut().enumerate() {
-                    series[i] = y[2 * n + j];
-                }
-            },
-        )
+            }
+            for (s, k) in mesh_stiffness.iter_mut().zip(&probe.k_last) {
+                s[i] = *k;
+            }
+            carrier_angle[i] = probe.nominal.theta_c(t) + y[dof(CARRIER, 2)] / r_c;
+            sun_angle[i] = probe.nominal.theta_s(t) + y[dof(SUN, 2)] / r_s;
+            for (j, series) in impulses.iter_mut().enumerate() {
+                series[i] = y[2 * n + j];
+            }
+        })
         .map_err(|e| match e {
             Error::Numerical(m) => Error::Numerical(format!("simulate ({name}): {m}")),
             other => other,
@@ -1432,137 +1647,5 @@ mod tests {
             worst = worst.max((s - s0).abs()).max((c - c0).abs());
         }
         assert!(worst < 5e-15, "worst error {worst:e}");
-    }
-
-    /// Amplitude spectrum (Hann window, single-sided, amplitude-corrected) of `x` sampled at fs.
-    fn spectrum(x: &[f64]) -> Vec<f64> {
-        use realfft::RealFftPlanner;
-        let n = x.len();
-        let mut buf: Vec<f64> = x
-            .iter()
-            .enumerate()
-            .map(|(i, v)| v * (0.5 - 0.5 * (TWO_PI * i as f64 / n as f64).cos()))
-            .collect();
-        let fft = RealFftPlanner::<f64>::new().plan_fft_forward(n);
-        let mut out = fft.make_output_vec();
-        fft.process(&mut buf, &mut out).unwrap();
-        out.iter().map(|c| 4.0 * c.norm() / n as f64).collect()
-    }
-
-    /// Peak amplitude within ±1 bin of f.
-    fn peak(spec: &[f64], df: f64, f: f64) -> f64 {
-        let i = (f / df).round() as usize;
-        spec[i.saturating_sub(1)..(i + 2).min(spec.len())]
-            .iter()
-            .cloned()
-            .fold(0.0, f64::max)
-    }
-
-    /// Relative RMS of (x − r) over the spectral bins below f_hi (Hz), relative to r there.
-    fn band_error(x: &[f64], r: &[f64], fs: f64, f_hi: f64) -> f64 {
-        let d: Vec<f64> = x.iter().zip(r).map(|(a, b)| a - b).collect();
-        let (sd, sr) = (spectrum(&d), spectrum(r));
-        let df = fs / x.len() as f64;
-        let m = ((f_hi / df) as usize).min(sd.len());
-        let e: f64 = sd[..m].iter().map(|v| v * v).sum();
-        let p: f64 = sr[..m].iter().map(|v| v * v).sum();
-        (e / p).sqrt()
-    }
-
-    /// Accuracy of the integrator tolerance against a tight reference (rtol 1e-9), chen2013 with
-    /// the sun crack crack2.Ds, 1000 rpm, 0.5 s after 0.1 s settling, output at 40 kHz (so the
-    /// 11–21 kHz modes are resolved) and decimated to the 20 kHz production grid (aliased, as the
-    /// sensor receives it). Metrics on planet-1 radial acceleration: RMS, amplitudes at m·f_m
-    /// (m = 1..3) and the sidebands m·f_m ± k·f_ds (k = 1, 2), relative error of the waveform
-    /// below 8 kHz and over the whole band. The evidence behind `config::default_rtol`.
-    /// Run: `cargo test --release --lib rtol_accuracy -- --ignored --nocapture`.
-    #[test]
-    #[ignore = "accuracy study, ~1 min in release"]
-    fn rtol_accuracy() {
-        let c = chen();
-        let gb = c.gearbox().unwrap();
-        let op = c.operating().unwrap();
-        let fault = c.fault("sun:crack2.Ds").unwrap();
-        let tables = crate::stiffness::fault_tables(&gb, fault.as_ref()).unwrap();
-        let kin = gb.kinematics(op.speed_rpm);
-        let run = |rtol: f64| {
-            let sim = Simulation {
-                sampling_rate_hz: 40_000.0,
-                duration_s: 0.5,
-                settle_s: 0.1,
-                rtol,
-            };
-            let r = simulate(&gb, &tables, &op, &sim).unwrap();
-            let i = r
-                .dof_names
-                .iter()
-                .position(|d| d == "planet1.zeta")
-                .unwrap();
-            (r.acceleration[i].clone(), r.stats)
-        };
-        let (aref, sref) = run(1e-9);
-        let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
-        let dec = |x: &[f64]| x.iter().step_by(2).cloned().collect::<Vec<f64>>();
-        let fs = 40_000.0;
-        let df = fs / aref.len() as f64;
-        let spec_ref = spectrum(&aref);
-        let mut lines: Vec<(String, f64)> = Vec::new();
-        for m in 1..=3 {
-            let fm = m as f64 * kin.f_m;
-            lines.push((format!("{m}f_m"), fm));
-            for k in [-2i32, -1, 1, 2] {
-                lines.push((format!("{m}f_m{:+}f_ds", k), fm + k as f64 * kin.f_ds));
-            }
-        }
-        println!(
-            "reference rtol 1e-9: {} steps, {} RHS ({:.0} steps per simulated s); f_m {:.2} Hz, f_ds {:.3} Hz",
-            sref.steps,
-            sref.rhs_evals,
-            sref.steps as f64 / 0.6,
-            kin.f_m,
-            kin.f_ds
-        );
-        let mut worst_default = 0.0f64;
-        for rtol in [1e-7, 1e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3] {
-            let (a, st) = run(rtol);
-            let rms_err = rms(&a) / rms(&aref) - 1.0;
-            let spec = spectrum(&a);
-            let mut worst_line = 0.0f64;
-            let mut worst_name = String::new();
-            let a_fm = peak(&spec_ref, df, kin.f_m);
-            let mut worst_rel_fm = 0.0f64;
-            for (name, f) in &lines {
-                let (x, r) = (peak(&spec, df, *f), peak(&spec_ref, df, *f));
-                let e = (x - r).abs() / r;
-                if e > worst_line {
-                    worst_line = e;
-                    worst_name = name.clone();
-                }
-                worst_rel_fm = worst_rel_fm.max((x - r).abs() / a_fm);
-            }
-            let b8 = band_error(&a, &aref, fs, 8000.0);
-            let ball = band_error(&a, &aref, fs, fs / 2.0);
-            let b8_20 = band_error(&dec(&a), &dec(&aref), fs / 2.0, 8000.0);
-            println!(
-                "rtol {rtol:.0e}: {:>7.0} steps/s, {:>8.0} RHS/s, rejected {:>5}; RMS {:+.2e}; \
-                 lines: worst {:.2e} ({worst_name}), worst/|A(f_m)| {:.2e}; \
-                 waveform error <8 kHz {:.2e} (40 kHz grid) {:.2e} (20 kHz grid, aliased), full band {:.2e}",
-                st.steps as f64 / 0.6,
-                st.rhs_evals as f64 / 0.6,
-                st.rejected,
-                rms_err,
-                worst_line,
-                worst_rel_fm,
-                b8,
-                b8_20,
-                ball
-            );
-            if rtol == crate::config::SimulationSection::default().rtol {
-                worst_default = rms_err.abs().max(worst_rel_fm).max(b8_20);
-            }
-        }
-        // The default tolerance keeps RMS, line amplitudes (relative to the f_m line) and the
-        // in-band waveform within 1 % of the reference.
-        assert!(worst_default < 0.01, "default rtol error {worst_default}");
     }
 }

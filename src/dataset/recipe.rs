@@ -21,8 +21,8 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::config::{
-    Crack, CrackSite, Fault, Gearbox, GearboxSection, Operating, OperatingSection, Simulation,
-    SimulationSection, SpeedProfileKind,
+    Crack, CrackSite, Fault, Gearbox, GearboxSection, IntegratorKind, Operating, OperatingSection,
+    Simulation, SimulationSection, SpeedProfileKind,
 };
 use crate::error::{check_range, Error, InputError, Result};
 use crate::sampling::{choose_weighted, run_rng, stream_rng, Dist, UNIT_STREAM_BASE};
@@ -285,7 +285,7 @@ fn default_len() -> usize {
     20_000
 }
 fn default_settle() -> f64 {
-    0.1
+    crate::config::default_settle()
 }
 /// The integrator tolerance of `[simulation]` configs, [`crate::config::default_rtol`] (its
 /// doc gives the accuracy study behind the value).
@@ -314,12 +314,17 @@ pub struct SignalSection {
     /// Start-to-start distance of windows (samples), in [1, 10^7]. Default window_length.
     #[serde(default)]
     pub window_hop: Option<usize>,
-    /// Settling interval simulated and discarded (s), in [0, 60]. Default 0.1.
+    /// Settling interval simulated and discarded (s), in [0, 60]. Default 0.05
+    /// (`config::default_settle`).
     #[serde(default = "default_settle")]
     pub settle_s: f64,
-    /// Integrator relative tolerance, in [1e-12, 1e-2]. Default 1e-5 (`config::default_rtol`).
+    /// Integrator relative tolerance, in [1e-12, 1e-2]. Default 3e-5 (`config::default_rtol`).
     #[serde(default = "default_rtol")]
     pub rtol: f64,
+    /// Time integrator, `"dopri5"` (default, adaptive, at `rtol`) or `"exponential"`
+    /// (`config::IntegratorKind`).
+    #[serde(default)]
+    pub integrator: IntegratorKind,
 }
 
 impl Default for SignalSection {
@@ -331,6 +336,7 @@ impl Default for SignalSection {
             window_hop: None,
             settle_s: default_settle(),
             rtol: default_rtol(),
+            integrator: IntegratorKind::default(),
         }
     }
 }
@@ -824,6 +830,7 @@ impl Recipe {
             duration_s: total / s.sampling_rate_hz,
             settle_s: s.settle_s,
             rtol: s.rtol,
+            integrator: s.integrator,
         })
         .map_err(|e| match e {
             Error::Input(mut ie) => {
