@@ -558,6 +558,14 @@ mod tests {
         bad.equally_spaced = false;
         let e = check_assembly(&bad).unwrap_err();
         assert!(e.is_input());
+        // Given angles (not equally spaced): the error names them and the pair that overlaps.
+        assert!(
+            e.to_string().contains("gearbox.planet_angles_deg")
+                && e.to_string().contains("planets 1 and 2"),
+            "{e}"
+        );
+        bad.equally_spaced = true;
+        let e = check_assembly(&bad).unwrap_err();
         assert!(e.to_string().contains("gearbox.planets"), "{e}");
     }
 }
