@@ -337,7 +337,7 @@ fn speeds_that_put_features_above_nyquist_are_refused_with_the_highest_valid_spe
         )
     };
     assert_recipe_refused(
-        &fixed("30000.0"),
+        &fixed("25000.0"),
         &[
             "operating.speed_rpm",
             "Nyquist",
@@ -379,7 +379,11 @@ fn q2_above_q0_and_cracks_through_the_tooth_name_the_recipe_fields() {
     let dir = tempfile::tempdir().unwrap();
     let r = write(dir.path(), "r.toml", &text);
     let o = gearsynth(&["generate", &s(&r), "--out", &s(&dir.path().join("o.h5"))]);
-    assert_fails(&o, 2, &["faults.q0_mm", "goes through the tooth", "run 0"]);
+    assert_fails(
+        &o,
+        2,
+        &["faults.q0_mm", "goes through the tooth", "sampled in run"],
+    );
     assert!(!stderr(&o).contains("--fault"), "{}", stderr(&o));
     assert_eq!(entries(dir.path()), ["r.toml"]);
 }
@@ -448,7 +452,7 @@ fn full_and_read_only_outputs_are_one_line_with_exit_2() {
             "--plot",
         ),
         (
-            "16k",
+            "4k",
             false,
             vec![
                 "simulate",

@@ -117,7 +117,7 @@ fn out_of_range_distributions_name_field_and_range() {
             "window_length = 256",
             "window_length = 8",
             "signal.window_length",
-            "[16, 10000000]",
+            "[64, 10000000]",
         ),
         (
             "windows_per_run = 3",
