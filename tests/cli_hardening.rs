@@ -233,7 +233,8 @@ fn runs_that_cannot_fit_in_memory_are_refused_with_the_estimate() {
         &text,
         &[
             "signal.window_length",
-            "3000000000 samples",
+            // 300 windows of 1e7 samples plus the settling interval
+            "a run of 30001",
             "GB",
             "available",
         ],
@@ -264,7 +265,10 @@ fn the_documented_window_minimum_is_the_real_one() {
 
 #[test]
 fn channel_names_are_checked_up_front() {
-    let acc = r#"accelerometers = [{ name = "acc_ring_0deg", angle_deg = 0.0, axis = "radial" }]"#;
+    let acc = r#"accelerometers = [
+  { name = "acc_ring_0deg", angle_deg = 0.0, axis = "radial" },
+  { name = "acc_ring_90deg", angle_deg = 90.0, axis = "radial" },
+]"#;
     assert_recipe_refused(
         &edited(
             acc,

@@ -42,7 +42,8 @@ fn run(c: &ConfigFile, spec: &str, duration: f64) -> (Gearbox, SimResult) {
         sampling_rate_hz: FS,
         duration_s: duration,
         settle_s: 0.1,
-        rtol: 1e-5,
+        rtol: gearsynth::config::default_rtol(),
+        integrator: Default::default(),
     };
     let fault = c.fault(spec).unwrap();
     let tables = stiffness::fault_tables(&gb, fault.as_ref()).unwrap();

@@ -204,7 +204,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         write_atomic("--out", out, |tmp| {
             write_h5(tmp, &res, &args.fault, &src, &op)?;
             if let Some(s) = &sensed {
-                s.write_h5(&hdf5::File::append(tmp)?)?;
+                let f = hdf5::File::append(tmp)?;
+                s.write_h5(&f)?;
+                f.flush()?;
             }
             Ok(())
         })?;
@@ -328,6 +330,9 @@ fn write_h5(
         attr_str(&d, "units", "rad")?;
         attr_num(&d, "sampling_rate_hz", r.sampling_rate_hz)?;
     }
+    // Flush explicitly: dropping the file would swallow a failed write (a full disk left a
+    // truncated file and exit 0).
+    f.flush()?;
     Ok(())
 }
 

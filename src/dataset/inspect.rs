@@ -467,7 +467,7 @@ fn has_checksum(ds: &hdf5::Dataset) -> bool {
 /// What passes guarantees:
 /// - every chunk of `/signals`, `/features`, `/labels`, `/meta`, `/splits` and `/recipe`
 ///   decodes; for datasets with the Fletcher-32 filter (every non-empty dataset gearsynth
-///   ≥ 0.2.0 writes, except virtual ones) HDF5 checks each chunk's checksum on read, so a
+///   ≥ 0.3.0 writes, except virtual ones) HDF5 checks each chunk's checksum on read, so a
 ///   changed byte fails (a random corruption passes with probability about 2⁻³² per chunk);
 /// - every signal value is finite, and no feature is ±∞ (undefined features are NaN);
 /// - the labels agree with each other: healthy ⇔ fault_component = healthy ⇔
