@@ -49,16 +49,16 @@
 //! `tests/accuracy_contract.rs`. Per step the method does not allocate (contact states are
 //! built, and allocate, only when first met).
 //!
-//! **Status (measured 2026-12-16, nine cases of the accuracy contract, worst channel).** At a
-//! step of 1/80 000 s the method is within the contract for healthy runs (waveform 2.1e-3,
-//! lines 8.6e-3) but not for Crack2 H (6.6e-3 / 1.7e-2) or N = 5 (4.7e-3 / 1.8e-2); at
-//! 1/160 000 s ([`MAX_STEP_S`]) it meets it everywhere (≤ 1.9e-3 / 4.9e-3). It is not yet faster
-//! than DOPRI5 at its default rtol (chen2013 healthy, 1 simulated s at 20 kHz, same session:
-//! ≈ 1.6× slower), so DOPRI5 stays the default. Per step it costs ≈ 1500 flops, of which the
-//! nm × nm implicit solve and the step coefficients of split steps are a third (perf); what
-//! remains is making that step cheap (the solve by a fixed-point iteration or a rank update,
-//! split-step coefficients cached per contact state, structure-of-arrays complex arithmetic)
-//! and a higher-order input interpolation so that 1/80 000 s suffices.
+//! **Status (measured 2026-12-17, nine cases of the accuracy contract, worst channel).** With
+//! the quadratic input form ([`StepCoef`]) at [`MAX_STEP_S`] = 1/160 000 s the method meets the
+//! contract everywhere: waveform ≤ 7.9e-4, mesh lines ≤ 3.7e-3 (N = 5; healthy 3.3e-4 /
+//! 1.3e-3, against 5.5e-4 / 2.3e-3 with the linear form). At 1/80 000 s it does not (sun
+//! Crack2 H lines 1.9e-2, N = 5 1.3e-2): the ringing of k_j(t) δ_j after each contact change
+//! is not polynomial over a step. Cost, counted with `valgrind --tool=callgrind` (deterministic;
+//! wall time on the shared machine is not) on `simulate --config datasets/chen2013.toml
+//! --duration 0.2`: 1.17e9 instructions against 0.77e9 for DOPRI5 at its default rtol, so
+//! DOPRI5 stays the default. The regular step is ≈ 11 000 instructions for ≈ 3 000 flops; the
+//! diagonalisation of the 12 contact states met is ≈ 19 M instructions each.
 
 // Index loops over several parallel arrays are the clearest form of this numerical code.
 #![allow(clippy::needless_range_loop)]
@@ -132,13 +132,13 @@ pub trait ContactSystem {
     fn torque(&self, t: f64) -> f64;
 }
 
-/// φ₀..φ₃ of a complex argument (module doc): Taylor series below |x| = 0.5, closed forms
-/// above (relative error ≈ 1e-15 both).
-fn phis(x: C64) -> [C64; 4] {
+/// φ₀..φ₄ of a complex argument (module doc; φ₄(x) = (eˣ − 1 − x − x²/2 − x³/6)/x⁴): Taylor
+/// series below |x| = 0.5, closed forms above (relative error ≈ 1e-14 both).
+fn phis(x: C64) -> [C64; 5] {
     let one = C64::new(1.0, 0.0);
     if x.norm() < 0.5 {
         // φ_k(x) = Σ_i xⁱ/(i + k)!, 18 terms.
-        let mut out = [C64::new(0.0, 0.0); 4];
+        let mut out = [C64::new(0.0, 0.0); 5];
         for (k, o) in out.iter_mut().enumerate() {
             let mut term = one;
             for i in 1..=k {
@@ -157,21 +157,88 @@ fn phis(x: C64) -> [C64; 4] {
         let p1 = (e - one) / x;
         let p2 = (p1 - one) / x;
         let p3 = (p2 - one * 0.5) / x;
-        [e, p1, p2, p3]
+        let p4 = (p3 - one / 6.0) / x;
+        [e, p1, p2, p3, p4]
     }
 }
 
+/// View complex numbers as interleaved (re, im) pairs. `num_complex::Complex<f64>` is
+/// `#[repr(C)]` and documented as layout-compatible with `[f64; 2]`.
+#[inline(always)]
+fn flat(z: &[C64]) -> &[f64] {
+    // SAFETY: Complex<f64> is repr(C) { re, im } (num-complex guarantees the layout of [T; 2]),
+    // so a slice of n of them is a slice of 2n f64 with the same alignment.
+    unsafe { std::slice::from_raw_parts(z.as_ptr().cast::<f64>(), 2 * z.len()) }
+}
+
+/// Mutable form of [`flat`].
+#[inline(always)]
+fn flat_mut(z: &mut [C64]) -> &mut [f64] {
+    // SAFETY: as in `flat`.
+    unsafe { std::slice::from_raw_parts_mut(z.as_mut_ptr().cast::<f64>(), 2 * z.len()) }
+}
+
+/// Σ aᵢ bᵢ with four independent partial sums (the compiler keeps the order of a single
+/// floating-point sum, so one accumulator would be latency-bound).
+#[inline(always)]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    debug_assert_eq!(a.len(), b.len());
+    let (ac, ar) = a.split_at(a.len() - a.len() % 4);
+    let (bc, br) = b.split_at(ac.len());
+    let mut acc = [0.0f64; 4];
+    for (x, y) in ac.chunks_exact(4).zip(bc.chunks_exact(4)) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ar.iter().zip(br) {
+        s += x * y;
+    }
+    s
+}
+
+/// Rows of complex vectors c stored so that Re(c · z) is one real [`dot`] with `flat(z)`:
+/// each entry as (Re c, −Im c).
+fn re_rows(c: &[C64]) -> Vec<f64> {
+    c.iter().flat_map(|v| [v.re, -v.im]).collect()
+}
+
 /// Step coefficients of one step length τ, per mode, and the implicit mesh matrix.
+///
+/// The input g over the step is the polynomial through g(t) = g₀, g(t + τ) = g₁ and, for the
+/// quadratic (third-order) form, g(t − τ) = g₋ (previous step of the same length in the same
+/// contact state). With ∫₀^τ e^{(τ−s)λ} sᵏ ds = k! τ^{k+1} φ_{k+1}(τλ):
+///
+/// ```text
+/// linear:    z₁ = e z₀ + τ(φ₁ − φ₂) g₀ + τ φ₂ g₁
+///            ∫z = τφ₁ z₀ + τ²(φ₂ − φ₃) g₀ + τ² φ₃ g₁,          ∫u ≈ τ (u₀ + u₁)/2
+/// quadratic: z₁ = e z₀ + τ(φ₁ − 2φ₃) g₀ + τ(φ₂/2 + φ₃) g₁ + τ(φ₃ − φ₂/2) g₋
+///            ∫z = τφ₁ z₀ + τ²(φ₂ − 2φ₄) g₀ + τ²(φ₃/2 + φ₄) g₁ + τ²(φ₄ − φ₃/2) g₋
+///            ∫u ≈ τ (5 u₁ + 8 u₀ − u₋)/12
+/// ```
+///
+/// (for λ → 0 the quadratic weights are the Adams–Moulton ones, 8/12, 5/12, −1/12).
 #[derive(Debug, Clone, Default)]
 struct StepCoef {
     tau: f64,
     e: Vec<C64>,
-    f1: Vec<C64>,
-    f2: Vec<C64>,
-    i1: Vec<C64>,
-    i2: Vec<C64>,
-    i3: Vec<C64>,
-    /// G = Re(C_z diag(F₂) B_m), nm × nm: δ(t + τ) = δ* + G u(t + τ).
+    /// Weights of g₀, g₁, g₋ in z₁.
+    a0: Vec<C64>,
+    a1: Vec<C64>,
+    am: Vec<C64>,
+    /// Weights of z₀, g₀, g₁, g₋ in ∫z.
+    j0: Vec<C64>,
+    jg0: Vec<C64>,
+    jg1: Vec<C64>,
+    jgm: Vec<C64>,
+    /// Weights of u₀, u₁, u₋ in ∫u.
+    w0: f64,
+    w1: f64,
+    wm: f64,
+    /// Whether g₋ enters (quadratic form).
+    quadratic: bool,
+    /// G = Re(C_z diag(a₁) B_m), nm × nm: δ(t + τ) = δ* + G u(t + τ).
     g: Vec<f64>,
 }
 
@@ -181,38 +248,56 @@ impl StepCoef {
         Self {
             tau: f64::NAN,
             e: z.clone(),
-            f1: z.clone(),
-            f2: z.clone(),
-            i1: z.clone(),
-            i2: z.clone(),
-            i3: z,
+            a0: z.clone(),
+            a1: z.clone(),
+            am: z.clone(),
+            j0: z.clone(),
+            jg0: z.clone(),
+            jg1: z.clone(),
+            jgm: z,
             g: vec![0.0; nm * nm],
+            ..Self::default()
         }
     }
 
-    /// Fill for step τ and contact state `c` (no allocation).
-    fn fill(&mut self, tau: f64, c: &Contact, nm: usize) {
+    /// Fill for step τ and contact state `c`, linear or quadratic input (no allocation).
+    #[inline(always)]
+    fn fill(&mut self, tau: f64, c: &Contact, nm: usize, quadratic: bool) {
         self.tau = tau;
+        self.quadratic = quadratic;
         let m = c.lam.len();
+        let t2 = tau * tau;
+        let zero = C64::new(0.0, 0.0);
         for i in 0..m {
-            let [p0, p1, p2, p3] = phis(c.lam[i] * tau);
+            let [p0, p1, p2, p3, p4] = phis(c.lam[i] * tau);
             self.e[i] = p0;
-            self.f1[i] = p1 * tau;
-            self.f2[i] = p2 * tau;
-            self.i1[i] = p1 * tau;
-            self.i2[i] = p2 * (tau * tau);
-            self.i3[i] = p3 * (tau * tau);
-        }
-        for a in 0..nm {
-            let cz = &c.cz[a * m..(a + 1) * m];
-            for b in 0..nm {
-                let mut s = 0.0;
-                for i in 0..m {
-                    s += (cz[i] * self.f2[i] * c.bm[i * nm + b]).re;
-                }
-                self.g[a * nm + b] = s;
+            self.j0[i] = p1 * tau;
+            if quadratic {
+                self.a0[i] = (p1 - p3 * 2.0) * tau;
+                self.a1[i] = (p2 * 0.5 + p3) * tau;
+                self.am[i] = (p3 - p2 * 0.5) * tau;
+                self.jg0[i] = (p2 - p4 * 2.0) * t2;
+                self.jg1[i] = (p3 * 0.5 + p4) * t2;
+                self.jgm[i] = (p4 - p3 * 0.5) * t2;
+            } else {
+                self.a0[i] = (p1 - p2) * tau;
+                self.a1[i] = p2 * tau;
+                self.am[i] = zero;
+                self.jg0[i] = (p2 - p3) * t2;
+                self.jg1[i] = p3 * t2;
+                self.jgm[i] = zero;
             }
         }
+        (self.w0, self.w1, self.wm) = if quadratic {
+            (tau * 8.0 / 12.0, tau * 5.0 / 12.0, -tau / 12.0)
+        } else {
+            (0.5 * tau, 0.5 * tau, 0.0)
+        };
+        let a1 = flat(&self.a1);
+        for (g, p) in self.g.iter_mut().zip(c.pg.chunks_exact(2 * m)) {
+            *g = dot(p, a1);
+        }
+        debug_assert_eq!(self.g.len(), nm * nm);
     }
 }
 
@@ -226,21 +311,24 @@ struct Contact {
     l: Vec<C64>,
     /// 2 V₊ (2m × m): y = Re(vy z).
     vy: Vec<C64>,
-    /// B_m = L₊,η̇ Wᵀ (m × nm).
-    bm: Vec<C64>,
     /// L₊,η̇ ĝ (m).
     bt: Vec<C64>,
     /// L₊,η̇ (m × m), for the speed terms.
     lv: Vec<C64>,
-    /// C_z = 2 W V₊,η (nm × m): δ = Re(C_z z).
-    cz: Vec<C64>,
-    /// 2 hvibᵀ V₊,η (m): h_vib = Re(ch · z).
-    ch: Vec<C64>,
-    /// 2 Φ V₊,η and 2 Φ V₊,η̇ (n × m): q = Re(oq z), q̇ = Re(ov z).
-    oq: Vec<C64>,
-    ov: Vec<C64>,
-    /// Coefficients of the regular step.
+    /// Output rows for real dot products with `flat(z)` ([`re_rows`]):
+    /// C_z = 2 W V₊,η (nm × m), δ = Re(C_z z); ch = 2 hvibᵀ V₊,η (m), h_vib = Re(ch · z);
+    /// oq, ov = 2 Φ V₊,η and 2 Φ V₊,η̇ (n × m), q = Re(oq z), q̇ = Re(ov z).
+    czr: Vec<f64>,
+    chr: Vec<f64>,
+    oqr: Vec<f64>,
+    ovr: Vec<f64>,
+    /// B_m = L₊,η̇ Wᵀ (m × nm) by mesh column, interleaved (nm × 2m): flat(B_m u) = Σ_j u_j bmc_j.
+    bmc: Vec<f64>,
+    /// P_ab,i = C_z,ai B_m,ib as [`re_rows`] (nm² rows of 2m): G_ab = dot(P_ab, flat(a₁)).
+    pg: Vec<f64>,
+    /// Coefficients of the regular step, linear and quadratic input.
     reg: StepCoef,
+    quad: StepCoef,
 }
 
 /// Diagonalise the frozen system of one contact state (module doc).
@@ -387,30 +475,103 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
             ov[d * m + c] = sv;
         }
     }
+    let bmc: Vec<f64> = (0..nm)
+        .flat_map(|j| (0..m).map(move |i| (i, j)))
+        .flat_map(|(i, j)| [bm[i * nm + j].re, bm[i * nm + j].im])
+        .collect();
     let mut c = Contact {
         key: key.to_vec(),
         k_frozen: kf.to_vec(),
         lam,
         l,
         vy,
-        bm,
         bt,
         lv,
-        cz,
-        ch,
-        oq,
-        ov,
+        czr: re_rows(&cz),
+        chr: re_rows(&ch),
+        oqr: re_rows(&oq),
+        ovr: re_rows(&ov),
+        bmc,
+        pg: (0..nm * nm)
+            .flat_map(|ab| (0..m).map(move |i| (ab / nm, ab % nm, i)))
+            .flat_map(|(a, b, i)| {
+                let p = cz[a * m + i] * bm[i * nm + b];
+                [p.re, -p.im]
+            })
+            .collect(),
         reg: StepCoef::sized(m, nm),
+        quad: StepCoef::sized(m, nm),
     };
     let mut reg = StepCoef::sized(m, nm);
-    reg.fill(h, &c, nm);
+    reg.fill(h, &c, nm, false);
+    let mut quad = StepCoef::sized(m, nm);
+    quad.fill(h, &c, nm, true);
     c.reg = reg;
+    c.quad = quad;
     Ok(c)
 }
 
 /// Solve the dense n × n system A x = b in place (partial pivoting; A is destroyed, x in b).
-/// Returns false when a pivot vanishes.
+/// Returns false when a pivot vanishes. The mesh counts of 3 to 6 planets (6, 8, 10, 12) get
+/// fixed-size copies that the compiler unrolls.
+#[inline(always)]
 fn solve_dense(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
+    match n {
+        6 => solve_fixed::<6, 36>(a, b),
+        8 => solve_fixed::<8, 64>(a, b),
+        10 => solve_fixed::<10, 100>(a, b),
+        12 => solve_fixed::<12, 144>(a, b),
+        _ => solve_general(a, b, n),
+    }
+}
+
+/// Gaussian elimination with partial pivoting on a stack copy of compile-time size N (the
+/// same operations in the same order as [`solve_general`], so the same result; NN = N²).
+#[inline(always)]
+fn solve_fixed<const N: usize, const NN: usize>(a: &mut [f64], b: &mut [f64]) -> bool {
+    let mut m = [[0.0f64; N]; N];
+    for (row, src) in m.iter_mut().zip(a[..NN].chunks_exact(N)) {
+        row.copy_from_slice(src);
+    }
+    let mut x = [0.0f64; N];
+    x.copy_from_slice(&b[..N]);
+    for col in 0..N {
+        let mut piv = col;
+        for r in col + 1..N {
+            if m[r][col].abs() > m[piv][col].abs() {
+                piv = r;
+            }
+        }
+        if m[piv][col] == 0.0 || !m[piv][col].is_finite() {
+            return false;
+        }
+        if piv != col {
+            m.swap(col, piv);
+            x.swap(col, piv);
+        }
+        let inv = 1.0 / m[col][col];
+        let pivot_row = m[col];
+        for r in col + 1..N {
+            let f = m[r][col] * inv;
+            for k in col..N {
+                m[r][k] -= f * pivot_row[k];
+            }
+            x[r] -= f * x[col];
+        }
+    }
+    for col in (0..N).rev() {
+        let mut s = x[col];
+        for k in col + 1..N {
+            s -= m[col][k] * x[k];
+        }
+        x[col] = s / m[col][col];
+    }
+    b[..N].copy_from_slice(&x);
+    true
+}
+
+/// Gaussian elimination with partial pivoting on an n × n row-major matrix.
+fn solve_general(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
     for col in 0..n {
         let mut piv = col;
         for r in col + 1..n {
@@ -430,12 +591,10 @@ fn solve_dense(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
         let inv = 1.0 / a[col * n + col];
         for r in col + 1..n {
             let f = a[r * n + col] * inv;
-            if f != 0.0 {
-                for k in col..n {
-                    a[r * n + k] -= f * a[col * n + k];
-                }
-                b[r] -= f * b[col];
+            for k in col..n {
+                a[r * n + k] -= f * a[col * n + k];
             }
+            b[r] -= f * b[col];
         }
     }
     for col in (0..n).rev() {
@@ -456,11 +615,13 @@ pub struct ExpIntegrator {
     z: Vec<C64>,
     zs: Vec<C64>,
     g0: Vec<C64>,
+    gm: Vec<C64>,
     gk: Vec<C64>,
     bu: Vec<C64>,
     iz: Vec<C64>,
     u0: Vec<f64>,
     u1: Vec<f64>,
+    um: Vec<f64>,
     k: Vec<f64>,
     e: Vec<f64>,
     s: Vec<f64>,
@@ -477,6 +638,9 @@ pub struct ExpIntegrator {
     key: Vec<u16>,
     kf: Vec<f64>,
     scratch: StepCoef,
+    /// The previous step had the regular length and lies in the current contact state, so
+    /// g₋ and u₋ are valid and the quadratic input form applies.
+    hist: bool,
     /// Contact states diagonalised in the last call.
     pub contact_states: usize,
 }
@@ -493,12 +657,14 @@ impl ExpIntegrator {
         self.z = zc();
         self.zs = zc();
         self.g0 = zc();
+        self.gm = zc();
         self.gk = zc();
         self.bu = zc();
         self.iz = zc();
         for v in [
             &mut self.u0,
             &mut self.u1,
+            &mut self.um,
             &mut self.k,
             &mut self.e,
             &mut self.s,
@@ -543,6 +709,7 @@ impl ExpIntegrator {
             }
         };
         self.cur = idx;
+        self.hist = false;
         let c = &self.states[idx];
         let m = md.modes;
         for i in 0..m {
@@ -564,28 +731,29 @@ impl ExpIntegrator {
             (md.modes, md.meshes, md.constant_speed)
         };
         let c = &self.states[self.cur];
-        let hv: f64 = c.ch.iter().zip(&self.z).map(|(a, b)| (a * b).re).sum();
+        let zf = flat(&self.z);
+        let hv = dot(&c.chr, zf);
         let torque = sys.torque(t);
         sys.mesh_state(t, hv, &mut self.k, &mut self.e);
         for j in 0..nm {
-            let d: f64 = c.cz[j * m..(j + 1) * m]
-                .iter()
-                .zip(&self.z)
-                .map(|(a, b)| (a * b).re)
-                .sum();
+            let d = dot(&c.czr[2 * j * m..2 * (j + 1) * m], zf);
             self.u0[j] = -(self.k[j] - c.k_frozen[j]) * d + self.k[j] * self.e[j];
         }
         for i in 0..m {
             let mut g = c.bt[i] * torque;
-            for j in 0..nm {
-                g += c.bm[i * nm + j] * self.u0[j];
-            }
             if !constant {
                 for k in 0..m {
                     g += c.lv[i * m + k] * self.r[k];
                 }
             }
             self.g0[i] = g;
+        }
+        let g0 = flat_mut(&mut self.g0);
+        for j in 0..nm {
+            let u = self.u0[j];
+            for (g, b) in g0.iter_mut().zip(&c.bmc[2 * j * m..2 * (j + 1) * m]) {
+                *g += b * u;
+            }
         }
     }
 
@@ -617,7 +785,9 @@ impl ExpIntegrator {
         }
     }
 
-    /// One step of length τ to t1 (module doc). `regular` uses the cached coefficients.
+    /// One step of length τ to t1 (module doc). `regular` uses the cached coefficients of the
+    /// state, quadratic in the input when the previous step allows it ([`StepCoef`]).
+    #[inline(always)]
     fn step<S: ContactSystem + ?Sized>(
         &mut self,
         sys: &mut S,
@@ -632,85 +802,158 @@ impl ExpIntegrator {
         };
         if !regular {
             let c = &self.states[self.cur];
-            self.scratch.fill(tau, c, nm);
+            self.scratch.fill(tau, c, nm, false);
         }
-        let c = &self.states[self.cur];
-        let co = if regular { &c.reg } else { &self.scratch };
+        // Disjoint borrows of the work buffers, as slices of their exact lengths (no bounds
+        // checks or reloads of the vector headers in the loops below).
+        let Self {
+            states,
+            cur,
+            z,
+            zs,
+            g0,
+            gm,
+            gk,
+            bu,
+            iz,
+            u0,
+            u1,
+            um,
+            k,
+            e,
+            s,
+            dk,
+            delta,
+            amat,
+            r,
+            r_prev,
+            r_ext,
+            impulse,
+            with_impulse,
+            scratch,
+            hist,
+            ..
+        } = self;
+        let c = &states[*cur];
+        let co = match (regular, *hist) {
+            (true, true) => &c.quad,
+            (true, false) => &c.reg,
+            _ => &*scratch,
+        };
         let torque = sys.torque(t1);
         if !constant {
             // r(t1) extrapolated linearly from the two previous steps.
             let a = if tau_prev > 0.0 { tau / tau_prev } else { 0.0 };
             for i in 0..m {
-                self.r_ext[i] = self.r[i] + a * (self.r[i] - self.r_prev[i]);
+                r_ext[i] = r[i] + a * (r[i] - r_prev[i]);
             }
         }
+        let (ce, ca0, ca1, cam) = (&co.e[..m], &co.a0[..m], &co.a1[..m], &co.am[..m]);
+        let (z, zs, g0, gm, gk) = (
+            &mut z[..m],
+            &mut zs[..m],
+            &mut g0[..m],
+            &mut gm[..m],
+            &mut gk[..m],
+        );
+        let bt = &c.bt[..m];
         for i in 0..m {
-            let mut g = c.bt[i] * torque;
+            let mut g = bt[i] * torque;
             if !constant {
-                for k in 0..m {
-                    g += c.lv[i * m + k] * self.r_ext[k];
+                for (l, rv) in c.lv[i * m..(i + 1) * m].iter().zip(r_ext.iter()) {
+                    g += l * rv;
                 }
             }
-            self.gk[i] = g;
-            self.zs[i] = co.e[i] * self.z[i] + co.f1[i] * self.g0[i] + co.f2[i] * (g - self.g0[i]);
+            gk[i] = g;
+            let mut zi = ce[i] * z[i] + ca0[i] * g0[i] + ca1[i] * g;
+            if co.quadratic {
+                zi += cam[i] * gm[i];
+            }
+            zs[i] = zi;
         }
-        let hv: f64 = c.ch.iter().zip(&self.zs).map(|(a, b)| (a * b).re).sum();
-        sys.mesh_state(t1, hv, &mut self.k, &mut self.e);
+        let zsf = flat(zs);
+        let hv = dot(&c.chr, zsf);
+        let (k, e) = (&mut k[..nm], &mut e[..nm]);
+        sys.mesh_state(t1, hv, k, e);
+        let (dk, s) = (&mut dk[..nm], &mut s[..nm]);
         for j in 0..nm {
-            self.dk[j] = self.k[j] - c.k_frozen[j];
-            self.s[j] = self.k[j] * self.e[j];
+            dk[j] = k[j] - c.k_frozen[j];
+            s[j] = k[j] * e[j];
         }
         // (I + G diag(dk)) δ = δ* + G s.
-        for a in 0..nm {
-            let mut d: f64 = 0.0;
-            let cz = &c.cz[a * m..(a + 1) * m];
-            for i in 0..m {
-                d += (cz[i] * self.zs[i]).re;
-            }
-            let grow = &co.g[a * nm..(a + 1) * nm];
+        let (delta, amat) = (&mut delta[..nm], &mut amat[..nm * nm]);
+        for (a, (grow, arow)) in
+            co.g.chunks_exact(nm)
+                .zip(amat.chunks_exact_mut(nm))
+                .enumerate()
+        {
+            let mut d = dot(&c.czr[2 * a * m..2 * (a + 1) * m], zsf);
             for b in 0..nm {
-                d += grow[b] * self.s[b];
-                self.amat[a * nm + b] = grow[b] * self.dk[b] + if a == b { 1.0 } else { 0.0 };
+                d += grow[b] * s[b];
+                arow[b] = grow[b] * dk[b];
             }
-            self.delta[a] = d;
+            arow[a] += 1.0;
+            delta[a] = d;
         }
-        if !solve_dense(&mut self.amat, &mut self.delta, nm) {
+        if !solve_dense(amat, delta, nm) {
             return Err(Error::Numerical(format!(
                 "exponential integrator: singular mesh system at t = {t1:.9e} s"
             )));
         }
+        let u1s = &mut u1[..nm];
         for j in 0..nm {
-            self.u1[j] = self.s[j] - self.dk[j] * self.delta[j];
+            u1s[j] = s[j] - dk[j] * delta[j];
         }
-        if !self.u1.iter().all(|v| v.is_finite()) {
+        if !u1s.iter().all(|v| v.is_finite()) {
             return Err(Error::Numerical(format!(
                 "exponential integrator: non-finite (NaN/inf) mesh force at t = {t1:.9e} s"
             )));
         }
-        for i in 0..m {
-            let mut b = C64::new(0.0, 0.0);
-            for j in 0..nm {
-                b += c.bm[i * nm + j] * self.u1[j];
+        let bu = &mut bu[..m];
+        {
+            let buf = flat_mut(bu);
+            buf.fill(0.0);
+            for (u, col) in u1s.iter().zip(c.bmc.chunks_exact(2 * m)) {
+                for (b, w) in buf.iter_mut().zip(col) {
+                    *b += w * u;
+                }
             }
-            self.bu[i] = b;
         }
-        // Impulses: ∫F_j = k̂_j Re(C_z ∫z) − τ (u0 + u1)/2.
+        let iz = &mut iz[..m];
+        if *with_impulse {
+            let (j0, jg0, jg1, jgm) = (&co.j0[..m], &co.jg0[..m], &co.jg1[..m], &co.jgm[..m]);
+            for i in 0..m {
+                let g1 = gk[i] + bu[i];
+                let mut v = j0[i] * z[i] + jg0[i] * g0[i] + jg1[i] * g1;
+                if co.quadratic {
+                    v += jgm[i] * gm[i];
+                }
+                iz[i] = v;
+            }
+        }
         for i in 0..m {
-            let g1 = self.gk[i] + self.bu[i];
-            self.iz[i] =
-                co.i1[i] * self.z[i] + co.i2[i] * self.g0[i] + co.i3[i] * (g1 - self.g0[i]);
-            self.z[i] = self.zs[i] + co.f2[i] * self.bu[i];
-            self.g0[i] = g1;
+            let g1 = gk[i] + bu[i];
+            z[i] = zs[i] + ca1[i] * bu[i];
+            gm[i] = g0[i];
+            g0[i] = g1;
         }
-        for j in 0..nm {
-            let d: f64 = c.cz[j * m..(j + 1) * m]
-                .iter()
-                .zip(&self.iz)
-                .map(|(a, b)| (a * b).re)
-                .sum();
-            self.impulse[j] += c.k_frozen[j] * d - 0.5 * tau * (self.u0[j] + self.u1[j]);
+        if *with_impulse {
+            // Impulses: ∫F_j = k̂_j Re(C_z ∫z) − ∫u_j.
+            let izf = flat(iz);
+            let (u0, um) = (&u0[..nm], &um[..nm]);
+            for (j, (imp, row)) in impulse[..nm]
+                .iter_mut()
+                .zip(c.czr.chunks_exact(2 * m))
+                .enumerate()
+            {
+                *imp += c.k_frozen[j] * dot(row, izf)
+                    - (co.w0 * u0[j] + co.w1 * u1s[j] + co.wm * um[j]);
+            }
         }
-        std::mem::swap(&mut self.u0, &mut self.u1);
+        *hist = regular;
+        // u₋ ← u₀, u₀ ← u₁.
+        std::mem::swap(um, u0);
+        std::mem::swap(u0, u1);
         if !constant {
             // Replace the extrapolated speed terms in g(t1) by the actual ones.
             self.state_y();
@@ -729,19 +972,29 @@ impl ExpIntegrator {
         Ok(())
     }
 
+    /// Report the grid point i at t: [q, q̇(, J)] to `out`.
+    #[inline(always)]
+    fn emit(
+        &mut self,
+        out: &mut dyn FnMut(usize, f64, &[f64]),
+        i: usize,
+        t: f64,
+        (n, nm): (usize, usize),
+    ) {
+        self.output(n, nm);
+        let len = if self.with_impulse { 2 * n + nm } else { 2 * n };
+        out(i, t, &self.yout[..len]);
+    }
+
     /// Write the output state [q, q̇, J] at the current z.
+    #[inline(always)]
     fn output(&mut self, n: usize, nm: usize) {
         let c = &self.states[self.cur];
         let m = self.z.len();
+        let zf = flat(&self.z);
         for d in 0..n {
-            let (mut sq, mut sv) = (0.0, 0.0);
-            let (rq, rv) = (&c.oq[d * m..(d + 1) * m], &c.ov[d * m..(d + 1) * m]);
-            for i in 0..m {
-                sq += (rq[i] * self.z[i]).re;
-                sv += (rv[i] * self.z[i]).re;
-            }
-            self.yout[d] = sq;
-            self.yout[n + d] = sv;
+            self.yout[d] = dot(&c.oqr[2 * d * m..2 * (d + 1) * m], zf);
+            self.yout[n + d] = dot(&c.ovr[2 * d * m..2 * (d + 1) * m], zf);
         }
         self.yout[2 * n..2 * n + nm].copy_from_slice(&self.impulse);
     }
@@ -753,6 +1006,46 @@ impl<S: ContactSystem + ?Sized> Integrator<S> for ExpIntegrator {
     /// reporting [q, q̇(, J)] at every grid point. Steps end on the grid (divided into pieces
     /// of at most [`MAX_STEP_S`]) and on every breakpoint of the system.
     fn integrate_grid(
+        &mut self,
+        sys: &mut S,
+        t0: f64,
+        y0: &[f64],
+        t_end: f64,
+        grid: OutputGrid,
+        out: &mut dyn FnMut(usize, f64, &[f64]),
+    ) -> Result<IntegrationStats> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU reports AVX2.
+            return unsafe { self.grid_avx2(sys, t0, y0, t_end, grid, out) };
+        }
+        self.grid_body(sys, t0, y0, t_end, grid, out)
+    }
+}
+
+impl ExpIntegrator {
+    /// [`ExpIntegrator::grid_body`] compiled for AVX2 (without FMA, so that results are
+    /// bit-identical to the generic build).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn grid_avx2<S: ContactSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t0: f64,
+        y0: &[f64],
+        t_end: f64,
+        grid: OutputGrid,
+        out: &mut dyn FnMut(usize, f64, &[f64]),
+    ) -> Result<IntegrationStats> {
+        self.grid_body(sys, t0, y0, t_end, grid, out)
+    }
+
+    /// The integration loop of [`Integrator::integrate_grid`].
+    #[inline(always)]
+    fn grid_body<S: ContactSystem + ?Sized>(
         &mut self,
         sys: &mut S,
         t0: f64,
@@ -814,13 +1107,8 @@ impl<S: ContactSystem + ?Sized> Integrator<S> for ExpIntegrator {
         self.enter(sys, t, tb, hs)?;
         let mut stats = IntegrationStats::default();
         let mut next_out = 0usize;
-        let emit = |me: &mut Self, out: &mut dyn FnMut(usize, f64, &[f64]), i: usize, t: f64| {
-            me.output(n, nm);
-            let len = if with_impulse { 2 * n + nm } else { 2 * n };
-            out(i, t, &me.yout[..len]);
-        };
         if grid.n > 0 && (grid.t_first - t).abs() <= tol {
-            emit(self, out, 0, grid.time(0));
+            self.emit(out, 0, grid.time(0), (n, nm));
             next_out = 1;
         }
         let max_steps = (((t_end - t0) / hs) * 4.0) as u64 + 1_000_000;
@@ -862,7 +1150,7 @@ impl<S: ContactSystem + ?Sized> Integrator<S> for ExpIntegrator {
             if on_lattice && kn % sub == 0 && kn >= 0 {
                 let i = (kn / sub) as usize;
                 if i == next_out && i < grid.n {
-                    emit(self, out, i, grid.time(i));
+                    self.emit(out, i, grid.time(i), (n, nm));
                     next_out += 1;
                 }
             }
@@ -873,7 +1161,7 @@ impl<S: ContactSystem + ?Sized> Integrator<S> for ExpIntegrator {
             }
         }
         while next_out < grid.n {
-            emit(self, out, next_out, grid.time(next_out));
+            self.emit(out, next_out, grid.time(next_out), (n, nm));
             next_out += 1;
         }
         self.contact_states = self.states.len();
@@ -895,7 +1183,7 @@ mod tests {
             (-0.45, 0.2),
         ] {
             let x = C64::new(re, im);
-            let [p0, p1, p2, p3] = phis(x);
+            let [p0, p1, p2, p3, p4] = phis(x);
             let one = C64::new(1.0, 0.0);
             // φ_{k+1} = (φ_k − 1/k!)/x, evaluated where it does not cancel (|x| ≥ 0.1).
             if x.norm() > 0.1 {
@@ -903,9 +1191,11 @@ mod tests {
                 assert!((p1 - (p0 - one) / x).norm() < 1e-13);
                 assert!((p2 - (p1 - one) / x).norm() < 1e-12);
                 assert!((p3 - (p2 - one * 0.5) / x).norm() < 1e-11);
+                assert!((p4 - (p3 - one / 6.0) / x).norm() < 1e-10);
             } else {
                 assert!((p1 - one).norm() < 1e-4 && (p2 - one * 0.5).norm() < 1e-4);
                 assert!((p3 - one / 6.0).norm() < 1e-4);
+                assert!((p4 - one / 24.0).norm() < 1e-4);
             }
         }
     }
@@ -920,6 +1210,29 @@ mod tests {
         for r in 0..3 {
             let s: f64 = (0..3).map(|k| a0[r * 3 + k] * b[k]).sum();
             assert!((s - b0[r]).abs() < 1e-12);
+        }
+        // The fixed-size copies (n = 6, 8, 10, 12), with a zero leading pivot.
+        for n in [6usize, 8, 10, 12] {
+            let a0: Vec<f64> = (0..n * n)
+                .map(|i| {
+                    if i == 0 {
+                        0.0
+                    } else {
+                        ((i * 7 % 11) as f64 - 5.0) / 3.0 + if i % (n + 1) == 0 { 4.0 } else { 0.0 }
+                    }
+                })
+                .collect();
+            let b0: Vec<f64> = (0..n).map(|i| i as f64 - 2.5).collect();
+            let (mut a, mut b) = (a0.clone(), b0.clone());
+            assert!(solve_dense(&mut a, &mut b, n));
+            for r in 0..n {
+                let s: f64 = (0..n).map(|k| a0[r * n + k] * b[k]).sum();
+                assert!(
+                    (s - b0[r]).abs() < 1e-10,
+                    "n = {n}, row {r}: {s} vs {}",
+                    b0[r]
+                );
+            }
         }
     }
 }
