@@ -39,7 +39,7 @@ use std::f64::consts::PI;
 
 use crate::config::{Gearbox, Operating, Simulation};
 use crate::error::{Error, Result};
-use crate::signals::SimResult;
+use crate::signals::{OutputSet, SimResult};
 use crate::simulate;
 use crate::stiffness::FaultTables;
 
@@ -234,6 +234,22 @@ pub fn simulate(
     sim: &Simulation,
     aa: &AntiAlias,
 ) -> Result<SimResult> {
+    simulate_outputs(gb, tables, op, sim, aa, None)
+}
+
+/// [`simulate`], filtering only the series of `outputs` (all when `None`) and leaving the other
+/// displacement, velocity, acceleration and mesh-force series empty. Angles and mesh
+/// stiffnesses are always there. The sensor model needs 15 of 71 series of a four-planet
+/// gearbox ([`crate::sensor::required_outputs`]); the filters are ≈ 10 % of a run's cost when
+/// all are produced.
+pub fn simulate_outputs(
+    gb: &Gearbox,
+    tables: &FaultTables,
+    op: &Operating,
+    sim: &Simulation,
+    aa: &AntiAlias,
+    outputs: Option<&OutputSet>,
+) -> Result<SimResult> {
     aa.validate()?;
     if aa.oversampling == 1 {
         return simulate::simulate(gb, tables, op, sim);
@@ -276,26 +292,45 @@ pub fn simulate(
         }
     };
     let pick = |x: &[f64]| -> Vec<f64> { (0..n_out).map(|k| x[left + k * r]).collect() };
-    let filt_all = |v: &[Vec<f64>]| v.iter().map(|x| filt_with(x, &h)).collect::<Vec<_>>();
+    let masks = outputs.map(|o| o.masks(&fine.dof_names, &fine.mesh_names));
+    let want = |family: usize, i: usize| masks.as_ref().is_none_or(|m| m[family][i]);
+    // Filter the wanted series of one family with `taps`; the others stay empty.
+    let filt = |v: &[Vec<f64>], family: usize, taps: &[f64]| -> Vec<Vec<f64>> {
+        v.iter()
+            .enumerate()
+            .map(|(i, x)| {
+                if want(family, i) {
+                    filt_with(x, taps)
+                } else {
+                    Vec::new()
+                }
+            })
+            .collect()
+    };
     // Accelerations and mesh forces jump wherever a mesh stiffness jumps, so their spectrum
     // falls only as 1/f and point samples alias the far harmonics (at R = 4, 23% of planet-1
     // radial acceleration power below 8 kHz was alias). The mesh impulse is continuous
     // (spectrum ∝ 1/f²): the band-limited force is its derivative.
-    let diff_all = |v: &[Vec<f64>]| v.iter().map(|x| filt_with(x, &g)).collect::<Vec<_>>();
     // The displacement is smoother still (C¹, spectrum ∝ 1/f³): the band-limited acceleration
     // is its second derivative. Against R = 16 this is 10× closer than differentiating the
     // velocity (0.25% vs 2.8% RMS at R = 4).
+    // The velocity, C⁰ only (its spectrum falls as 1/f²), is the first derivative of the
+    // band-limited displacement for the same reason. Filtered point samples of it put up to
+    // 1.9e-3 of a DOF's velocity power off the mesh-harmonic grid (chen2013 healthy, 0.4 s,
+    // worst DOF; aliases of harmonics near 224 f_m folded from the 80 kHz grid), the
+    // derivative 8e-6 (both without the 29th harmonic, 10 150 Hz, which the filter's
+    // transition band passes in part and the output rate folds to 9 850 Hz).
     let g2 = second_derivative_taps(&h, f_in);
-    let diff2_all = |v: &[Vec<f64>]| v.iter().map(|x| filt_with(x, &g2)).collect::<Vec<_>>();
+
     Ok(SimResult {
         sampling_rate_hz: fs,
         t0: fine.t0 + left as f64 / f_in,
         dof_names: fine.dof_names.clone(),
-        displacement: filt_all(&fine.displacement),
-        velocity: filt_all(&fine.velocity),
-        acceleration: diff2_all(&fine.displacement),
+        displacement: filt(&fine.displacement, 0, &h),
+        velocity: filt(&fine.displacement, 1, &g),
+        acceleration: filt(&fine.displacement, 2, &g2),
         mesh_names: fine.mesh_names.clone(),
-        mesh_force: diff_all(&impulse),
+        mesh_force: filt(&impulse, 3, &g),
         mesh_stiffness: fine.mesh_stiffness.iter().map(|x| pick(x)).collect(),
         carrier_angle: pick(&fine.carrier_angle),
         sun_angle: pick(&fine.sun_angle),
@@ -360,6 +395,12 @@ mod tests {
         let f_in = fs * r as f64;
         let h = aa.taps();
         let g = derivative_taps(&h, f_in);
+        // The velocity, C⁰ only (its spectrum falls as 1/f²), is the first derivative of the
+        // band-limited displacement for the same reason. Filtered point samples of it put up to
+        // 1.9e-3 of a DOF's velocity power off the mesh-harmonic grid (chen2013 healthy, 0.4 s,
+        // worst DOF; aliases of harmonics near 224 f_m folded from the 80 kHz grid), the
+        // derivative 8e-6 (both without the 29th harmonic, 10 150 Hz, which the filter's
+        // transition band passes in part and the output rate folds to 9 850 Hz).
         let g2 = second_derivative_taps(&h, f_in);
         assert_eq!(g2.len(), g.len());
         let half_g = g.len() / 2;

@@ -74,3 +74,43 @@ impl SimResult {
             .collect()
     }
 }
+
+/// The series of a [`SimResult`] a consumer reads, by DOF and mesh name. The band-limited
+/// simulation ([`crate::antialias::simulate_outputs`]) filters only these and leaves every other
+/// series empty: the sensor model reads 15 of the 71 series of a four-planet gearbox.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct OutputSet {
+    /// DOFs whose displacement is needed.
+    pub displacement: Vec<String>,
+    /// DOFs whose velocity is needed.
+    pub velocity: Vec<String>,
+    /// DOFs whose acceleration is needed.
+    pub acceleration: Vec<String>,
+    /// Meshes whose force is needed.
+    pub mesh_force: Vec<String>,
+}
+
+impl OutputSet {
+    /// Add names to a list, once each.
+    pub fn add(list: &mut Vec<String>, names: &[&str]) {
+        for n in names {
+            if !list.iter().any(|m| m == n) {
+                list.push((*n).to_string());
+            }
+        }
+    }
+
+    /// Per-index masks for the given DOF and mesh names: (displacement, velocity, acceleration,
+    /// mesh force).
+    pub fn masks(&self, dof_names: &[String], mesh_names: &[String]) -> [Vec<bool>; 4] {
+        let mask = |names: &[String], want: &[String]| -> Vec<bool> {
+            names.iter().map(|n| want.contains(n)).collect()
+        };
+        [
+            mask(dof_names, &self.displacement),
+            mask(dof_names, &self.velocity),
+            mask(dof_names, &self.acceleration),
+            mask(mesh_names, &self.mesh_force),
+        ]
+    }
+}

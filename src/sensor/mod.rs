@@ -86,7 +86,7 @@ use structure::{StructuralResponse, StructureInputs};
 
 use crate::config::Gearbox;
 use crate::error::{Error, Result};
-use crate::signals::SimResult;
+use crate::signals::{OutputSet, SimResult};
 
 /// What the sensors recorded for one simulated run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -247,6 +247,110 @@ fn find_dofs(sim: &SimResult, n_planets: usize) -> Result<Dofs> {
     })
 }
 
+/// The series [`measure_referenced`] reads for this configuration (a four-planet gearbox with
+/// the default sensors: 6 displacements, 2 velocities, 3 accelerations and 4 mesh forces).
+pub fn required_outputs(cfg: &SensorConfig, n_planets: usize) -> OutputSet {
+    let mut o = OutputSet::default();
+    let body = |o: &mut OutputSet, m: &str| {
+        let (x, y, u) = (format!("{m}.x"), format!("{m}.y"), format!("{m}.u"));
+        OutputSet::add(&mut o.acceleration, &[&x, &y, &u]);
+        if cfg.frame_rotation_terms {
+            OutputSet::add(&mut o.displacement, &[&x, &y]);
+            OutputSet::add(&mut o.velocity, &[&x, &y]);
+        }
+    };
+    if cfg.ring_gain > 0.0 {
+        body(&mut o, "ring");
+    }
+    if cfg.carrier_gain > 0.0 {
+        body(&mut o, "carrier");
+    }
+    let st = &cfg.structure;
+    if st.ring_mesh_gain > 0.0 || st.bearing_gain > 0.0 {
+        for p in 1..=n_planets {
+            OutputSet::add(&mut o.mesh_force, &[&format!("ring-planet{p}")]);
+        }
+        OutputSet::add(
+            &mut o.displacement,
+            &["sun.x", "sun.y", "carrier.x", "carrier.y"],
+        );
+    }
+    for p in 1..=n_planets {
+        let (z, e) = (format!("planet{p}.zeta"), format!("planet{p}.eta"));
+        if cfg.planet_acceleration_gain > 0.0 {
+            OutputSet::add(&mut o.acceleration, &[&z, &e]);
+            if cfg.frame_rotation_terms {
+                OutputSet::add(&mut o.displacement, &[&z, &e]);
+                OutputSet::add(&mut o.velocity, &[&z, &e]);
+            }
+        }
+        if cfg.ring_mesh_force_gain > 0.0 || cfg.sun_mesh_force_gain > 0.0 {
+            OutputSet::add(
+                &mut o.mesh_force,
+                &[&format!("ring-planet{p}"), &format!("sun-planet{p}")],
+            );
+        }
+    }
+    if cfg.planet1_radial_virtual {
+        let list = match cfg.virtual_quantity {
+            VirtualQuantity::Acceleration => &mut o.acceleration,
+            VirtualQuantity::Velocity => &mut o.velocity,
+            VirtualQuantity::Displacement => &mut o.displacement,
+        };
+        OutputSet::add(list, &["planet1.zeta"]);
+    }
+    o
+}
+
+/// Every series the configuration reads must be present (a simulation may leave the others
+/// empty, [`OutputSet`]).
+fn check_required(sim: &SimResult, cfg: &SensorConfig, n_planets: usize) -> Result<()> {
+    let need = required_outputs(cfg, n_planets);
+    let n = sim.len();
+    for (field, set, names, want) in [
+        (
+            "sim.displacement",
+            &sim.displacement,
+            &sim.dof_names,
+            &need.displacement,
+        ),
+        (
+            "sim.velocity",
+            &sim.velocity,
+            &sim.dof_names,
+            &need.velocity,
+        ),
+        (
+            "sim.acceleration",
+            &sim.acceleration,
+            &sim.dof_names,
+            &need.acceleration,
+        ),
+        (
+            "sim.mesh_force",
+            &sim.mesh_force,
+            &sim.mesh_names,
+            &need.mesh_force,
+        ),
+    ] {
+        for w in want {
+            let ok = names
+                .iter()
+                .position(|m| m == w)
+                .is_some_and(|i| set[i].len() == n);
+            if !ok {
+                return Err(Error::input(
+                    field,
+                    format!(
+                        "series `{w}` is needed by the sensor configuration but was not produced"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 fn check_shapes(sim: &SimResult, n_planets: usize) -> Result<usize> {
     let n = sim.len();
     if n < 4 {
@@ -294,7 +398,9 @@ fn check_shapes(sim: &SimResult, n_planets: usize) -> Result<usize> {
                 ),
             ));
         }
-        if let Some(s) = set.iter().find(|s| s.len() != n) {
+        // A series may be empty: not produced ([`OutputSet`]); [`check_required`] checks the
+        // ones the configuration reads.
+        if let Some(s) = set.iter().find(|s| !s.is_empty() && s.len() != n) {
             return Err(bad(field, s.len()));
         }
     }
@@ -308,7 +414,11 @@ fn check_shapes(sim: &SimResult, n_planets: usize) -> Result<usize> {
             ),
         ));
     }
-    if let Some(s) = sim.mesh_force.iter().find(|s| s.len() != n) {
+    if let Some(s) = sim
+        .mesh_force
+        .iter()
+        .find(|s| !s.is_empty() && s.len() != n)
+    {
         return Err(bad("sim.mesh_force", s.len()));
     }
     Ok(n)
@@ -586,6 +696,7 @@ pub fn measure_referenced(
         ));
     }
     let dofs = find_dofs(sim, np)?;
+    check_required(sim, cfg, np)?;
 
     let rates = cfg
         .frame_rotation_terms
