@@ -27,6 +27,7 @@ pub mod integrate;
 pub mod kinematics;
 pub mod model;
 pub mod outfile;
+pub mod periodic;
 pub mod pipeline;
 pub mod profile;
 pub mod sampling;

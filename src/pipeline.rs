@@ -12,8 +12,13 @@
 //! 4. the healthy reference of the relative-severity and NA4/NB4 features (docs/features.md,
 //!    Chen & Shao 2013 Eq. 25): the healthy run of the same unit and operating condition,
 //!    measured with an independent noise seed ([`baseline_noise_seed`]) — like a baseline
-//!    recording of the same machine when it was healthy. For a faulted run that is a second
-//!    simulation; for a healthy run the same simulation measured again. (With the run's own
+//!    recording of the same machine when it was healthy. At constant speed and torque the
+//!    healthy twin is periodic in the mesh cycle and comes, for every run whatever its label,
+//!    from a short simulation of its periodic steady state ([`periodic`]: settling plus 16 mesh
+//!    periods instead of the whole record, within 0.5 % of the full simulation; its worst fit
+//!    residual is stored as `meta/baseline_fit_residual`, −1 where the twin was not periodic).
+//!    Otherwise (ramps, fluctuations, a fit that does not hold) a faulted run's twin is a
+//!    second full simulation and a healthy run is measured again. (With the run's own
 //!    noise seed a healthy run would be its own baseline, R = 0 to rounding, and any R ≠ 0
 //!    would reveal the fault label: an oracle, not a feature.)
 //! 5. the windows and their features, with one [`FeatureEngine`] per thread.
@@ -29,6 +34,7 @@ use crate::dataset::recipe::{Recipe, RunCase};
 use crate::dataset::source::{RunOutput, SampleSource, Window};
 use crate::error::{Error, Result};
 use crate::features::{Baseline, FeatureConfig, FeatureEngine, FeatureGroup, FeatureInput};
+use crate::periodic::{self, Periodic};
 use crate::sensor::{self, Measurement, SensorConfig};
 use crate::signals::SimResult;
 use crate::stiffness::{self, FaultTables};
@@ -55,18 +61,48 @@ impl PhysicsSource {
     }
 
     fn simulate(&self, case: &RunCase, tables: &FaultTables) -> Result<SimResult> {
-        let sim = antialias::simulate(
+        let outputs = sensor::required_outputs(&self.sensors, case.gearbox.planets);
+        let sim = antialias::simulate_outputs(
             &case.gearbox,
             tables,
             &case.operating,
             &case.simulation,
             &AntiAlias::default(),
+            Some(&outputs),
         )
         .map_err(|e| match e {
             Error::Numerical(m) => Error::Numerical(format!("run {}: {m}", case.run_id)),
             other => other,
         })?;
         Ok(sim)
+    }
+
+    /// The healthy twin from its periodic steady state and its fit residual, or `None` where
+    /// that does not hold ([`periodic::simulate_periodic`]).
+    fn periodic_twin(
+        &self,
+        case: &RunCase,
+        healthy: &FaultTables,
+    ) -> Result<Option<(SimResult, f64)>> {
+        let outputs = sensor::required_outputs(&self.sensors, case.gearbox.planets);
+        let r = periodic::simulate_periodic(
+            &case.gearbox,
+            healthy,
+            &case.operating,
+            &case.simulation,
+            &AntiAlias::default(),
+            Some(&outputs),
+        )
+        .map_err(|e| match e {
+            Error::Numerical(m) => {
+                Error::Numerical(format!("run {} (healthy twin): {m}", case.run_id))
+            }
+            other => other,
+        })?;
+        Ok(match r {
+            Periodic::Accepted { sim, residual } => Some((*sim, residual)),
+            Periodic::NotApplicable | Periodic::Rejected { .. } => None,
+        })
     }
 
     /// Measure a run; `twin_clean_rms` is the healthy twin's clean channel RMS that the
@@ -168,13 +204,23 @@ impl SampleSource for PhysicsSource {
         // The healthy twin (same unit and condition): the Eq. 25 / NA4 baseline, measured with
         // independent noise, and the reference power of the SNR, so that the noise level of a
         // sample does not depend on its label.
+        // Where the healthy run is periodic in the mesh cycle (constant speed and torque) the
+        // twin comes from its periodic steady state ([`periodic`]), for every run whatever its
+        // label, so that the baseline is made the same way for healthy and faulted runs.
         let base_seed = baseline_noise_seed(case.noise_seed);
         let hsim_owned;
-        let hsim = if case.fault.is_some() {
-            hsim_owned = self.simulate(case, &healthy)?;
-            &hsim_owned
-        } else {
-            &sim
+        let mut baseline_residual = -1.0;
+        let hsim = match self.periodic_twin(case, &healthy)? {
+            Some((twin, residual)) => {
+                baseline_residual = residual;
+                hsim_owned = twin;
+                &hsim_owned
+            }
+            None if case.fault.is_some() => {
+                hsim_owned = self.simulate(case, &healthy)?;
+                &hsim_owned
+            }
+            None => &sim,
         };
         let (hmeas, hreport) = self.measure(case, hsim, base_seed, None)?;
         let (meas, _) = self.measure(case, &sim, case.noise_seed, Some(&hreport.clean_rms))?;
@@ -213,6 +259,7 @@ impl SampleSource for PhysicsSource {
                 "integrator_rhs_evals".to_string(),
                 sim.stats.rhs_evals as f64,
             ),
+            ("baseline_fit_residual".to_string(), baseline_residual),
         ];
         for (name, snr) in meas.channel_names.iter().zip(&meas.snr_db) {
             meta.push((format!("snr_db_{name}"), *snr));
