@@ -31,8 +31,14 @@ fn bench(c: &mut Criterion) {
             .clone()
     };
     for (name, case) in [
-        ("healthy run, constant speed (periodic twin)", pick(false, true)),
-        ("faulted run, constant speed (periodic twin)", pick(true, true)),
+        (
+            "healthy run, constant speed (periodic twin)",
+            pick(false, true),
+        ),
+        (
+            "faulted run, constant speed (periodic twin)",
+            pick(true, true),
+        ),
         ("faulted run, varying speed (full twin)", pick(true, false)),
     ] {
         g.bench_function(format!("{name}, one 1 s 20 kHz window"), |b| {
