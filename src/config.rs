@@ -156,6 +156,22 @@ pub struct GearboxSection {
     /// Default false: the paper weakens only the sun–planet mesh.
     #[serde(default)]
     pub planet_crack_on_ring_mesh: bool,
+    /// Manufacturing error: tangential position error of each planet pin on the carrier (µm,
+    /// positive along the planet's tangential coordinate η), planet 1 first. Default none.
+    #[serde(default)]
+    pub planet_tangential_error_um: Option<Vec<f64>>,
+    /// Manufacturing error: radial position error of each planet pin (µm, positive outward
+    /// along ζ), planet 1 first. Default none.
+    #[serde(default)]
+    pub planet_radial_error_um: Option<Vec<f64>>,
+    /// Manufacturing error: sun run-out, the eccentricity of the sun's pitch circle about its
+    /// axis (µm). Default 0.
+    #[serde(default)]
+    pub sun_runout_um: f64,
+    /// Direction of the sun's eccentricity at t = 0 in the carrier frame, from the x axis
+    /// (deg). Default 0.
+    #[serde(default)]
+    pub sun_runout_phase_deg: f64,
 }
 
 /// Speed-profile kinds.
@@ -449,9 +465,24 @@ pub struct Gearbox {
     pub transmission_error: f64,
     /// Apply a planet crack also to its ring–planet mesh.
     pub planet_crack_on_ring_mesh: bool,
+    /// Planet pin position errors (tangential along η, radial along ζ) (m), per planet.
+    pub planet_position_error: Vec<[f64; 2]>,
+    /// Sun run-out: eccentricity of the sun's pitch circle (m).
+    pub sun_runout: f64,
+    /// Direction of the sun's eccentricity at t = 0 in the carrier frame (rad).
+    pub sun_runout_phase: f64,
 }
 
 impl Gearbox {
+    /// True when any manufacturing error (planet pin position errors, sun run-out) is set.
+    pub fn has_manufacturing_errors(&self) -> bool {
+        self.sun_runout != 0.0
+            || self
+                .planet_position_error
+                .iter()
+                .any(|e| e[0] != 0.0 || e[1] != 0.0)
+    }
+
     /// Pitch radius mZ/2 (m).
     pub fn pitch_radius(&self, teeth: u32) -> f64 {
         self.module * teeth as f64 / 2.0
@@ -613,6 +644,40 @@ impl Gearbox {
             "µm",
         )?;
         let n = s.planets;
+        // Manufacturing errors: |error| ≤ 200 µm (ISO 1328 / AGMA 2015 tolerances of ground and
+        // hobbed gears are 5–50 µm; larger values are no longer small against the tooth).
+        let per_planet = |name: &str, v: &Option<Vec<f64>>| -> Result<Vec<f64>> {
+            match v {
+                None => Ok(vec![0.0; n]),
+                Some(v) => {
+                    if v.len() != n {
+                        return Err(Error::input(
+                            f(name),
+                            format!("needs one value per planet ({n}), got {}", v.len()),
+                        ));
+                    }
+                    for (i, x) in v.iter().enumerate() {
+                        check_range(&format!("gearbox.{name}[{i}]"), *x, -200.0, 200.0, "µm")?;
+                    }
+                    Ok(v.iter().map(|x| x * UM).collect())
+                }
+            }
+        };
+        let tangential = per_planet("planet_tangential_error_um", &s.planet_tangential_error_um)?;
+        let radial = per_planet("planet_radial_error_um", &s.planet_radial_error_um)?;
+        let planet_position_error: Vec<[f64; 2]> = tangential
+            .iter()
+            .zip(&radial)
+            .map(|(t, r)| [*t, *r])
+            .collect();
+        check_range(&f("sun_runout_um"), s.sun_runout_um, 0.0, 200.0, "µm")?;
+        check_range(
+            &f("sun_runout_phase_deg"),
+            s.sun_runout_phase_deg,
+            -360.0,
+            360.0,
+            "deg",
+        )?;
         let (planet_angles, equally_spaced) = match &s.planet_angles_deg {
             None => {
                 let sum = s.sun.teeth + s.ring.teeth;
@@ -726,6 +791,9 @@ impl Gearbox {
             damping_ratio: s.damping_ratio,
             transmission_error: s.transmission_error_um * UM,
             planet_crack_on_ring_mesh: s.planet_crack_on_ring_mesh,
+            planet_position_error,
+            sun_runout: s.sun_runout_um * UM,
+            sun_runout_phase: s.sun_runout_phase_deg.to_radians(),
         };
         // Planets that physically overlap are no gearbox.
         crate::geometry::check_planet_clearance(&gb)?;

@@ -31,7 +31,7 @@
 //! displacement, velocity, acceleration and mesh-force series, and when the worst exceeds
 //! [`RESIDUAL_TOL`] (an unsettled transient, a non-periodic input) the caller gets `None` and
 //! simulates in full. Ramps, speed and torque fluctuations and cracked tables (period Z mesh
-//! cycles) are never periodic in T_m and are always simulated in full. Measured on the
+//! cycles) and a sun run-out are never periodic in T_m and are always simulated in full. Measured on the
 //! paper's case (chen2013, 1000 rpm, 1 s) against the full twin: see
 //! `tests/periodic_baseline.rs`.
 //!
@@ -60,10 +60,12 @@ pub const MAX_UNKNOWNS: usize = 301;
 /// Largest accepted reconstruction error on the fit interval (relative RMS, worst series).
 pub const RESIDUAL_TOL: f64 = 1e-2;
 
-/// True when the run is periodic in the mesh cycle: constant speed, constant torque, and every
-/// mesh table of period one mesh cycle (healthy).
-pub fn mesh_periodic(tables: &FaultTables, op: &Operating) -> bool {
-    op.speed_profile == SpeedProfileKind::Constant
+/// True when the run is periodic in the mesh cycle: constant speed, constant torque, every
+/// mesh table of period one mesh cycle (healthy), and no sun run-out (which turns once per sun
+/// revolution relative to the carrier; planet position errors are constant and keep it).
+pub fn mesh_periodic(gb: &Gearbox, tables: &FaultTables, op: &Operating) -> bool {
+    gb.sun_runout == 0.0
+        && op.speed_profile == SpeedProfileKind::Constant
         && op.torque_fluctuation_nm == 0.0
         && tables
             .sun_planet
@@ -101,7 +103,7 @@ pub fn simulate_periodic(
     aa: &AntiAlias,
     outputs: Option<&OutputSet>,
 ) -> Result<Periodic> {
-    if !mesh_periodic(tables, op) {
+    if !mesh_periodic(gb, tables, op) {
         return Ok(Periodic::NotApplicable);
     }
     let fs = sim.sampling_rate_hz;

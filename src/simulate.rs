@@ -20,6 +20,17 @@
 //!   h_vib (≈1e-4 mesh cycles, < 1 µs at 350 Hz).
 //! - **Transmission error** F = K_e(t) E(t) (paper Sec. 2.1, 4.1): e_j = e₀ cos(2π h_j), the
 //!   mesh deflection is δ_j = v_j·q − e_j and the dynamic mesh force k_j δ_j.
+//! - **Manufacturing errors** (optional; Inalpolat & Kahraman, J. Sound Vib. 329 (2010)
+//!   371–393, who model them the same way, as displacement excitations along the lines of
+//!   action): a planet pin displaced by Δ = (ρ radial, ε tangential) from its nominal position
+//!   on the carrier, with the planet's ζ, η measured from the actual pin, and a sun whose pitch
+//!   circle is eccentric by E about its bearing, at the angle φ = θ_s − θ_c + β in the carrier
+//!   frame, each shift mesh j's deflection by v_j·Δq. They enter as e_j += −v_j·Δq:
+//!   e_pos,j = −(v_j,ζp ρ_p + v_j,ηp ε_p), constant, and e_run,j = −E (v_j,xs cos φ +
+//!   v_j,ys sin φ), at the sun's rotation relative to the carrier f_s − f_c. Unequal load
+//!   sharing follows from the first (the static deflection includes Σ_j k̄_j e_pos,j v_j), a
+//!   once-per-sun-revolution modulation of the sun meshes from the second. The neglected term
+//!   is the centripetal force m Ω² Δ on a displaced pin (≈ 2e-3 N at 1000 rpm and 10 µm).
 //! - **Damping**: modal, C = M Φ diag(2ζω) Φᵀ M over the elastic modes of the mean-stiffness
 //!   system (mass-normalised Φ; none on the rigid-body mode).
 //! - **Loads**: T_s(t)/r_s on u_s, balanced by the carrier (the generalised force on u_c that
@@ -380,6 +391,14 @@ pub struct PlanetarySystem {
     phi0: Option<(Vec<f64>, Vec<f64>)>,
     nominal: Nominal,
     e0: f64,
+    /// Manufacturing errors as mesh displacement excitations (module doc): e_add,j = e_pos,j +
+    /// a_j cos φ + b_j sin φ (m), φ = θ_s − θ_c + β the nominal direction of the sun's
+    /// eccentricity; refreshed per evaluation by [`PlanetarySystem::fill_errors`], all zero
+    /// (and never refreshed) without errors.
+    e_add: Vec<f64>,
+    e_pos: Vec<f64>,
+    runout_ab: Vec<(f64, f64)>,
+    runout_phase: f64,
     hvib_sun: f64,
     hvib_car: f64,
     hvib_static: f64,
@@ -508,6 +527,19 @@ impl PlanetarySystem {
         }
     }
 
+    /// The manufacturing-error excitations e_add,j at t (field doc); nothing to do without
+    /// run-out (the constant part is set once).
+    #[inline(always)]
+    fn fill_errors(&mut self, t: f64) {
+        if self.runout_ab.is_empty() {
+            return;
+        }
+        let (s, c) = (self.nominal.rel(t) + self.runout_phase).sin_cos();
+        for ((e, p), (a, b)) in self.e_add.iter_mut().zip(&self.e_pos).zip(&self.runout_ab) {
+            *e = p + a * c + b * s;
+        }
+    }
+
     /// Only the mesh stiffnesses of an RHS evaluation at (t, q), into `k_last` (same lookups,
     /// same numbers); for outputs that need nothing else.
     fn mesh_stiffness_at(&mut self, t: f64, q: &[f64]) {
@@ -563,6 +595,7 @@ impl PlanetarySystem {
         let h_true = hn + hvib;
         let h_ref = hn + self.hvib_static;
         let (s2, c2) = sin_cos_cycles(h_true);
+        self.fill_errors(t);
         for j in 0..self.meshes.len() {
             let off = self.offsets[j];
             let hr = h_ref + off;
@@ -573,7 +606,7 @@ impl PlanetarySystem {
             let (lo, hi) = self.seg[j];
             let hl = (h_true + off).clamp(lo + PIECE_MARGIN, hi - PIECE_MARGIN);
             let k = self.tables[j].eval(hl);
-            let e = self.e0 * (c2 * self.cos_off[j] - s2 * self.sin_off[j]);
+            let e = self.e0 * (c2 * self.cos_off[j] - s2 * self.sin_off[j]) + self.e_add[j];
             let mesh = &self.meshes[j];
             let d = mesh.dot(q) - e;
             mesh.axpy(-k * d, f);
@@ -682,6 +715,7 @@ impl PlanetarySystem {
             s2,
             c2,
         } = self.drive(t, q);
+        self.fill_errors(t);
         let ks: [f64; NP] = std::array::from_fn(|p| self.mesh_k(p, h_ref, h_true));
         let kr: [f64; NP] = std::array::from_fn(|p| self.mesh_k(NP + p, h_ref, h_true));
         let qc = block(q, CARRIER);
@@ -694,6 +728,7 @@ impl PlanetarySystem {
         let springs: &[PlanetSprings; NP] = self.planet_springs[..NP].try_into().expect("NP");
         let cos_off = &self.cos_off[..2 * NP];
         let sin_off = &self.sin_off[..2 * NP];
+        let e_add = &self.e_add[..2 * NP];
         let k_last = &mut self.k_last[..2 * NP];
         let d_last = &mut self.d_last[..2 * NP];
         for p in 0..NP {
@@ -704,12 +739,12 @@ impl PlanetarySystem {
             ps.radial.axpy(-kp * d, &mut fc, &mut fp);
             let d = ps.tangential.dot(&qc, &qp);
             ps.tangential.axpy(-kp * d, &mut fc, &mut fp);
-            let e = e0 * (c2 * cos_off[p] - s2 * sin_off[p]);
+            let e = e0 * (c2 * cos_off[p] - s2 * sin_off[p]) + e_add[p];
             let d = ps.sun.dot(&qs, &qp) - e;
             ps.sun.axpy(-ks[p] * d, &mut fs, &mut fp);
             k_last[p] = ks[p];
             d_last[p] = d;
-            let e = e0 * (c2 * cos_off[NP + p] - s2 * sin_off[NP + p]);
+            let e = e0 * (c2 * cos_off[NP + p] - s2 * sin_off[NP + p]) + e_add[NP + p];
             let d = ps.ring.dot(&qr, &qp) - e;
             ps.ring.axpy(-kr[p] * d, &mut fr, &mut fp);
             k_last[NP + p] = kr[p];
@@ -768,6 +803,7 @@ impl PlanetarySystem {
             s2,
             c2,
         } = self.drive(t, q);
+        self.fill_errors(t);
         // Mesh stiffnesses first (independent table lookups), then the springs planet by
         // planet on 3-blocks, borrowing the spring data in place (no copies).
         for j in 0..2 * np {
@@ -782,6 +818,7 @@ impl PlanetarySystem {
         let e0 = self.e0;
         let (k_last, d_last) = (&self.k_last[..2 * np], &mut self.d_last[..2 * np]);
         let (cos_off, sin_off) = (&self.cos_off[..2 * np], &self.sin_off[..2 * np]);
+        let e_add = &self.e_add[..2 * np];
         for (p, ps) in self.planet_springs.iter().enumerate() {
             let qp = block(q, 3 + p);
             let mut fp = [0.0; 3];
@@ -790,12 +827,12 @@ impl PlanetarySystem {
             let d = ps.tangential.dot(&qc, &qp);
             ps.tangential.axpy(-kp * d, &mut fc, &mut fp);
             let j = p;
-            let e = e0 * (c2 * cos_off[j] - s2 * sin_off[j]);
+            let e = e0 * (c2 * cos_off[j] - s2 * sin_off[j]) + e_add[j];
             let d = ps.sun.dot(&qs, &qp) - e;
             ps.sun.axpy(-k_last[j] * d, &mut fs, &mut fp);
             d_last[j] = d;
             let j = np + p;
-            let e = e0 * (c2 * cos_off[j] - s2 * sin_off[j]);
+            let e = e0 * (c2 * cos_off[j] - s2 * sin_off[j]) + e_add[j];
             let d = ps.ring.dot(&qr, &qp) - e;
             ps.ring.axpy(-k_last[j] * d, &mut fr, &mut fp);
             d_last[j] = d;
@@ -923,11 +960,51 @@ pub fn prepare(
     } else {
         None
     };
+    // Manufacturing errors as mesh displacement excitations: a pin displaced by Δ (planet
+    // coordinates taken from the actual pin) or an eccentric sun (sun coordinates at its
+    // bearing) shifts mesh j's deflection by v_j·Δq, so e_add,j = −v_j·Δq.
+    let mesh_v: Vec<Vec<f64>> = model
+        .meshes
+        .iter()
+        .map(|m| m.v.dense(n).iter().cloned().collect())
+        .collect();
+    let mut dq_pin = vec![0.0; n];
+    for (p, e) in gb.planet_position_error.iter().enumerate() {
+        dq_pin[dof(3 + p, 0)] = e[1]; // radial, ζ
+        dq_pin[dof(3 + p, 1)] = e[0]; // tangential, η
+    }
+    let e_pos: Vec<f64> = mesh_v
+        .iter()
+        .map(|v| -v.iter().zip(&dq_pin).map(|(a, b)| a * b).sum::<f64>())
+        .collect();
+    let runout_ab: Vec<(f64, f64)> = if gb.sun_runout != 0.0 {
+        mesh_v
+            .iter()
+            .map(|v| {
+                (
+                    -gb.sun_runout * v[dof(SUN, 0)],
+                    -gb.sun_runout * v[dof(SUN, 1)],
+                )
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    // Their mean static load Σ_j k̄_j e_pos,j v_j (the run-out averages out).
+    let mut err_load = vec![0.0; n];
+    for (j, v) in mesh_v.iter().enumerate() {
+        let kbar = if j < np { ksp } else { krp };
+        for (l, vi) in err_load.iter_mut().zip(v) {
+            *l += kbar * e_pos[j] * vi;
+        }
+    }
     // Static deflection over the elastic modes.
     let mut q_static = vec![0.0; n];
     for i in basis.rigid..n {
         let col = basis.phi.column(i);
-        let gi: f64 = (0..n).map(|r| col[r] * load[r] * op.torque_nm).sum();
+        let gi: f64 = (0..n)
+            .map(|r| col[r] * (load[r] * op.torque_nm + err_load[r]))
+            .sum();
         let c = gi / (basis.omega[i] * basis.omega[i]);
         for r in 0..n {
             q_static[r] += c * col[r];
@@ -1024,6 +1101,10 @@ pub fn prepare(
         phi0,
         nominal,
         e0: gb.transmission_error,
+        e_add: e_pos.clone(),
+        e_pos,
+        runout_ab,
+        runout_phase: gb.sun_runout_phase,
         hvib_sun: 1.0 / r_s,
         hvib_car: 1.0 / r_c,
         hvib_static,
@@ -1304,11 +1385,12 @@ impl ContactSystem for PlanetarySystem {
     fn mesh_state(&mut self, t: f64, h_vib: f64, k: &mut [f64], e: &mut [f64]) {
         let h_true = self.nominal.rel(t) * self.zs_over_2pi + h_vib;
         let (s2, c2) = sin_cos_cycles(h_true);
+        self.fill_errors(t);
         for j in 0..self.tables.len() {
             let (lo, hi) = self.seg[j];
             let hl = (h_true + self.offsets[j]).clamp(lo + PIECE_MARGIN, hi - PIECE_MARGIN);
             k[j] = self.tables[j].eval(hl);
-            e[j] = self.e0 * (c2 * self.cos_off[j] - s2 * self.sin_off[j]);
+            e[j] = self.e0 * (c2 * self.cos_off[j] - s2 * self.sin_off[j]) + self.e_add[j];
         }
     }
 

@@ -123,14 +123,14 @@ fn non_periodic_runs_are_simulated_in_full() {
         speed_end_rpm: op0.speed_rpm + 100.0,
         ..op0
     };
-    assert!(mesh_periodic(&healthy, &op0));
-    assert!(!mesh_periodic(&healthy, &ramp));
+    assert!(mesh_periodic(&gb, &healthy, &op0));
+    assert!(!mesh_periodic(&gb, &healthy, &ramp));
     let torque = Operating {
         torque_fluctuation_nm: 20.0,
         torque_fluctuation_hz: 5.0,
         ..op0
     };
-    assert!(!mesh_periodic(&healthy, &torque));
+    assert!(!mesh_periodic(&gb, &healthy, &torque));
     let text = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/datasets/chen2013.toml"
@@ -139,7 +139,7 @@ fn non_periodic_runs_are_simulated_in_full() {
     let cfg = ConfigFile::parse(&text, "chen2013.toml").unwrap();
     let fault = cfg.fault("sun:crack2.Hs").unwrap();
     let cracked = fault_tables(&gb, fault.as_ref()).unwrap();
-    assert!(!mesh_periodic(&cracked, &op0));
+    assert!(!mesh_periodic(&gb, &cracked, &op0));
     let sim = Simulation {
         duration_s: 0.2,
         ..base

@@ -60,6 +60,14 @@ pub struct UnitsSection {
     /// Relative sd of the damping ratio. Default 0.
     #[serde(default = "zero")]
     pub damping_ratio_rel_sd: f64,
+    /// Manufacturing errors: sd of each planet pin's tangential and radial position error
+    /// (µm), added to the gearbox's own. Default 0.
+    #[serde(default = "zero")]
+    pub planet_position_error_sd_um: f64,
+    /// Manufacturing errors: scale of the sun run-out (µm): amplitude sd·|z| added to the
+    /// gearbox's own, direction uniform. Default 0.
+    #[serde(default = "zero")]
+    pub sun_runout_sd_um: f64,
     /// Truncation of z in standard deviations. Default 2.
     #[serde(default = "default_truncate")]
     pub truncate_sd: f64,
@@ -72,6 +80,8 @@ impl Default for UnitsSection {
             transmission_error_rel_sd: 0.0,
             bearing_stiffness_rel_sd: 0.0,
             damping_ratio_rel_sd: 0.0,
+            planet_position_error_sd_um: 0.0,
+            sun_runout_sd_um: 0.0,
             truncate_sd: 2.0,
         }
     }
@@ -509,7 +519,16 @@ pub struct UnitFactors {
     pub bearing: [f64; 4],
     /// Damping-ratio factor.
     pub damping_ratio: f64,
+    /// Added planet pin position errors (tangential, radial) (µm), planets 1..N then zeros.
+    pub planet_position_error_um: [[f64; 2]; MAX_PLANETS],
+    /// Added sun run-out (µm) and its direction (deg), as a vector sum with the gearbox's own.
+    pub sun_runout_um: f64,
+    /// Direction of the added sun run-out (deg).
+    pub sun_runout_phase_deg: f64,
 }
+
+/// Largest planet count of a gearbox (`gearbox.planets`).
+pub const MAX_PLANETS: usize = 12;
 
 /// A validated recipe.
 #[derive(Debug, Clone)]
@@ -654,6 +673,18 @@ impl Recipe {
             ));
         }
         check_range("units.truncate_sd", u.truncate_sd, 0.0, 6.0, "")?;
+        for (name, sd) in [
+            ("planet_position_error_sd_um", u.planet_position_error_sd_um),
+            ("sun_runout_sd_um", u.sun_runout_sd_um),
+        ] {
+            check_range(
+                &format!("units.{name}"),
+                sd,
+                0.0,
+                50.0,
+                "µm (ISO 1328 / AGMA 2015 position and run-out tolerances are 5–50 µm)",
+            )?;
+        }
         for (name, sd) in [
             ("transmission_error_rel_sd", u.transmission_error_rel_sd),
             ("bearing_stiffness_rel_sd", u.bearing_stiffness_rel_sd),
@@ -940,6 +971,30 @@ impl Recipe {
                         z(u.bearing_stiffness_rel_sd),
                     ],
                     damping_ratio: z(u.damping_ratio_rel_sd),
+                    // Drawn after the factors above, and only when asked for, so recipes
+                    // without manufacturing errors keep their units.
+                    planet_position_error_um: {
+                        let mut e = [[0.0; 2]; MAX_PLANETS];
+                        if u.planet_position_error_sd_um > 0.0 {
+                            for v in e.iter_mut().take(gearbox.planets) {
+                                for c in v.iter_mut() {
+                                    *c = u.planet_position_error_sd_um
+                                        * truncated_std_normal(&mut rng, u.truncate_sd);
+                                }
+                            }
+                        }
+                        e
+                    },
+                    sun_runout_um: if u.sun_runout_sd_um > 0.0 {
+                        u.sun_runout_sd_um * truncated_std_normal(&mut rng, u.truncate_sd).abs()
+                    } else {
+                        0.0
+                    },
+                    sun_runout_phase_deg: if u.sun_runout_sd_um > 0.0 {
+                        360.0 * rng.gen::<f64>()
+                    } else {
+                        0.0
+                    },
                 }
             })
             .collect::<Vec<_>>();
@@ -985,6 +1040,30 @@ impl Recipe {
         g.planet.bearing_n_per_m *= f.bearing[2];
         g.carrier.bearing_n_per_m *= f.bearing[3];
         g.damping_ratio *= f.damping_ratio;
+        let np = g.planets.min(MAX_PLANETS);
+        if f.planet_position_error_um[..np]
+            .iter()
+            .any(|e| e[0] != 0.0 || e[1] != 0.0)
+        {
+            let add = |base: &Option<Vec<f64>>, c: usize| -> Vec<f64> {
+                (0..np)
+                    .map(|p| {
+                        base.as_ref().and_then(|b| b.get(p)).copied().unwrap_or(0.0)
+                            + f.planet_position_error_um[p][c]
+                    })
+                    .collect()
+            };
+            g.planet_tangential_error_um = Some(add(&g.planet_tangential_error_um, 0));
+            g.planet_radial_error_um = Some(add(&g.planet_radial_error_um, 1));
+        }
+        if f.sun_runout_um > 0.0 {
+            // Vector sum of the gearbox's own eccentricity and the unit's.
+            let (b, bp) = (g.sun_runout_um, g.sun_runout_phase_deg.to_radians());
+            let (a, ap) = (f.sun_runout_um, f.sun_runout_phase_deg.to_radians());
+            let (x, y) = (b * bp.cos() + a * ap.cos(), b * bp.sin() + a * ap.sin());
+            g.sun_runout_um = x.hypot(y);
+            g.sun_runout_phase_deg = y.atan2(x).to_degrees();
+        }
         let si = Gearbox::from_section(&g)?;
         Ok((g, si))
     }

@@ -148,6 +148,16 @@ pub const META_DOCS: &[(&str, &str, &str)] = &[
         "N/m",
         "carrier bearing stiffness of the unit",
     ),
+    (
+        "unit_planet_position_error_rms_um",
+        "µm",
+        "RMS over the unit's planets of the pin position error (tangential and radial)",
+    ),
+    (
+        "unit_sun_runout_um",
+        "µm",
+        "sun run-out (eccentricity) of the unit",
+    ),
     ("f_sun_hz", "Hz", "sun rotation frequency at speed_rpm"),
     (
         "f_carrier_hz",
@@ -368,6 +378,18 @@ impl RunRecord {
             (
                 "unit_carrier_bearing_n_per_m".to_string(),
                 f64c(g.carrier.bearing_n_per_m),
+            ),
+            (
+                "unit_planet_position_error_rms_um".to_string(),
+                f64c({
+                    let e = &case.gearbox.planet_position_error;
+                    let s2: f64 = e.iter().map(|v| v[0] * v[0] + v[1] * v[1]).sum();
+                    (s2 / e.len().max(1) as f64).sqrt() / 1e-6
+                }),
+            ),
+            (
+                "unit_sun_runout_um".to_string(),
+                f64c(case.gearbox.sun_runout / 1e-6),
             ),
             ("f_sun_hz".to_string(), f64c(k.f_s)),
             ("f_carrier_hz".to_string(), f64c(k.f_c)),
