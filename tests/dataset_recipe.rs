@@ -311,3 +311,25 @@ fn sampling_is_deterministic_recorded_and_follows_the_recipe() {
     // The simulated duration covers every window.
     assert!((c.simulation.duration_s - 3.0 * 256.0 / 20000.0).abs() < 1e-12);
 }
+
+/// Every recipe shipped under `datasets/` parses and validates with this version (the README
+/// and the dataset cards tell users to generate them).
+#[test]
+fn every_shipped_recipe_parses() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/datasets");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        if !text.contains("[dataset]") {
+            continue; // a simulation config, not a recipe
+        }
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        gearsynth::dataset::Recipe::parse(&text, &name).unwrap_or_else(|e| panic!("{e}"));
+        seen += 1;
+    }
+    assert!(seen >= 4, "found only {seen} recipes in {dir}");
+}
