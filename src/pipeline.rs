@@ -70,10 +70,7 @@ impl PhysicsSource {
             &AntiAlias::default(),
             Some(&outputs),
         )
-        .map_err(|e| match e {
-            Error::Numerical(m) => Error::Numerical(format!("run {}: {m}", case.run_id)),
-            other => other,
-        })?;
+        .map_err(|e| in_run(e, &format!("run {}", case.run_id)))?;
         Ok(sim)
     }
 
@@ -93,12 +90,7 @@ impl PhysicsSource {
             &AntiAlias::default(),
             Some(&outputs),
         )
-        .map_err(|e| match e {
-            Error::Numerical(m) => {
-                Error::Numerical(format!("run {} (healthy twin): {m}", case.run_id))
-            }
-            other => other,
-        })?;
+        .map_err(|e| in_run(e, &format!("run {} (healthy twin)", case.run_id)))?;
         Ok(match r {
             Periodic::Accepted { sim, residual } => Some((*sim, residual)),
             Periodic::NotApplicable | Periodic::Rejected { .. } => None,
@@ -169,6 +161,14 @@ impl PhysicsSource {
             Ok(())
         })?;
         Ok(out)
+    }
+}
+
+/// A numerical failure prefixed with the run it happened in (other errors unchanged).
+fn in_run(e: Error, run: &str) -> Error {
+    match e {
+        Error::Numerical(m) => Error::Numerical(format!("{run}: {m}")),
+        other => other,
     }
 }
 
