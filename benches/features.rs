@@ -43,6 +43,8 @@ fn bench_features(c: &mut Criterion) {
         carrier_angle: &ca,
         sun_angle: &sa,
         planets: 4,
+        // Four housing accelerometers: the windowed sun averages are computed too.
+        sensor_angles: &[Some(0.0), Some(0.5 * PI), Some(PI), Some(1.5 * PI)],
         sun_teeth: 30,
         ring_teeth: 70,
         planet_teeth: 20,

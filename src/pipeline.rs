@@ -151,6 +151,7 @@ impl PhysicsSource {
                     carrier_angle: &sim.carrier_angle[start..end],
                     sun_angle: &sim.sun_angle[start..end],
                     planets: case.gearbox.planets,
+                    sensor_angles: &meas.sensor_angles,
                     sun_teeth: case.gearbox.sun.teeth,
                     ring_teeth: case.gearbox.ring.teeth,
                     planet_teeth: case.gearbox.planet.teeth,

@@ -326,6 +326,9 @@ fn sample(impulse: f64, seed: u64) -> Sample {
     }
 }
 
+/// Mount angles of the four synthetic channels (rad).
+const SENSOR_ANGLES: [Option<f64>; 4] = [Some(0.0), Some(1.0), Some(2.0), Some(4.0)];
+
 fn input(s: &Sample) -> FeatureInput<'_> {
     FeatureInput {
         sampling_rate_hz: 20_000.0,
@@ -335,6 +338,7 @@ fn input(s: &Sample) -> FeatureInput<'_> {
         carrier_angle: &s.ca,
         sun_angle: &s.sa,
         planets: 4,
+        sensor_angles: &SENSOR_ANGLES,
         sun_teeth: 30,
         ring_teeth: 70,
         planet_teeth: 20,
@@ -574,7 +578,8 @@ fn measure_then_compute_end_to_end() {
     assert_eq!(group(&g0, "severity").unwrap().values.len(), 8 * nch);
     // `env` (around f_m) and `envhf` (structural band), 8 targets each
     assert_eq!(group(&g0, "envelope").unwrap().values.len(), 16 * nch);
-    assert_eq!(group(&g0, "angle").unwrap().values.len(), 6 + 27 * nch);
+    // 3 domains × 9 indicators, and the windowed sun average's coverage and 9 indicators.
+    assert_eq!(group(&g0, "angle").unwrap().values.len(), 6 + 37 * nch);
     for g in &g0 {
         if g.name != "severity" {
             let bad: Vec<_> = g

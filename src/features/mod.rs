@@ -229,6 +229,9 @@ pub struct FeatureInput<'a> {
     pub sun_angle: &'a [f64],
     /// Number of planets N (equally spaced).
     pub planets: usize,
+    /// Fixed-frame mount angle θ_k (rad) of each channel, `None` where it has none (the
+    /// virtual channel); empty when unknown. The windowed sun average needs it.
+    pub sensor_angles: &'a [Option<f64>],
     /// Sun teeth Z_s.
     pub sun_teeth: u32,
     /// Ring teeth Z_r.
@@ -270,6 +273,15 @@ impl FeatureInput<'_> {
     pub fn validate(&self) -> Result<()> {
         check_range("sampling_rate_hz", self.sampling_rate_hz, 1.0, 1e7, "Hz")?;
         let nch = self.channels.len();
+        if !self.sensor_angles.is_empty() && self.sensor_angles.len() != nch {
+            return Err(Error::input(
+                "sensor_angles",
+                format!(
+                    "needs one entry per channel ({nch}) or none, got {}",
+                    self.sensor_angles.len()
+                ),
+            ));
+        }
         if nch == 0 {
             return Err(Error::input("channels", "must hold at least one channel"));
         }
@@ -443,6 +455,13 @@ const G_SPEC: usize = 2;
 const G_SB: usize = 3;
 const G_ENV: usize = 4;
 const G_ANGLE: usize = 5;
+
+/// Below this coverage the windowed sun average's indicators are NaN (teeth seen by too few
+/// planet passes).
+pub const MIN_WINDOWED_COVERAGE: f64 = 0.1;
+
+const REF_MCFADDEN: &str = "McFadden, J. Sound Vib. 144 (1991) 163–172; McFadden, Mech. Syst. \
+                            Signal Process. 8 (1994) 179–191; Samuel & Pines, J. Sound Vib. 282 (2005) 475–508";
 const GROUP_NAMES: [&str; 6] = [
     "time",
     "severity",
@@ -477,6 +496,7 @@ pub struct FeatureEngine {
     resamplers: [AngleResampler; 3],
     tsa_bufs: [Vec<f64>; 3],
     tsa_scratch: Vec<f64>,
+    win_buf: Vec<f64>,
     indicators: IndicatorEngine,
     template: Option<(TemplateKey, Vec<FeatureGroup>)>,
 }
@@ -508,6 +528,7 @@ impl FeatureEngine {
             resamplers: Default::default(),
             tsa_bufs: Default::default(),
             tsa_scratch: Vec::new(),
+            win_buf: Vec::new(),
             indicators: IndicatorEngine::new(),
             template: None,
         })
@@ -942,6 +963,61 @@ impl FeatureEngine {
                     });
                 }
             }
+
+            // --- McFadden's windowed sun average (channels with a fixed mount angle)
+            let (wind, coverage) = match input.sensor_angles.get(c).copied().flatten() {
+                Some(theta_k) if tsa_ok[0] => {
+                    match tsa::windowed_sun_average(
+                        &self.resamplers[0],
+                        x,
+                        input.carrier_angle,
+                        theta_k,
+                        np,
+                        &mut self.real,
+                        &mut self.win_buf,
+                    ) {
+                        Some(cov) if cov >= MIN_WINDOWED_COVERAGE => (
+                            self.indicators.analyze(
+                                &self.win_buf,
+                                Domain::SunRelative.mesh_order(zs, zr, zp),
+                                &sets[0],
+                                None,
+                            ),
+                            cov,
+                        ),
+                        Some(cov) => (AngleIndicators::NAN, cov),
+                        None => (AngleIndicators::NAN, f64::NAN),
+                    }
+                }
+                _ => (AngleIndicators::NAN, f64::NAN),
+            };
+            out.push(G_ANGLE, coverage, || Meta {
+                name: format!("{ch}.sun_windowed.coverage"),
+                unit: "1".to_string(),
+                formula:
+                    "min_j D(β_j) / mean_j D(β_j), D = Σ_n TSA[w_n] shifted by ψ_n: how evenly \
+                          the planet passes saw every sun tooth (indicators NaN below 0.1; NaN \
+                          for a channel without a mount angle)"
+                        .to_string(),
+                reference: REF_MCFADDEN,
+            });
+            for (i, &v) in wind.to_array().iter().enumerate() {
+                out.push(G_ANGLE, v, || Meta {
+                    name: format!("{ch}.sun_windowed.{}", INDICATOR_NAMES[i]),
+                    unit: if i >= 7 {
+                        format!("({unit})^2")
+                    } else {
+                        "1".to_string()
+                    },
+                    formula: format!(
+                        "{} [McFadden windowed sun average: Hann windows of width 4π/N around each \
+                         planet pass, credited to the sun tooth in mesh; self-normalised, no \
+                         baseline]",
+                        INDICATOR_FORMULAS[i]
+                    ),
+                    reference: REF_MCFADDEN,
+                });
+            }
         }
 
         if out.naming {
@@ -1067,6 +1143,7 @@ pub fn compute_parts_with(
     channel_names: &[String],
     units: &[String],
     channels: &[Vec<f32>],
+    sensor_angles: &[Option<f64>],
     sim: &SimResult,
     gb: &Gearbox,
     baseline: Option<&Baseline>,
@@ -1082,6 +1159,7 @@ pub fn compute_parts_with(
         carrier_angle: &ca,
         sun_angle: &sa,
         planets: gb.planets,
+        sensor_angles,
         sun_teeth: gb.sun.teeth,
         ring_teeth: gb.ring.teeth,
         planet_teeth: gb.planet.teeth,
@@ -1107,6 +1185,7 @@ pub fn compute_parts(
         channel_names,
         units,
         channels,
+        &[],
         sim,
         gb,
         baseline,
@@ -1127,6 +1206,7 @@ pub fn compute_with(
         &meas.channel_names,
         &meas.units,
         &meas.channels,
+        &meas.sensor_angles,
         sim,
         gb,
         baseline,

@@ -81,6 +81,8 @@ pub struct AngleResampler {
     w: Vec<[f32; 4]>,
     /// The (sign-normalised) angle record, reused between builds.
     phi: Vec<f64>,
+    /// +1 when the angle record increases, −1 when it decreases (the grid runs along −φ).
+    sense: f64,
 }
 
 #[inline]
@@ -106,6 +108,15 @@ impl AngleResampler {
         self.points_per_rev
     }
 
+    /// +1 when the plan's angle record increases, −1 when it decreases.
+    pub fn sense(&self) -> f64 {
+        if self.sense == 0.0 {
+            1.0
+        } else {
+            self.sense
+        }
+    }
+
     /// Whole revolutions R of the current plan (0 when the record is shorter than one).
     pub fn revolutions(&self) -> usize {
         self.revolutions
@@ -128,6 +139,7 @@ impl AngleResampler {
             return;
         }
         let s = if angle(n - 1) >= angle(0) { 1.0 } else { -1.0 };
+        self.sense = s;
         self.phi.clear();
         self.phi.extend((0..n).map(|i| s * angle(i)));
         let a = &self.phi[..];
@@ -255,6 +267,126 @@ impl AngleResampler {
     }
 }
 
+/// McFadden's windowed sun average from one fixed transducer (McFadden, J. Sound Vib. 144
+/// (1991) 163–172; window choice McFadden, Mech. Syst. Signal Process. 8 (1994) 179–191;
+/// review Samuel & Pines, J. Sound Vib. 282 (2005) 475–508).
+///
+/// A sensor at θ_k hears mostly the planet passing it. Planet n (at ψ_n = 2πn/N on the
+/// carrier) is weighted by a Hann window of its distance from the sensor,
+/// w_n(t) = ½ (1 + cos(N Δ_n / 2)) for |Δ_n| < 2π/N, Δ_n = wrap(θ_c + ψ_n − θ_k), which for
+/// equally spaced planets sums to one over n; the sample is credited to the sun tooth in mesh
+/// with that planet, at the sun coordinate β = (θ_s − θ_c) − ψ_n. So
+///
+/// ```text
+/// x̄(β_j) = Σ_n TSA[w_n x](β_j + ψ_n) / Σ_n TSA[w_n](β_j + ψ_n)
+/// ```
+///
+/// with TSA the plain sun-domain average of `resampler` (built on θ_s − θ_c) and the shift by
+/// ψ_n done in the order domain (exact for the band-limited average). A sun-tooth pattern then
+/// appears once, at its tooth, instead of N times at 1/N of its amplitude as in the plain sun
+/// TSA. Returns the coverage min_j D(β_j) / mean_j D(β_j) (D the denominator; low where few
+/// passes saw a tooth), or `None` when the plan holds no whole revolution; `out` gets P values.
+pub fn windowed_sun_average(
+    resampler: &AngleResampler,
+    x: &[f32],
+    carrier_angle: &[f64],
+    sensor_angle: f64,
+    planets: usize,
+    planner: &mut realfft::RealFftPlanner<f64>,
+    out: &mut Vec<f64>,
+) -> Option<f64> {
+    let p = resampler.points_per_rev();
+    out.clear();
+    out.resize(p, f64::NAN);
+    if resampler.revolutions() == 0 || planets == 0 || x.len() != carrier_angle.len() {
+        return None;
+    }
+    let n = planets as f64;
+    let half = 2.0 * PI / n;
+    let fwd = planner.plan_fft_forward(p);
+    let inv = planner.plan_fft_inverse(p);
+    let mut spec = fwd.make_output_vec();
+    let (mut num, mut den) = (vec![0.0; p], vec![0.0; p]);
+    let (mut a, mut b) = (vec![0.0; p], vec![0.0; p]);
+    let (mut wx, mut w) = (vec![0.0f32; x.len()], vec![0.0f32; x.len()]);
+    // The sense of θ_s − θ_c on the plan's grid (the resampler averages in increasing angle).
+    let sense = resampler.sense();
+    // cos(N Δ_n / 2) = (−1)^n cos(N (θ_c − θ_k) / 2) for even N (ψ_n = 2πn/N, and the 2π
+    // wraps of Δ_n change N Δ_n / 2 by multiples of 2π): one cosine per sample, not per planet.
+    let even = planets % 2 == 0;
+    let base_cos: Vec<f64> = if even {
+        carrier_angle
+            .iter()
+            .map(|&c| (0.5 * n * (c - sensor_angle)).cos())
+            .collect()
+    } else {
+        Vec::new()
+    };
+    // wrap(θ_c − θ_k) ∈ [−π, π) once per sample; Δ_n = that + ψ_n, wrapped by subtraction.
+    let d0: Vec<f64> = carrier_angle
+        .iter()
+        .map(|&c| (c - sensor_angle + PI).rem_euclid(2.0 * PI) - PI)
+        .collect();
+    for k in 0..planets {
+        let psi = 2.0 * PI * k as f64 / n;
+        let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+        for (i, ((wi, wxi), (&d0i, &xi))) in w
+            .iter_mut()
+            .zip(wx.iter_mut())
+            .zip(d0.iter().zip(x))
+            .enumerate()
+        {
+            let mut d = d0i + psi;
+            while d >= PI {
+                d -= 2.0 * PI;
+            }
+            let v = if d.abs() >= half {
+                0.0
+            } else if even {
+                0.5 * (1.0 + sign * base_cos[i])
+            } else {
+                0.5 * (1.0 + (0.5 * n * d).cos())
+            };
+            *wi = v as f32;
+            *wxi = (v * xi as f64) as f32;
+        }
+        resampler.average(&wx, &mut a);
+        resampler.average(&w, &mut b);
+        // g[j] = f[j + s], s = ψ_n P / 2π grid steps along the plan's sense.
+        let shift = sense * psi / (2.0 * PI) * p as f64;
+        for (buf, acc) in [(&mut a, &mut num), (&mut b, &mut den)] {
+            fwd.process(buf, &mut spec).ok()?;
+            for (o, c) in spec.iter_mut().enumerate() {
+                let ph = 2.0 * PI * o as f64 * shift / p as f64;
+                *c *= rustfft::num_complex::Complex::from_polar(1.0 / p as f64, ph);
+            }
+            // Real input: the DC and Nyquist bins must stay real.
+            spec[0].im = 0.0;
+            if p % 2 == 0 {
+                let last = spec.len() - 1;
+                spec[last].im = 0.0;
+            }
+            inv.process(&mut spec, buf).ok()?;
+            for (s, v) in acc.iter_mut().zip(buf.iter()) {
+                *s += v;
+            }
+        }
+    }
+    let mean_den = den.iter().sum::<f64>() / p as f64;
+    let min_den = den.iter().cloned().fold(f64::INFINITY, f64::min);
+    if mean_den.is_nan() || mean_den <= 0.0 {
+        return Some(0.0);
+    }
+    for ((o, nu), de) in out.iter_mut().zip(&num).zip(&den) {
+        *o = if *de > 1e-3 * mean_den {
+            nu / de
+        } else {
+            f64::NAN
+        };
+    }
+    Some((min_den / mean_den).max(0.0))
+}
+
 /// Convenience: TSA of `x` on `angle` (same length), returning (average, revolutions).
 /// Allocates; the feature engine uses [`AngleResampler`] directly.
 pub fn tsa(x: &[f32], angle: &[f64], points_per_rev: Option<usize>) -> (Vec<f64>, usize) {
@@ -364,5 +496,62 @@ mod tests {
             let phi = ang[1] + 2.0 * PI * j as f64 / 250.0;
             assert!((v - (3.0 * phi).cos()).abs() < 1e-5);
         }
+    }
+
+    #[test]
+    fn windowed_sun_average_puts_a_sun_tooth_pattern_at_its_tooth_once() {
+        // 1000 rpm on the paper's 30/70 stage: f_c = 5 Hz, sun relative to carrier 11.67 Hz;
+        // N = 4 planets, a sensor at 30°, 2 s at 20 kHz. The signal is what the windowed
+        // average assumes: each planet's mesh, heard through its own window, carries a
+        // pattern g of the sun tooth in mesh (a narrow pulse at β0 = 1.0 rad).
+        let (fs, fc, fe, np) = (20_000.0, 5.0, 35.0 / 3.0, 4usize);
+        let theta_k = 30f64.to_radians();
+        let n = 40_000;
+        let ca: Vec<f64> = (0..n).map(|i| 2.0 * PI * fc * i as f64 / fs).collect();
+        let alpha: Vec<f64> = (0..n).map(|i| 2.0 * PI * fe * i as f64 / fs).collect();
+        let wrap = |a: f64| (a + PI).rem_euclid(2.0 * PI) - PI;
+        let g = |b: f64| (-(wrap(b - 1.0) / 0.08).powi(2)).exp();
+        let w = |c: f64, psi: f64| {
+            let d = wrap(c + psi - theta_k);
+            if d.abs() < 2.0 * PI / np as f64 {
+                0.5 * (1.0 + (0.5 * np as f64 * d).cos())
+            } else {
+                0.0
+            }
+        };
+        let x: Vec<f32> = (0..n)
+            .map(|i| {
+                (0..np)
+                    .map(|k| {
+                        let psi = 2.0 * PI * k as f64 / np as f64;
+                        w(ca[i], psi) * g(alpha[i] - psi)
+                    })
+                    .sum::<f64>() as f32
+            })
+            .collect();
+        let mut r = AngleResampler::new();
+        r.build(n, |i| alpha[i], Some(512));
+        let mut plain = vec![0.0; 512];
+        assert!(r.average(&x, &mut plain));
+        let mut win = Vec::new();
+        let mut planner = realfft::RealFftPlanner::new();
+        let cov = windowed_sun_average(&r, &x, &ca, theta_k, np, &mut planner, &mut win).unwrap();
+        assert!(cov > 0.1, "coverage {cov}");
+        let peak = |v: &[f64]| {
+            v.iter()
+                .enumerate()
+                .fold((0, f64::MIN), |b, (j, &y)| if y > b.1 { (j, y) } else { b })
+        };
+        let (jw, pw) = peak(&win);
+        let (_, pp) = peak(&plain);
+        // Grid point j is at β = α(t_1) + 2πj/P.
+        let beta = wrap(alpha[1] + 2.0 * PI * jw as f64 / 512.0);
+        assert!((beta - 1.0).abs() < 0.03, "windowed peak at β = {beta}");
+        // Measured: 0.76 against 0.27 (neighbouring windows overlap, so a pulse is diluted by
+        // the next planet's pass, not by all N as in the plain average).
+        assert!(
+            pw > 0.6 && pw > 2.5 * pp,
+            "windowed peak {pw}, plain sun TSA peak {pp}"
+        );
     }
 }

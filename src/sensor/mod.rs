@@ -100,6 +100,9 @@ pub struct Measurement {
     pub units: Vec<String>,
     /// Samples `[channel][sample]`.
     pub channels: Vec<Vec<f32>>,
+    /// Fixed-frame mount angle θ_k of each channel (rad), `None` for the virtual channel (it
+    /// rides on planet 1): what the windowed (McFadden) averages of the features need.
+    pub sensor_angles: Vec<Option<f64>>,
     /// Tachometer channel (V): `high_level_v` × (carrier train + ½ sun train), or None.
     pub tach: Option<Vec<f32>>,
     /// Realised SNR per channel (dB), 10 log10(var(clean)/var(output − clean)); +∞ for a
@@ -1000,6 +1003,13 @@ pub fn measure_referenced(
     Ok((
         Measurement {
             sampling_rate_hz: fs,
+            sensor_angles: cfg
+                .accelerometers
+                .iter()
+                .map(|a| Some(a.angle_deg.to_radians()))
+                .chain(cfg.planet1_radial_virtual.then_some(None))
+                .take(names.len())
+                .collect(),
             channel_names: names,
             units,
             channels,
