@@ -578,8 +578,12 @@ fn measure_then_compute_end_to_end() {
     assert_eq!(group(&g0, "severity").unwrap().values.len(), 8 * nch);
     // `env` (around f_m) and `envhf` (structural band), 8 targets each
     assert_eq!(group(&g0, "envelope").unwrap().values.len(), 16 * nch);
-    // 3 domains × 9 indicators, and the windowed sun average's coverage and 9 indicators.
-    assert_eq!(group(&g0, "angle").unwrap().values.len(), 6 + 37 * nch);
+    // 3 domains × 9 indicators, and coverage and 9 indicators for the windowed sun average and
+    // each of the 4 planets' windowed averages.
+    assert_eq!(
+        group(&g0, "angle").unwrap().values.len(),
+        6 + (27 + 5 * 10) * nch
+    );
     for g in &g0 {
         if g.name != "severity" {
             let bad: Vec<_> = g

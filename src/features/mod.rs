@@ -991,32 +991,38 @@ impl FeatureEngine {
                 }
                 _ => (AngleIndicators::NAN, f64::NAN),
             };
-            out.push(G_ANGLE, coverage, || Meta {
-                name: format!("{ch}.sun_windowed.coverage"),
-                unit: "1".to_string(),
-                formula:
-                    "min_j D(β_j) / mean_j D(β_j), D = Σ_n TSA[w_n] shifted by ψ_n: how evenly \
-                          the planet passes saw every sun tooth (indicators NaN below 0.1; NaN \
-                          for a channel without a mount angle)"
-                        .to_string(),
-                reference: REF_MCFADDEN,
-            });
-            for (i, &v) in wind.to_array().iter().enumerate() {
-                out.push(G_ANGLE, v, || Meta {
-                    name: format!("{ch}.sun_windowed.{}", INDICATOR_NAMES[i]),
-                    unit: if i >= 7 {
-                        format!("({unit})^2")
-                    } else {
-                        "1".to_string()
-                    },
-                    formula: format!(
-                        "{} [McFadden windowed sun average: Hann windows of width 4π/N around each \
-                         planet pass, credited to the sun tooth in mesh; self-normalised, no \
-                         baseline]",
-                        INDICATOR_FORMULAS[i]
-                    ),
-                    reference: REF_MCFADDEN,
-                });
+            self.push_windowed(&mut out, ch, unit, "sun_windowed", wind, coverage);
+            // --- McFadden's windowed average of each planet
+            for k in 0..np {
+                let (wind, coverage) = match input.sensor_angles.get(c).copied().flatten() {
+                    Some(theta_k) if tsa_ok[1] => {
+                        match tsa::windowed_planet_average(
+                            &self.resamplers[1],
+                            x,
+                            input.carrier_angle,
+                            theta_k,
+                            np,
+                            k,
+                            &mut self.real,
+                            &mut self.win_buf,
+                        ) {
+                            Some(cov) if cov >= MIN_WINDOWED_COVERAGE => (
+                                self.indicators.analyze(
+                                    &self.win_buf,
+                                    Domain::PlanetSpin.mesh_order(zs, zr, zp),
+                                    &sets[1],
+                                    None,
+                                ),
+                                cov,
+                            ),
+                            Some(cov) => (AngleIndicators::NAN, cov),
+                            None => (AngleIndicators::NAN, f64::NAN),
+                        }
+                    }
+                    _ => (AngleIndicators::NAN, f64::NAN),
+                };
+                let dn = format!("planet{}_windowed", k + 1);
+                self.push_windowed(&mut out, ch, unit, &dn, wind, coverage);
             }
         }
 
@@ -1039,6 +1045,43 @@ impl FeatureEngine {
         }
         debug_assert!(out.groups.iter().all(|g| g.values.len() == g.names.len()));
         Ok(out.groups)
+    }
+
+    /// Push a windowed average's coverage and indicators (`<ch>.<dn>.*`).
+    fn push_windowed(
+        &self,
+        out: &mut Out,
+        ch: &str,
+        unit: &str,
+        dn: &str,
+        wind: AngleIndicators,
+        coverage: f64,
+    ) {
+        out.push(G_ANGLE, coverage, || Meta {
+            name: format!("{ch}.{dn}.coverage"),
+            unit: "1".to_string(),
+            formula: "min_j D_j / mean_j D_j, D the window-weight average (TSA of the planet \
+                      windows): how evenly the planet passes covered the average's angle \
+                      (indicators NaN below 0.1; NaN for a channel without a mount angle)"
+                .to_string(),
+            reference: REF_MCFADDEN,
+        });
+        for (i, &v) in wind.to_array().iter().enumerate() {
+            out.push(G_ANGLE, v, || Meta {
+                name: format!("{ch}.{dn}.{}", INDICATOR_NAMES[i]),
+                unit: if i >= 7 {
+                    format!("({unit})^2")
+                } else {
+                    "1".to_string()
+                },
+                formula: format!(
+                    "{} [McFadden windowed average ({dn}): Hann windows of width 4π/N around \
+                     each planet pass; self-normalised, no baseline]",
+                    INDICATOR_FORMULAS[i]
+                ),
+                reference: REF_MCFADDEN,
+            });
+        }
     }
 
     /// Check that a baseline matches this sample's layout; return (m2_0(r), m2_0(e)) per

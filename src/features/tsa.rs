@@ -295,6 +295,63 @@ pub fn windowed_sun_average(
     planner: &mut realfft::RealFftPlanner<f64>,
     out: &mut Vec<f64>,
 ) -> Option<f64> {
+    windowed_average(
+        resampler,
+        x,
+        carrier_angle,
+        sensor_angle,
+        planets,
+        None,
+        planner,
+        out,
+    )
+}
+
+/// McFadden's windowed average of one planet (McFadden 1991): the record weighted by that
+/// planet's window w_n (as in [`windowed_sun_average`]) and averaged over the planet's spin
+/// with `resampler` (built on (Z_s/Z_p)(θ_s − θ_c)):
+/// x̄_n(γ) = TSA[w_n x](γ) / TSA[w_n](γ). A planet-tooth fault of planet n shows in its own
+/// average and is diluted in the others'. Same coverage and return value.
+#[allow(clippy::too_many_arguments)]
+pub fn windowed_planet_average(
+    resampler: &AngleResampler,
+    x: &[f32],
+    carrier_angle: &[f64],
+    sensor_angle: f64,
+    planets: usize,
+    planet: usize,
+    planner: &mut realfft::RealFftPlanner<f64>,
+    out: &mut Vec<f64>,
+) -> Option<f64> {
+    if planet >= planets {
+        out.clear();
+        return None;
+    }
+    windowed_average(
+        resampler,
+        x,
+        carrier_angle,
+        sensor_angle,
+        planets,
+        Some(planet),
+        planner,
+        out,
+    )
+}
+
+/// The windowed averages: all planets shifted onto the sun coordinate (`only = None`), or one
+/// planet unshifted.
+#[allow(clippy::too_many_arguments)]
+fn windowed_average(
+    resampler: &AngleResampler,
+    x: &[f32],
+    carrier_angle: &[f64],
+    sensor_angle: f64,
+    planets: usize,
+    only: Option<usize>,
+    planner: &mut realfft::RealFftPlanner<f64>,
+    out: &mut Vec<f64>,
+) -> Option<f64> {
     let p = resampler.points_per_rev();
     out.clear();
     out.resize(p, f64::NAN);
@@ -328,6 +385,9 @@ pub fn windowed_sun_average(
         .map(|&c| (c - sensor_angle + PI).rem_euclid(2.0 * PI) - PI)
         .collect();
     for k in 0..planets {
+        if only.is_some_and(|o| o != k) {
+            continue;
+        }
         let psi = 2.0 * PI * k as f64 / n;
         let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
         for (i, ((wi, wxi), (&d0i, &xi))) in w
@@ -352,21 +412,28 @@ pub fn windowed_sun_average(
         }
         resampler.average(&wx, &mut a);
         resampler.average(&w, &mut b);
-        // g[j] = f[j + s], s = ψ_n P / 2π grid steps along the plan's sense.
-        let shift = sense * psi / (2.0 * PI) * p as f64;
+        // g[j] = f[j + s], s = ψ_n P / 2π grid steps along the plan's sense (none for one
+        // planet's own average).
+        let shift = if only.is_some() {
+            0.0
+        } else {
+            sense * psi / (2.0 * PI) * p as f64
+        };
         for (buf, acc) in [(&mut a, &mut num), (&mut b, &mut den)] {
-            fwd.process(buf, &mut spec).ok()?;
-            for (o, c) in spec.iter_mut().enumerate() {
-                let ph = 2.0 * PI * o as f64 * shift / p as f64;
-                *c *= rustfft::num_complex::Complex::from_polar(1.0 / p as f64, ph);
+            if shift != 0.0 {
+                fwd.process(buf, &mut spec).ok()?;
+                for (o, c) in spec.iter_mut().enumerate() {
+                    let ph = 2.0 * PI * o as f64 * shift / p as f64;
+                    *c *= rustfft::num_complex::Complex::from_polar(1.0 / p as f64, ph);
+                }
+                // Real input: the DC and Nyquist bins must stay real.
+                spec[0].im = 0.0;
+                if p % 2 == 0 {
+                    let last = spec.len() - 1;
+                    spec[last].im = 0.0;
+                }
+                inv.process(&mut spec, buf).ok()?;
             }
-            // Real input: the DC and Nyquist bins must stay real.
-            spec[0].im = 0.0;
-            if p % 2 == 0 {
-                let last = spec.len() - 1;
-                spec[last].im = 0.0;
-            }
-            inv.process(&mut spec, buf).ok()?;
             for (s, v) in acc.iter_mut().zip(buf.iter()) {
                 *s += v;
             }
@@ -552,6 +619,51 @@ mod tests {
         assert!(
             pw > 0.6 && pw > 2.5 * pp,
             "windowed peak {pw}, plain sun TSA peak {pp}"
+        );
+    }
+
+    #[test]
+    fn windowed_planet_average_recovers_the_pattern_of_the_planet_heard() {
+        // A planet-spin pattern h(γ) heard only while planet 1 (index 0) is inside its window:
+        // its own windowed average is h (TSA[w h 1] = h TSA[w] on the spin angle), while the
+        // opposite planet's window never overlaps it.
+        let (fs, fc, fp, np) = (20_000.0, 5.0, 17.5, 4usize);
+        let theta_k = 0.3;
+        let n = 40_000;
+        let ca: Vec<f64> = (0..n).map(|i| 2.0 * PI * fc * i as f64 / fs).collect();
+        let gamma: Vec<f64> = (0..n).map(|i| 2.0 * PI * fp * i as f64 / fs).collect();
+        let wrap = |a: f64| (a + PI).rem_euclid(2.0 * PI) - PI;
+        let h = |g: f64| (-(wrap(g - 2.0) / 0.1).powi(2)).exp();
+        let x: Vec<f32> = (0..n)
+            .map(|i| {
+                let inside = wrap(ca[i] - theta_k).abs() < 2.0 * PI / np as f64;
+                if inside {
+                    h(gamma[i]) as f32
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let mut r = AngleResampler::new();
+        r.build(n, |i| gamma[i], Some(512));
+        let mut planner = realfft::RealFftPlanner::new();
+        let mut own = Vec::new();
+        let cov =
+            windowed_planet_average(&r, &x, &ca, theta_k, np, 0, &mut planner, &mut own).unwrap();
+        assert!(cov > 0.1, "coverage {cov}");
+        let mut opposite = Vec::new();
+        windowed_planet_average(&r, &x, &ca, theta_k, np, 2, &mut planner, &mut opposite).unwrap();
+        for (j, (&o, &q)) in own.iter().zip(&opposite).enumerate() {
+            let g = gamma[1] + 2.0 * PI * j as f64 / 512.0;
+            assert!(
+                (o - h(g)).abs() < 0.02,
+                "planet 1 average at {j}: {o} vs {}",
+                h(g)
+            );
+            assert!(q.abs() < 0.02, "opposite planet's average at {j}: {q}");
+        }
+        assert!(
+            windowed_planet_average(&r, &x, &ca, theta_k, np, 4, &mut planner, &mut own).is_none()
         );
     }
 }
