@@ -965,14 +965,17 @@ impl FeatureEngine {
             }
 
             // --- McFadden's windowed sun average (channels with a fixed mount angle)
-            let (wind, coverage) = match input.sensor_angles.get(c).copied().flatten() {
-                Some(theta_k) if tsa_ok[0] => {
+            let windows = input
+                .sensor_angles
+                .get(c)
+                .copied()
+                .flatten()
+                .map(|theta_k| tsa::PlanetWindows::new(x, input.carrier_angle, theta_k, np));
+            let (wind, coverage) = match &windows {
+                Some(win) if tsa_ok[0] => {
                     match tsa::windowed_sun_average(
                         &self.resamplers[0],
-                        x,
-                        input.carrier_angle,
-                        theta_k,
-                        np,
+                        win,
                         &mut self.real,
                         &mut self.win_buf,
                     ) {
@@ -994,14 +997,11 @@ impl FeatureEngine {
             self.push_windowed(&mut out, ch, unit, "sun_windowed", wind, coverage);
             // --- McFadden's windowed average of each planet
             for k in 0..np {
-                let (wind, coverage) = match input.sensor_angles.get(c).copied().flatten() {
-                    Some(theta_k) if tsa_ok[1] => {
+                let (wind, coverage) = match &windows {
+                    Some(win) if tsa_ok[1] => {
                         match tsa::windowed_planet_average(
                             &self.resamplers[1],
-                            x,
-                            input.carrier_angle,
-                            theta_k,
-                            np,
+                            win,
                             k,
                             &mut self.real,
                             &mut self.win_buf,

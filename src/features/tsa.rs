@@ -288,23 +288,11 @@ impl AngleResampler {
 /// passes saw a tooth), or `None` when the plan holds no whole revolution; `out` gets P values.
 pub fn windowed_sun_average(
     resampler: &AngleResampler,
-    x: &[f32],
-    carrier_angle: &[f64],
-    sensor_angle: f64,
-    planets: usize,
+    win: &PlanetWindows,
     planner: &mut realfft::RealFftPlanner<f64>,
     out: &mut Vec<f64>,
 ) -> Option<f64> {
-    windowed_average(
-        resampler,
-        x,
-        carrier_angle,
-        sensor_angle,
-        planets,
-        None,
-        planner,
-        out,
-    )
+    windowed_average(resampler, win, None, planner, out)
 }
 
 /// McFadden's windowed average of one planet (McFadden 1991): the record weighted by that
@@ -312,42 +300,76 @@ pub fn windowed_sun_average(
 /// with `resampler` (built on (Z_s/Z_p)(θ_s − θ_c)):
 /// x̄_n(γ) = TSA[w_n x](γ) / TSA[w_n](γ). A planet-tooth fault of planet n shows in its own
 /// average and is diluted in the others'. Same coverage and return value.
-#[allow(clippy::too_many_arguments)]
 pub fn windowed_planet_average(
     resampler: &AngleResampler,
-    x: &[f32],
-    carrier_angle: &[f64],
-    sensor_angle: f64,
-    planets: usize,
+    win: &PlanetWindows,
     planet: usize,
     planner: &mut realfft::RealFftPlanner<f64>,
     out: &mut Vec<f64>,
 ) -> Option<f64> {
-    if planet >= planets {
+    if planet >= win.w.len() {
         out.clear();
         return None;
     }
-    windowed_average(
-        resampler,
-        x,
-        carrier_angle,
-        sensor_angle,
-        planets,
-        Some(planet),
-        planner,
-        out,
-    )
+    windowed_average(resampler, win, Some(planet), planner, out)
+}
+
+/// The planet windows w_n(t) of one sensor and the weighted record w_n x, made once per channel
+/// and shared by the sun and planet averages.
+#[derive(Debug, Clone, Default)]
+pub struct PlanetWindows {
+    w: Vec<Vec<f32>>,
+    wx: Vec<Vec<f32>>,
+}
+
+impl PlanetWindows {
+    /// Windows of `planets` equally spaced planets for a sensor at `sensor_angle` (rad, fixed
+    /// frame) over the record `x` with carrier angle `carrier_angle` (same length).
+    pub fn new(x: &[f32], carrier_angle: &[f64], sensor_angle: f64, planets: usize) -> Self {
+        if planets == 0 || x.len() != carrier_angle.len() {
+            return Self::default();
+        }
+        let n = planets as f64;
+        let half = 2.0 * PI / n;
+        // cos(N Δ_n / 2) = (−1)^n cos(N (θ_c − θ_k) / 2) for even N (ψ_n = 2πn/N, and the 2π
+        // wraps of Δ_n change N Δ_n / 2 by multiples of 2π): one cosine per sample.
+        let even = planets % 2 == 0;
+        let mut w = vec![vec![0.0f32; x.len()]; planets];
+        let mut wx = vec![vec![0.0f32; x.len()]; planets];
+        for (i, (&c, &xi)) in carrier_angle.iter().zip(x).enumerate() {
+            // wrap(θ_c − θ_k) ∈ [−π, π); Δ_n = that + ψ_n, wrapped by subtraction.
+            let d0 = (c - sensor_angle + PI).rem_euclid(2.0 * PI) - PI;
+            let base_cos = if even {
+                (0.5 * n * (c - sensor_angle)).cos()
+            } else {
+                0.0
+            };
+            for k in 0..planets {
+                let mut d = d0 + 2.0 * PI * k as f64 / n;
+                while d >= PI {
+                    d -= 2.0 * PI;
+                }
+                let v = if d.abs() >= half {
+                    0.0
+                } else if even {
+                    let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+                    0.5 * (1.0 + sign * base_cos)
+                } else {
+                    0.5 * (1.0 + (0.5 * n * d).cos())
+                };
+                w[k][i] = v as f32;
+                wx[k][i] = (v * xi as f64) as f32;
+            }
+        }
+        Self { w, wx }
+    }
 }
 
 /// The windowed averages: all planets shifted onto the sun coordinate (`only = None`), or one
 /// planet unshifted.
-#[allow(clippy::too_many_arguments)]
 fn windowed_average(
     resampler: &AngleResampler,
-    x: &[f32],
-    carrier_angle: &[f64],
-    sensor_angle: f64,
-    planets: usize,
+    win: &PlanetWindows,
     only: Option<usize>,
     planner: &mut realfft::RealFftPlanner<f64>,
     out: &mut Vec<f64>,
@@ -355,63 +377,26 @@ fn windowed_average(
     let p = resampler.points_per_rev();
     out.clear();
     out.resize(p, f64::NAN);
-    if resampler.revolutions() == 0 || planets == 0 || x.len() != carrier_angle.len() {
+    let planets = win.w.len();
+    if resampler.revolutions() == 0 || planets == 0 {
         return None;
     }
     let n = planets as f64;
-    let half = 2.0 * PI / n;
     let fwd = planner.plan_fft_forward(p);
     let inv = planner.plan_fft_inverse(p);
     let mut spec = fwd.make_output_vec();
     let (mut num, mut den) = (vec![0.0; p], vec![0.0; p]);
     let (mut a, mut b) = (vec![0.0; p], vec![0.0; p]);
-    let (mut wx, mut w) = (vec![0.0f32; x.len()], vec![0.0f32; x.len()]);
     // The sense of θ_s − θ_c on the plan's grid (the resampler averages in increasing angle).
     let sense = resampler.sense();
-    // cos(N Δ_n / 2) = (−1)^n cos(N (θ_c − θ_k) / 2) for even N (ψ_n = 2πn/N, and the 2π
-    // wraps of Δ_n change N Δ_n / 2 by multiples of 2π): one cosine per sample, not per planet.
-    let even = planets % 2 == 0;
-    let base_cos: Vec<f64> = if even {
-        carrier_angle
-            .iter()
-            .map(|&c| (0.5 * n * (c - sensor_angle)).cos())
-            .collect()
-    } else {
-        Vec::new()
-    };
-    // wrap(θ_c − θ_k) ∈ [−π, π) once per sample; Δ_n = that + ψ_n, wrapped by subtraction.
-    let d0: Vec<f64> = carrier_angle
-        .iter()
-        .map(|&c| (c - sensor_angle + PI).rem_euclid(2.0 * PI) - PI)
-        .collect();
     for k in 0..planets {
         if only.is_some_and(|o| o != k) {
             continue;
         }
         let psi = 2.0 * PI * k as f64 / n;
-        let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
-        for (i, ((wi, wxi), (&d0i, &xi))) in w
-            .iter_mut()
-            .zip(wx.iter_mut())
-            .zip(d0.iter().zip(x))
-            .enumerate()
-        {
-            let mut d = d0i + psi;
-            while d >= PI {
-                d -= 2.0 * PI;
-            }
-            let v = if d.abs() >= half {
-                0.0
-            } else if even {
-                0.5 * (1.0 + sign * base_cos[i])
-            } else {
-                0.5 * (1.0 + (0.5 * n * d).cos())
-            };
-            *wi = v as f32;
-            *wxi = (v * xi as f64) as f32;
-        }
-        resampler.average(&wx, &mut a);
-        resampler.average(&w, &mut b);
+        let (wx, w) = (&win.wx[k], &win.w[k]);
+        resampler.average(wx, &mut a);
+        resampler.average(w, &mut b);
         // g[j] = f[j + s], s = ψ_n P / 2π grid steps along the plan's sense (none for one
         // planet's own average).
         let shift = if only.is_some() {
@@ -602,7 +587,8 @@ mod tests {
         assert!(r.average(&x, &mut plain));
         let mut win = Vec::new();
         let mut planner = realfft::RealFftPlanner::new();
-        let cov = windowed_sun_average(&r, &x, &ca, theta_k, np, &mut planner, &mut win).unwrap();
+        let windows = PlanetWindows::new(&x, &ca, theta_k, np);
+        let cov = windowed_sun_average(&r, &windows, &mut planner, &mut win).unwrap();
         assert!(cov > 0.1, "coverage {cov}");
         let peak = |v: &[f64]| {
             v.iter()
@@ -648,11 +634,11 @@ mod tests {
         r.build(n, |i| gamma[i], Some(512));
         let mut planner = realfft::RealFftPlanner::new();
         let mut own = Vec::new();
-        let cov =
-            windowed_planet_average(&r, &x, &ca, theta_k, np, 0, &mut planner, &mut own).unwrap();
+        let windows = PlanetWindows::new(&x, &ca, theta_k, np);
+        let cov = windowed_planet_average(&r, &windows, 0, &mut planner, &mut own).unwrap();
         assert!(cov > 0.1, "coverage {cov}");
         let mut opposite = Vec::new();
-        windowed_planet_average(&r, &x, &ca, theta_k, np, 2, &mut planner, &mut opposite).unwrap();
+        windowed_planet_average(&r, &windows, 2, &mut planner, &mut opposite).unwrap();
         for (j, (&o, &q)) in own.iter().zip(&opposite).enumerate() {
             let g = gamma[1] + 2.0 * PI * j as f64 / 512.0;
             assert!(
@@ -662,8 +648,6 @@ mod tests {
             );
             assert!(q.abs() < 0.02, "opposite planet's average at {j}: {q}");
         }
-        assert!(
-            windowed_planet_average(&r, &x, &ca, theta_k, np, 4, &mut planner, &mut own).is_none()
-        );
+        assert!(windowed_planet_average(&r, &windows, 4, &mut planner, &mut own).is_none());
     }
 }
