@@ -194,7 +194,13 @@ fn inspect_and_merge_command_lines() {
             },
         )
         .unwrap();
-        shards.push(p.display().to_string());
+        // HDF5 opens files without O_CLOEXEC: a child process that another test of this binary
+        // spawns while this process writes the shard inherits the descriptor and its lock, and
+        // `merge` below then fails with "unable to lock file" (seen once in CI). A copy is a
+        // new file that no descriptor refers to.
+        let copy = d.join(format!("shard-{i}-copy.h5"));
+        std::fs::copy(&p, &copy).unwrap();
+        shards.push(copy.display().to_string());
     }
     let full = d.join("full.h5").display().to_string();
     let o = gearsynth(&["merge", &shards[0], &shards[1], "--out", &full]);
