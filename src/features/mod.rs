@@ -971,53 +971,18 @@ impl FeatureEngine {
                 .copied()
                 .flatten()
                 .map(|theta_k| tsa::PlanetWindows::new(x, input.carrier_angle, theta_k, np));
+            let sun_order = Domain::SunRelative.mesh_order(zs, zr, zp);
             let (wind, coverage) = match &windows {
-                Some(win) if tsa_ok[0] => {
-                    match tsa::windowed_sun_average(
-                        &self.resamplers[0],
-                        win,
-                        &mut self.real,
-                        &mut self.win_buf,
-                    ) {
-                        Some(cov) if cov >= MIN_WINDOWED_COVERAGE => (
-                            self.indicators.analyze(
-                                &self.win_buf,
-                                Domain::SunRelative.mesh_order(zs, zr, zp),
-                                &sets[0],
-                                None,
-                            ),
-                            cov,
-                        ),
-                        Some(cov) => (AngleIndicators::NAN, cov),
-                        None => (AngleIndicators::NAN, f64::NAN),
-                    }
-                }
+                Some(win) if tsa_ok[0] => self.windowed_indicators(win, None, sun_order, &sets[0]),
                 _ => (AngleIndicators::NAN, f64::NAN),
             };
             self.push_windowed(&mut out, ch, unit, "sun_windowed", wind, coverage);
             // --- McFadden's windowed average of each planet
+            let planet_order = Domain::PlanetSpin.mesh_order(zs, zr, zp);
             for k in 0..np {
                 let (wind, coverage) = match &windows {
                     Some(win) if tsa_ok[1] => {
-                        match tsa::windowed_planet_average(
-                            &self.resamplers[1],
-                            win,
-                            k,
-                            &mut self.real,
-                            &mut self.win_buf,
-                        ) {
-                            Some(cov) if cov >= MIN_WINDOWED_COVERAGE => (
-                                self.indicators.analyze(
-                                    &self.win_buf,
-                                    Domain::PlanetSpin.mesh_order(zs, zr, zp),
-                                    &sets[1],
-                                    None,
-                                ),
-                                cov,
-                            ),
-                            Some(cov) => (AngleIndicators::NAN, cov),
-                            None => (AngleIndicators::NAN, f64::NAN),
-                        }
+                        self.windowed_indicators(win, Some(k), planet_order, &sets[1])
                     }
                     _ => (AngleIndicators::NAN, f64::NAN),
                 };
@@ -1045,6 +1010,42 @@ impl FeatureEngine {
         }
         debug_assert!(out.groups.iter().all(|g| g.values.len() == g.names.len()));
         Ok(out.groups)
+    }
+
+    /// Indicators and coverage of a windowed average: the sun's (`planet = None`, on the sun
+    /// plan) or one planet's (on the planet plan); NaN indicators below
+    /// [`MIN_WINDOWED_COVERAGE`], NaN coverage without a whole revolution.
+    fn windowed_indicators(
+        &mut self,
+        win: &tsa::PlanetWindows,
+        planet: Option<usize>,
+        mesh_order: usize,
+        sets: &tsa::OrderSets,
+    ) -> (AngleIndicators, f64) {
+        let cov = match planet {
+            None => tsa::windowed_sun_average(
+                &self.resamplers[0],
+                win,
+                &mut self.real,
+                &mut self.win_buf,
+            ),
+            Some(k) => tsa::windowed_planet_average(
+                &self.resamplers[1],
+                win,
+                k,
+                &mut self.real,
+                &mut self.win_buf,
+            ),
+        };
+        match cov {
+            Some(cov) if cov >= MIN_WINDOWED_COVERAGE => (
+                self.indicators
+                    .analyze(&self.win_buf, mesh_order, sets, None),
+                cov,
+            ),
+            Some(cov) => (AngleIndicators::NAN, cov),
+            None => (AngleIndicators::NAN, f64::NAN),
+        }
     }
 
     /// Push a windowed average's coverage and indicators (`<ch>.<dn>.*`).
