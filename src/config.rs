@@ -1069,8 +1069,13 @@ impl ConfigFile {
                 format!("cannot read {source}: {e}"),
             ))
         })?;
-        let cfg = Self::parse(&text, &source)?;
-        cfg.validate().map_err(|e| e.in_file(&source))?;
+        Self::from_text(&text, &source)
+    }
+
+    /// Parse and validate config text read from `source` (a name for messages).
+    pub fn from_text(text: &str, source: &str) -> Result<Self> {
+        let cfg = Self::parse(text, source)?;
+        cfg.validate().map_err(|e| e.in_file(source))?;
         Ok(cfg)
     }
 

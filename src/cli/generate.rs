@@ -8,7 +8,7 @@
 //! the temporary file and exits with status 130; a second signal kills at once (the temporary
 //! file then remains until the next run on the same output removes it).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use indicatif::{ProgressBar, ProgressStyle};
@@ -44,8 +44,73 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
     // From the start, so that a signal during the checks below still ends in the clean path.
     install_interrupt_handler();
     let recipe = Recipe::load(&args.recipe)?;
-    let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
-    let threads = match args.threads {
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(0)
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} samples  {per_sec}  ETA {eta_precise}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    let progress = |done: u64, total: u64| {
+        bar.set_length(total);
+        bar.set_position(done);
+    };
+    let summary = generate_file(
+        &recipe,
+        &FileRequest {
+            recipe_path: Some(&args.recipe),
+            out: &args.out,
+            threads: args.threads,
+            shard: args.shard.as_deref(),
+            force: args.force,
+        },
+        Some(&progress),
+        Some(&INTERRUPTED),
+    );
+    bar.finish_and_clear();
+    let (summary, shard) = summary?;
+    eprintln!(
+        "gearsynth: wrote {} ({} samples from {} runs{})",
+        args.out.display(),
+        summary.samples,
+        summary.runs,
+        shard
+            .map(|s| format!(", shard {}/{}", s.index, s.count))
+            .unwrap_or_default()
+    );
+    Ok(())
+}
+
+/// Where and how [`generate_file`] writes.
+pub struct FileRequest<'a> {
+    /// The recipe's own path (never overwritten), when it came from a file.
+    pub recipe_path: Option<&'a Path>,
+    /// Output file.
+    pub out: &'a Path,
+    /// Worker threads (`None`: all cores).
+    pub threads: Option<usize>,
+    /// Shard `I/N`.
+    pub shard: Option<&'a str>,
+    /// Replace an existing output.
+    pub force: bool,
+}
+
+/// `generate` with every check of the command line (threads, shard, memory, output path)
+/// before any simulation: what the CLI and the Python package run. Returns the summary and
+/// the shard written.
+pub fn generate_file(
+    recipe: &Recipe,
+    req: &FileRequest<'_>,
+    progress: Option<&(dyn Fn(u64, u64) + Sync)>,
+    interrupt: Option<&AtomicBool>,
+) -> Result<(crate::dataset::GenerateSummary, Option<Shard>)> {
+    let shard = req.shard.map(Shard::parse).transpose()?;
+    let threads = match req.threads {
         Some(t) => t,
         None => std::thread::available_parallelism()
             .map(|n| n.get())
@@ -68,55 +133,30 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
             ));
         }
     }
-    check_memory(&recipe, threads)?;
+    check_memory(recipe, threads)?;
+    let protected: Vec<&Path> = req.recipe_path.into_iter().collect();
     crate::outfile::check_outputs(
         &[crate::outfile::Output {
             flag: "--out",
-            path: &args.out,
+            path: req.out,
         }],
-        &[&args.recipe],
-        args.force,
+        &protected,
+        req.force,
     )?;
-    let source = physics_source(&recipe)?;
-    let bar = if args.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(0)
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {pos}/{len} samples  {per_sec}  ETA {eta_precise}",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
-    );
-    let progress = |done: u64, total: u64| {
-        bar.set_length(total);
-        bar.set_position(done);
-    };
+    let source = physics_source(recipe)?;
     let summary = generate(
-        &recipe,
+        recipe,
         source.as_ref(),
-        &args.out,
+        req.out,
         &GenerateOptions {
             threads,
             shard,
-            progress: Some(&progress),
-            interrupt: Some(&INTERRUPTED),
+            progress,
+            interrupt,
         },
-    );
-    bar.finish_and_clear();
-    let summary = summary.map_err(|e| crate::outfile::write_error("--out", &args.out, e))?;
-    eprintln!(
-        "gearsynth: wrote {} ({} samples from {} runs{})",
-        args.out.display(),
-        summary.samples,
-        summary.runs,
-        shard
-            .map(|s| format!(", shard {}/{}", s.index, s.count))
-            .unwrap_or_default()
-    );
-    Ok(())
+    )
+    .map_err(|e| crate::outfile::write_error("--out", req.out, e))?;
+    Ok((summary, shard))
 }
 
 /// Refuse a recipe whose peak-memory estimate ([`Recipe::peak_memory_bytes`]) exceeds the

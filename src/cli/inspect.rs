@@ -4,7 +4,7 @@
 //! ([`crate::dataset::inspect::verify`]). A failed audit or verification exits with status 3
 //! (an [`Error::AuditFailed`]); a file that cannot be opened is bad input (status 2).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 
@@ -22,37 +22,47 @@ pub struct InspectArgs {
     pub verify: bool,
 }
 
-/// Run `gearsynth inspect`.
-pub fn run(args: &InspectArgs) -> Result<()> {
-    let report = crate::dataset::inspect::inspect(&args.file)?;
-    let verified = if args.verify {
-        Some(crate::dataset::inspect::verify(&args.file)?)
+/// The `--json` document of `inspect` (with `verify`, also of `--verify`) and the problems
+/// found: what the CLI prints and the Python package's `inspect` returns.
+pub fn report_json(path: &Path, verify: bool) -> Result<(serde_json::Value, Vec<String>)> {
+    let report = crate::dataset::inspect::inspect(path)?;
+    let verified = if verify {
+        Some(crate::dataset::inspect::verify(path)?)
     } else {
         None
     };
-    if args.json {
-        let mut v =
-            serde_json::to_value(&report).map_err(|e| Error::Numerical(format!("JSON: {e}")))?;
-        v["audit_ok"] = serde_json::Value::Bool(report.audit_ok());
-        if let Some(r) = &verified {
-            v["verify"] =
-                serde_json::to_value(r).map_err(|e| Error::Numerical(format!("JSON: {e}")))?;
-            v["verify_ok"] = serde_json::Value::Bool(r.problems.is_empty());
-        }
+    let json_err = |e: serde_json::Error| Error::Numerical(format!("JSON: {e}"));
+    let mut v = serde_json::to_value(&report).map_err(json_err)?;
+    v["audit_ok"] = serde_json::Value::Bool(report.audit_ok());
+    let mut problems = report.problems.clone();
+    if let Some(r) = &verified {
+        v["verify"] = serde_json::to_value(r).map_err(json_err)?;
+        v["verify_ok"] = serde_json::Value::Bool(r.problems.is_empty());
+        problems.extend(r.problems.iter().cloned());
+    }
+    Ok((v, problems))
+}
+
+/// Run `gearsynth inspect`.
+pub fn run(args: &InspectArgs) -> Result<()> {
+    let problems = if args.json {
+        let (v, problems) = report_json(&args.file, args.verify)?;
         println!(
             "{}",
             serde_json::to_string_pretty(&v).map_err(|e| Error::Numerical(format!("JSON: {e}")))?
         );
+        problems
     } else {
+        let report = crate::dataset::inspect::inspect(&args.file)?;
         print!("{}", report.text());
-        if let Some(r) = &verified {
+        let mut problems = report.problems.clone();
+        if args.verify {
+            let r = crate::dataset::inspect::verify(&args.file)?;
             print!("{}", r.text());
+            problems.extend(r.problems.iter().cloned());
         }
-    }
-    let mut problems = report.problems.clone();
-    if let Some(r) = &verified {
-        problems.extend(r.problems.iter().cloned());
-    }
+        problems
+    };
     if problems.is_empty() {
         Ok(())
     } else {

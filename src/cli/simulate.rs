@@ -125,33 +125,183 @@ struct Summary<'a> {
     sensors: Option<super::sensor_out::SensorSummary>,
 }
 
+/// What `simulate` computes, given a loaded config: the request of the CLI and of the Python
+/// package alike (both validate the same fields with the same messages).
+#[derive(Debug, Clone)]
+pub struct SimulateRequest {
+    /// Fault spec (`healthy`, `sun:Q0,WC,Q2,ANGLE`, `planetK:…` or a named case).
+    pub fault: String,
+    /// Recorded duration (s), overriding `[simulation] duration_s`.
+    pub duration: Option<f64>,
+    /// Oversampling before the anti-alias filter (1..=16).
+    pub oversampling: usize,
+    /// Integrator name, overriding `[simulation] integrator`.
+    pub integrator: Option<String>,
+    /// Also run the fixed-sensor model and every feature.
+    pub sensors: bool,
+    /// Seed of the sensor noise.
+    pub seed: u64,
+}
+
+impl Default for SimulateRequest {
+    fn default() -> Self {
+        Self {
+            fault: "healthy".into(),
+            duration: None,
+            oversampling: 4,
+            integrator: None,
+            sensors: false,
+            seed: 0,
+        }
+    }
+}
+
+/// A validated [`SimulateRequest`], ready to run: every input error is raised by
+/// [`SimulateRequest::prepare`], before any simulation.
+pub struct PreparedSimulation {
+    /// The request.
+    pub request: SimulateRequest,
+    /// Where the config came from (for messages and the file's `config` attribute).
+    pub source: String,
+    /// Gearbox, SI.
+    pub gearbox: crate::config::Gearbox,
+    /// Operating condition.
+    pub operating: crate::config::Operating,
+    /// Simulation settings (duration and integrator overrides applied).
+    pub simulation: crate::config::Simulation,
+    /// The fault (`None` when healthy).
+    pub fault: Option<crate::config::Fault>,
+    /// Sensor settings (with `sensors`).
+    pub sensor_config: Option<crate::sensor::SensorConfig>,
+    aa: crate::antialias::AntiAlias,
+}
+
+/// The result of [`PreparedSimulation::run`].
+pub struct Simulated {
+    /// The band-limited run.
+    pub res: SimResult,
+    /// Sensor channels and features (with `sensors`).
+    pub sensed: Option<super::sensor_out::SensorRun>,
+    /// Wall time of the simulation (s).
+    pub wall_time_s: f64,
+}
+
+impl SimulateRequest {
+    /// Validate the request against the config `cfg` (read from `source`).
+    pub fn prepare(&self, cfg: &ConfigFile, source: &str) -> Result<PreparedSimulation> {
+        let gb = cfg.gearbox().map_err(|e| e.in_file(source))?;
+        let op = cfg.operating().map_err(|e| e.in_file(source))?;
+        let mut sim = cfg.simulation().map_err(|e| e.in_file(source))?;
+        if let Some(d) = self.duration {
+            check_range("--duration", d, 1e-3, 3600.0, "s")?;
+            sim.duration_s = d;
+        }
+        if let Some(name) = &self.integrator {
+            sim.integrator = crate::config::IntegratorKind::parse(name, "--integrator")?;
+        }
+        let fault = cfg.fault(&self.fault).map_err(|e| e.in_file(source))?;
+        let sensor_config = if self.sensors {
+            Some(
+                super::sensor_out::sensor_config(cfg.sensors.as_ref())
+                    .map_err(|e| e.in_file(source))?,
+            )
+        } else {
+            None
+        };
+        let aa = crate::antialias::AntiAlias::with_oversampling(self.oversampling);
+        aa.validate().map_err(|_| {
+            Error::input(
+                "--oversampling",
+                format!("must be an integer in [1, 16], got {}", self.oversampling),
+            )
+        })?;
+        Ok(PreparedSimulation {
+            request: self.clone(),
+            source: source.to_string(),
+            gearbox: gb,
+            operating: op,
+            simulation: sim,
+            fault,
+            sensor_config,
+            aa,
+        })
+    }
+}
+
+impl PreparedSimulation {
+    /// Simulate, and with sensors measure and compute the features. With a fault, the sensors
+    /// also measure the healthy twin (same gearbox and operating point): the SNR refers to it,
+    /// as in a dataset, and the sensor plot draws it beside.
+    pub fn run(&self) -> Result<Simulated> {
+        let start = std::time::Instant::now();
+        let (gb, op, sim, aa) = (&self.gearbox, &self.operating, &self.simulation, &self.aa);
+        let tables = crate::stiffness::fault_tables(gb, self.fault.as_ref())?;
+        let res = crate::antialias::simulate(gb, &tables, op, sim, aa)?;
+        let wall_time_s = start.elapsed().as_secs_f64();
+        let sensed = match &self.sensor_config {
+            Some(c) => {
+                let twin = match &self.fault {
+                    Some(_) => {
+                        let healthy = crate::stiffness::fault_tables(gb, None)?;
+                        Some(crate::antialias::simulate(gb, &healthy, op, sim, aa)?)
+                    }
+                    None => None,
+                };
+                Some(super::sensor_out::measure(
+                    &res,
+                    gb,
+                    c,
+                    self.request.seed,
+                    twin.as_ref(),
+                )?)
+            }
+            None => None,
+        };
+        Ok(Simulated {
+            res,
+            sensed,
+            wall_time_s,
+        })
+    }
+
+    /// Write the run (and its sensors and features) to a new HDF5 file at `path` (the layout
+    /// of the module doc).
+    pub fn write_h5(&self, path: &Path, out: &Simulated) -> Result<()> {
+        write_h5(
+            path,
+            &out.res,
+            &self.request.fault,
+            &self.source,
+            &self.operating,
+        )?;
+        if let Some(s) = &out.sensed {
+            let f = hdf5::File::append(path)?;
+            s.write_h5(&f)?;
+            f.flush()?;
+        }
+        Ok(())
+    }
+}
+
 /// Run `gearsynth simulate`.
 pub fn run(args: &SimulateArgs) -> Result<()> {
     let src = args.config.display().to_string();
     let cfg = ConfigFile::load(&args.config)?;
-    let gb = cfg.gearbox().map_err(|e| e.in_file(&src))?;
-    let op = cfg.operating().map_err(|e| e.in_file(&src))?;
-    let mut sim = cfg.simulation().map_err(|e| e.in_file(&src))?;
-    if let Some(d) = args.duration {
-        check_range("--duration", d, 1e-3, 3600.0, "s")?;
-        sim.duration_s = d;
-    }
-    if let Some(name) = &args.integrator {
-        sim.integrator = crate::config::IntegratorKind::parse(name, "--integrator")?;
-    }
-    let fault = cfg.fault(&args.fault).map_err(|e| e.in_file(&src))?;
+    let request = SimulateRequest {
+        fault: args.fault.clone(),
+        duration: args.duration,
+        oversampling: args.oversampling,
+        integrator: args.integrator.clone(),
+        sensors: args.sensors || args.sensor_plot.is_some(),
+        seed: args.seed,
+    };
+    let prepared = request.prepare(&cfg, &src)?;
     if args.out.is_none() && !args.json && args.plot.is_none() && args.sensor_plot.is_none() {
         return Err(Error::input(
             "--out",
             "is required (or ask for --json / --plot / --sensor-plot)",
         ));
     }
-    let want_sensors = args.sensors || args.sensor_plot.is_some();
-    let sensor_cfg = if want_sensors {
-        Some(super::sensor_out::sensor_config(cfg.sensors.as_ref()).map_err(|e| e.in_file(&src))?)
-    } else {
-        None
-    };
     let mut outputs = Vec::new();
     for (flag, p, ext) in [
         ("--out", args.out.as_ref(), "h5"),
@@ -168,56 +318,16 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     // Like `generate`: never over the config, an existing file only with --force, a missing
     // folder created, an unwritable one refused before the simulation.
     crate::outfile::check_outputs(&outputs, &[&args.config], args.force)?;
-    let start = std::time::Instant::now();
-    let aa = crate::antialias::AntiAlias::with_oversampling(args.oversampling);
-    aa.validate().map_err(|_| {
-        Error::input(
-            "--oversampling",
-            format!("must be an integer in [1, 16], got {}", args.oversampling),
-        )
-    })?;
-    let tables = crate::stiffness::fault_tables(&gb, fault.as_ref())?;
-    let res = crate::antialias::simulate(&gb, &tables, &op, &sim, &aa)?;
-    let wall = start.elapsed().as_secs_f64();
-    // With a fault, the sensors also measure the healthy twin (same gearbox and operating
-    // point): the SNR refers to it, as in a dataset, and the sensor plot draws it beside.
-    let sensed = match &sensor_cfg {
-        Some(c) => {
-            let twin = match &fault {
-                Some(_) => {
-                    let healthy = crate::stiffness::fault_tables(&gb, None)?;
-                    Some(crate::antialias::simulate(&gb, &healthy, &op, &sim, &aa)?)
-                }
-                None => None,
-            };
-            Some(super::sensor_out::measure(
-                &res,
-                &gb,
-                c,
-                args.seed,
-                twin.as_ref(),
-            )?)
-        }
-        None => None,
-    };
-    if let Some(out) = &args.out {
-        write_atomic("--out", out, |tmp| {
-            write_h5(tmp, &res, &args.fault, &src, &op)?;
-            if let Some(s) = &sensed {
-                let f = hdf5::File::append(tmp)?;
-                s.write_h5(&f)?;
-                f.flush()?;
-            }
-            Ok(())
-        })?;
+    let out = prepared.run()?;
+    let (res, sensed, gb) = (&out.res, &out.sensed, &prepared.gearbox);
+    if let Some(path) = &args.out {
+        write_atomic("--out", path, |tmp| prepared.write_h5(tmp, &out))?;
     }
     if let Some(p) = &args.plot {
-        write_atomic("--plot", p, |tmp| plot(tmp, &res, &args.fault))?;
+        write_atomic("--plot", p, |tmp| plot(tmp, res, &args.fault))?;
     }
-    if let (Some(p), Some(s)) = (&args.sensor_plot, &sensed) {
-        write_atomic("--sensor-plot", p, |tmp| {
-            s.plot(tmp, &res, &gb, &args.fault)
-        })?;
+    if let (Some(p), Some(s)) = (&args.sensor_plot, sensed) {
+        write_atomic("--sensor-plot", p, |tmp| s.plot(tmp, res, gb, &args.fault))?;
     }
     if args.json {
         let zeta = res.dof("planet1.zeta").unwrap_or(9);
@@ -232,7 +342,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             integrator: res.stats,
             rhs_evals_per_simulated_s: res.stats.rhs_evals as f64
                 / (res.t0 + res.len() as f64 / res.sampling_rate_hz),
-            wall_time_s: wall,
+            wall_time_s: out.wall_time_s,
             out: args.out.as_ref().map(|p| p.display().to_string()),
             sensors: sensed.as_ref().map(|s| s.summary()),
         };

@@ -50,8 +50,8 @@ pub struct StiffnessArgs {
     pub force: bool,
 }
 
-/// What the command computed, before any output.
-struct Report {
+/// What the command computed, before any output (also the Python package's `stiffness`).
+pub struct StiffnessReport {
     fault: Option<Fault>,
     spec: String,
     healthy: FaultTables,
@@ -75,13 +75,19 @@ fn summary(t: &MeshTable, eps: f64) -> serde_json::Value {
     })
 }
 
-fn compute(args: &StiffnessArgs) -> Result<Report> {
-    if args.samples_per_cycle == 0 || args.samples_per_cycle > 10_000 {
+/// Check `--samples-per-cycle` (1..=10000).
+pub fn check_samples_per_cycle(n: u32) -> Result<()> {
+    if n == 0 || n > 10_000 {
         return Err(Error::input(
             "--samples-per-cycle",
-            format!("must be in [1, 10000], got {}", args.samples_per_cycle),
+            format!("must be in [1, 10000], got {n}"),
         ));
     }
+    Ok(())
+}
+
+fn compute(args: &StiffnessArgs) -> Result<StiffnessReport> {
+    check_samples_per_cycle(args.samples_per_cycle)?;
     if let Some(p) = &args.plot {
         let ok = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
         if !ok {
@@ -93,10 +99,15 @@ fn compute(args: &StiffnessArgs) -> Result<Report> {
     }
     let cfg = ConfigFile::load(&args.config)?;
     let source = args.config.display().to_string();
-    let gb = cfg.gearbox().map_err(|e| e.in_file(&source))?;
-    crate::geometry::check_assembly(&gb).map_err(|e| e.in_file(&source))?;
-    let fault = cfg.fault(&args.fault)?;
-    let healthy = fault_tables(&gb, None).map_err(|e| e.in_file(&source))?;
+    compute_from(&cfg, &source, &args.fault)
+}
+
+/// The report of a loaded config (read from `source`) for the fault spec `spec`.
+pub fn compute_from(cfg: &ConfigFile, source: &str, spec: &str) -> Result<StiffnessReport> {
+    let gb = cfg.gearbox().map_err(|e| e.in_file(source))?;
+    crate::geometry::check_assembly(&gb).map_err(|e| e.in_file(source))?;
+    let fault = cfg.fault(spec)?;
+    let healthy = fault_tables(&gb, None).map_err(|e| e.in_file(source))?;
     let faulted = fault_tables(&gb, fault.as_ref())?;
     let mut faulted_meshes = Vec::new();
     let mut planet = 0;
@@ -116,8 +127,8 @@ fn compute(args: &StiffnessArgs) -> Result<Report> {
             }
         }
     }
-    Ok(Report {
-        spec: args.fault.clone(),
+    Ok(StiffnessReport {
+        spec: spec.to_string(),
         fault,
         healthy,
         faulted,
@@ -130,7 +141,43 @@ fn compute(args: &StiffnessArgs) -> Result<Report> {
     })
 }
 
-impl Report {
+/// Stiffness curves over [`StiffnessReport::cycles`] mesh cycles (the CSV's columns, and both
+/// meshes of the planet shown).
+#[derive(Debug, Clone, Default)]
+pub struct StiffnessCurves {
+    /// Sun angle relative to the carrier (deg).
+    pub sun_angle_deg: Vec<f64>,
+    /// Mesh cycles h.
+    pub h: Vec<f64>,
+    /// Healthy sun–planet stiffness (N/m).
+    pub sun_planet_healthy: Vec<f64>,
+    /// Faulted sun–planet stiffness (N/m).
+    pub sun_planet_faulted: Vec<f64>,
+    /// Healthy ring–planet stiffness (N/m).
+    pub ring_planet_healthy: Vec<f64>,
+    /// Faulted ring–planet stiffness (N/m).
+    pub ring_planet_faulted: Vec<f64>,
+}
+
+impl StiffnessReport {
+    /// The curves at `per_cycle` samples per mesh cycle.
+    pub fn curves(&self, per_cycle: u32) -> StiffnessCurves {
+        let (hs, fs) = self.sp();
+        let (hr, fr) = self.rp();
+        let n = self.cycles() * per_cycle;
+        let mut c = StiffnessCurves::default();
+        for i in 0..n {
+            let x = i as f64 / per_cycle as f64;
+            c.sun_angle_deg.push(360.0 * x / self.z_sun as f64);
+            c.h.push(x);
+            c.sun_planet_healthy.push(hs.eval(x));
+            c.sun_planet_faulted.push(fs.eval(x));
+            c.ring_planet_healthy.push(hr.eval(x));
+            c.ring_planet_faulted.push(fr.eval(x));
+        }
+        c
+    }
+
     fn sp(&self) -> (&Arc<MeshTable>, &Arc<MeshTable>) {
         (
             &self.healthy.sun_planet[self.planet],
@@ -147,7 +194,7 @@ impl Report {
 
     /// Number of mesh cycles shown: one revolution of the cracked gear (its tooth count), or
     /// one sun revolution relative to the carrier (Z_s cycles) when healthy.
-    fn cycles(&self) -> u32 {
+    pub fn cycles(&self) -> u32 {
         let p = self.sp().1.period_cycles().max(self.rp().1.period_cycles());
         if p > 1 {
             p
@@ -156,7 +203,8 @@ impl Report {
         }
     }
 
-    fn json(&self) -> serde_json::Value {
+    /// The `--json` summary.
+    pub fn json(&self) -> serde_json::Value {
         let (hs, fs) = self.sp();
         let (hr, fr) = self.rp();
         json!({
@@ -209,19 +257,14 @@ impl Report {
     }
 
     fn csv(&self, per_cycle: u32) -> String {
-        let (h, f) = self.sp();
-        let n = self.cycles() * per_cycle;
-        let mut s = String::with_capacity(n as usize * 64);
+        let c = self.curves(per_cycle);
+        let mut s = String::with_capacity(c.h.len() * 64);
         s.push_str("sun_angle_deg,h,healthy_n_per_m,faulted_n_per_m\n");
-        for i in 0..n {
-            let x = i as f64 / per_cycle as f64;
+        for i in 0..c.h.len() {
             let _ = writeln!(
                 s,
                 "{:.6},{:.6},{:.6e},{:.6e}",
-                360.0 * x / self.z_sun as f64,
-                x,
-                h.eval(x),
-                f.eval(x)
+                c.sun_angle_deg[i], c.h[i], c.sun_planet_healthy[i], c.sun_planet_faulted[i]
             );
         }
         s

@@ -55,6 +55,35 @@ pub struct GenerateSummary {
     pub splits: Vec<SplitSet>,
 }
 
+/// Everything the writer stores for run `run` of `recipe`: the case drawn from the master seed
+/// and the run index, its windows from `source`, and the labels of `schema`. This is the only
+/// way a run is made, for a file ([`generate`]) and for a stream of samples (the Python
+/// package's `Stream`) alike, so both hold the same values. A panicking source becomes an error
+/// naming the run.
+pub fn produce_run(
+    recipe: &Recipe,
+    source: &dyn SampleSource,
+    schema: &LabelSchema,
+    run: u64,
+) -> Result<RunRecord> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        recipe
+            .sample_run(run)
+            .and_then(|case| source.run(&case).map(|o| (case, o)))
+            .and_then(|(case, o)| RunRecord::from_case(&case, o, schema))
+    }))
+    .unwrap_or_else(|p| {
+        let msg = p
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| p.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into());
+        Err(Error::Numerical(format!(
+            "run {run}: sample source panicked: {msg}"
+        )))
+    })
+}
+
 /// Generate the dataset (or one shard of it) into `out`, atomically.
 pub fn generate(
     recipe: &Recipe,
@@ -123,22 +152,7 @@ pub fn generate(
                 }
                 let run = shard.index + k * shard.count;
                 // A panicking source must not leave the writer waiting for this run forever.
-                let rec = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    recipe
-                        .sample_run(run)
-                        .and_then(|case| source.run(&case).map(|o| (case, o)))
-                        .and_then(|(case, o)| RunRecord::from_case(&case, o, schema))
-                }))
-                .unwrap_or_else(|p| {
-                    let msg = p
-                        .downcast_ref::<&str>()
-                        .map(|s| s.to_string())
-                        .or_else(|| p.downcast_ref::<String>().cloned())
-                        .unwrap_or_else(|| "unknown panic".into());
-                    Err(Error::Numerical(format!(
-                        "run {run}: sample source panicked: {msg}"
-                    )))
-                });
+                let rec = produce_run(recipe, source, schema, run);
                 if tx.send((k, rec)).is_err() {
                     break;
                 }

@@ -18,7 +18,7 @@ pub mod source;
 pub mod splits;
 pub mod writer;
 
-pub use generate::{generate, GenerateOptions, GenerateSummary};
+pub use generate::{generate, produce_run, GenerateOptions, GenerateSummary};
 pub use recipe::{Recipe, RunCase, Strategy};
 pub use schema::LabelSchema;
 pub use source::{FeatureRow, RunOutput, SampleSource, Window};

@@ -662,6 +662,33 @@ impl Recipe {
         Self::validate(file, text, source).map_err(|e| e.in_file(source))
     }
 
+    /// The same recipe with `dataset.seed = seed`: its text re-serialised with that one value
+    /// changed (comments and layout are not kept) and validated again, so that the unit
+    /// spread drawn from the seed follows. This is the file that `generate` with a seed
+    /// override writes, and the stream that the Python package's `Stream(recipe, seed)` yields.
+    pub fn with_seed(&self, seed: u64) -> Result<Self> {
+        let seed_i = i64::try_from(seed).map_err(|_| {
+            Error::input(
+                "dataset.seed",
+                format!("must be in [0, {}], got {seed}", i64::MAX),
+            )
+        })?;
+        let mut table: toml::Table = toml::from_str(&self.text)
+            .map_err(|e| crate::error::toml_error(&e, &self.text, &self.source_name, "recipe"))?;
+        let dataset = table
+            .entry("dataset")
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        match dataset.as_table_mut() {
+            Some(d) => {
+                d.insert("seed".into(), toml::Value::Integer(seed_i));
+            }
+            None => return Err(Error::input("dataset", "must be a table")),
+        }
+        let text = toml::to_string(&table)
+            .map_err(|e| Error::input("dataset.seed", format!("cannot re-serialise: {e}")))?;
+        Self::parse(&text, &self.source_name)
+    }
+
     fn validate(file: RecipeFile, text: &str, source: &str) -> Result<Self> {
         let gearbox = Gearbox::from_section(&file.gearbox)?;
         // [units]
