@@ -304,8 +304,12 @@ class Stream:
     ``dataset.runs``); runs past it are fresh draws from the same distributions, so
     ``Stream(recipe, start_run=epoch * runs, stop_run=(epoch + 1) * runs)`` gives every epoch
     samples never seen before. ``shard=(I, N)`` keeps only runs r ≡ I (mod N): the disjoint
-    parts of DataLoader workers. ``threads`` runs that many runs at once on the crate's own
-    threads (the GIL is released while they run).
+    parts of DataLoader workers.
+
+    From the first item on, ``threads`` background threads of the crate compute the next
+    runs while Python works on the current ones (at most ``2 * threads`` runs ahead, so memory
+    stays bounded); they hold no GIL, so generation overlaps training. Waiting for a run
+    releases the GIL and answers Ctrl-C. The threads stop when the stream is dropped.
 
     Splits are not part of the stream: a split groups whole runs, and ``run_id`` /
     ``labels["unit_id"]`` are there to make one.
@@ -338,6 +342,16 @@ class Stream:
     def __len__(self) -> int:
         """Samples the stream yields in all."""
         return len(self._s)
+
+    @property
+    def runs(self) -> int:
+        """Runs the stream yields in all."""
+        return int(self._s.runs)
+
+    @property
+    def dataset_runs(self) -> int:
+        """The recipe's ``dataset.runs``: the runs of the file ``generate`` writes."""
+        return int(self._s.dataset_runs)
 
     @property
     def seed(self) -> int:

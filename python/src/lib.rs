@@ -12,10 +12,10 @@
 //! `KeyboardInterrupt`, a numerical failure `RuntimeError`, I/O and HDF5 failures `OSError`.
 //! The GIL is released during every computation.
 
-use std::collections::VecDeque;
+use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{mpsc, Arc, Condvar, Mutex};
 use std::time::Duration;
 
 use gearsynth::cli;
@@ -30,7 +30,6 @@ use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use rayon::prelude::*;
 
 create_exception!(
     _gearsynth,
@@ -453,47 +452,160 @@ fn column_value<'py>(py: Python<'py>, c: &Column, i: usize) -> PyResult<Bound<'p
     })
 }
 
-/// Labelled windows of a recipe, in file order, computed on demand (see the Python docstring
-/// of `gearsynth.Stream`).
-#[pyclass(module = "gearsynth._gearsynth")]
-struct Stream {
+/// What the producer threads of a [`Stream`] share.
+struct Shared {
     recipe: Arc<Recipe>,
     source: Arc<PhysicsSource>,
-    /// Runs still to produce, in order.
-    todo: VecDeque<u64>,
-    /// Runs computed per batch (= threads).
-    batch: usize,
-    pool: Option<rayon::ThreadPool>,
-    /// Computed runs not yet fully yielded; the front one is yielded from `window`.
-    ready: VecDeque<RunRecord>,
+    /// The runs of the stream, in order.
+    runs: Vec<u64>,
+    /// Next position of `runs` to claim.
+    claim: AtomicUsize,
+    /// Runs handed to the consumer; a worker starts position k only while
+    /// k < consumed + max_ahead, so memory is bounded by a few runs per thread.
+    consumed: Mutex<usize>,
+    cv: Condvar,
+    cancel: AtomicBool,
+    max_ahead: usize,
+}
+
+/// Background threads that compute the runs of a [`Stream`] ahead of the consumer (the
+/// scheme of `gearsynth::dataset::generate`: claim in order, bounded look-ahead, reorder
+/// buffer), so that generation overlaps whatever Python does with the samples.
+struct Producer {
+    shared: Arc<Shared>,
+    rx: Mutex<mpsc::Receiver<(usize, gearsynth::Result<RunRecord>)>>,
+    pending: BTreeMap<usize, gearsynth::Result<RunRecord>>,
+    next: usize,
+}
+
+impl Producer {
+    fn start(shared: Arc<Shared>, threads: usize) -> PyResult<Self> {
+        let (tx, rx) = mpsc::channel();
+        for i in 0..threads.min(shared.runs.len()).max(1) {
+            let (tx, sh) = (tx.clone(), shared.clone());
+            std::thread::Builder::new()
+                .name(format!("gearsynth-stream-{i}"))
+                .spawn(move || worker(&sh, &tx))
+                .map_err(|e| PyRuntimeError::new_err(format!("cannot start a thread: {e}")))?;
+        }
+        Ok(Self {
+            shared,
+            rx: Mutex::new(rx),
+            pending: BTreeMap::new(),
+            next: 0,
+        })
+    }
+
+    /// The next run in order (`None` at the end), waiting without the GIL and raising
+    /// `KeyboardInterrupt` on Ctrl-C.
+    fn next_run(&mut self, py: Python<'_>) -> PyResult<Option<RunRecord>> {
+        if self.next >= self.shared.runs.len() {
+            return Ok(None);
+        }
+        loop {
+            if let Some(r) = self.pending.remove(&self.next) {
+                self.next += 1;
+                *self
+                    .shared
+                    .consumed
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner()) = self.next;
+                self.shared.cv.notify_all();
+                return r.map(Some).map_err(py_err);
+            }
+            let rx = &self.rx;
+            let got = py.detach(|| {
+                rx.lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .recv_timeout(Duration::from_millis(50))
+            });
+            match got {
+                Ok((k, r)) => {
+                    self.pending.insert(k, r);
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => py.check_signals()?,
+                Err(mpsc::RecvTimeoutError::Disconnected) => {
+                    return Err(PyRuntimeError::new_err(
+                        "the stream's worker threads stopped before every run was made",
+                    ))
+                }
+            }
+        }
+    }
+}
+
+impl Drop for Producer {
+    fn drop(&mut self) {
+        // Workers finish the run they are on and exit (their sends then fail).
+        self.shared.cancel.store(true, Ordering::SeqCst);
+        let _g = self.shared.consumed.lock();
+        self.shared.cv.notify_all();
+    }
+}
+
+fn worker(sh: &Shared, tx: &mpsc::Sender<(usize, gearsynth::Result<RunRecord>)>) {
+    let schema = LabelSchema::builtin();
+    loop {
+        let k = sh.claim.fetch_add(1, Ordering::SeqCst);
+        if k >= sh.runs.len() || sh.cancel.load(Ordering::SeqCst) {
+            return;
+        }
+        {
+            let mut c = sh.consumed.lock().unwrap_or_else(|p| p.into_inner());
+            while k >= *c + sh.max_ahead && !sh.cancel.load(Ordering::SeqCst) {
+                c = sh.cv.wait(c).unwrap_or_else(|p| p.into_inner());
+            }
+        }
+        if sh.cancel.load(Ordering::SeqCst) {
+            return;
+        }
+        let rec = produce_run(&sh.recipe, sh.source.as_ref(), schema, sh.runs[k]);
+        if tx.send((k, rec)).is_err() {
+            return;
+        }
+    }
+}
+
+/// Labelled windows of a recipe, in file order, computed on demand (see the Python docstring
+/// of `gearsynth.Stream`). The producer threads start at the first item, not at construction
+/// (a stream made before a fork, e.g. by a DataLoader, has no threads to lose).
+#[pyclass(module = "gearsynth._gearsynth")]
+struct Stream {
+    shared: Arc<Shared>,
+    threads: usize,
+    producer: Option<Producer>,
+    /// The run being yielded and its next window.
+    current: Option<RunRecord>,
     window: usize,
-    runs_total: u64,
+    /// Set after an error: the stream ends.
+    failed: bool,
     /// Description of the channels, features and labels (JSON), from the first run computed.
     info: Option<String>,
 }
 
 impl Stream {
-    /// Compute the next batch of runs (without the GIL), unless some are ready.
+    /// Make `current` a run with windows left, unless the stream is at its end.
     fn fill(&mut self, py: Python<'_>) -> PyResult<()> {
-        if !self.ready.is_empty() || self.todo.is_empty() {
+        if self.current.is_some() || self.failed {
             return Ok(());
         }
-        let take = self.batch.min(self.todo.len());
-        let runs: Vec<u64> = self.todo.drain(..take).collect();
-        let (recipe, source) = (&self.recipe, &self.source);
-        let schema = LabelSchema::builtin();
-        let pool = &self.pool;
-        let recs = py.detach(|| -> gearsynth::Result<Vec<RunRecord>> {
-            let one = |r: &u64| produce_run(recipe, source.as_ref(), schema, *r);
-            match pool {
-                Some(p) => p.install(|| runs.par_iter().map(one).collect()),
-                None => runs.iter().map(one).collect(),
+        if self.producer.is_none() {
+            self.producer = Some(Producer::start(self.shared.clone(), self.threads)?);
+        }
+        let p = self.producer.as_mut().expect("started above");
+        match p.next_run(py) {
+            Ok(r) => self.current = r,
+            Err(e) => {
+                if !e.is_instance_of::<PyKeyboardInterrupt>(py) {
+                    self.failed = true;
+                    self.producer = None;
+                }
+                return Err(e);
             }
-        });
-        self.ready.extend(recs.map_err(py_err)?);
+        }
         self.window = 0;
         if self.info.is_none() {
-            if let Some(rec) = self.ready.front() {
+            if let Some(rec) = &self.current {
                 self.info = Some(describe(rec)?);
             }
         }
@@ -575,28 +687,25 @@ impl Stream {
             .transpose()
             .map_err(py_err)?
             .unwrap_or(Shard { index: 0, count: 1 });
-        let todo: VecDeque<u64> = (start_run..stop)
+        let runs: Vec<u64> = (start_run..stop)
             .filter(|r| r % shard.count == shard.index)
             .collect();
-        let pool = if threads > 1 {
-            Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .map_err(|e| PyRuntimeError::new_err(format!("thread pool: {e}")))?,
-            )
-        } else {
-            None
-        };
         Ok(Self {
-            runs_total: todo.len() as u64,
-            recipe: Arc::new(recipe),
-            source: Arc::new(source),
-            todo,
-            batch: threads,
-            pool,
-            ready: VecDeque::new(),
+            shared: Arc::new(Shared {
+                recipe: Arc::new(recipe),
+                source: Arc::new(source),
+                runs,
+                claim: AtomicUsize::new(0),
+                consumed: Mutex::new(0),
+                cv: Condvar::new(),
+                cancel: AtomicBool::new(false),
+                max_ahead: 2 * threads,
+            }),
+            threads,
+            producer: None,
+            current: None,
             window: 0,
+            failed: false,
             info: None,
         })
     }
@@ -607,7 +716,7 @@ impl Stream {
 
     fn __next__<'py>(&mut self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
         self.fill(py)?;
-        let Some(rec) = self.ready.front() else {
+        let Some(rec) = &self.current else {
             return Ok(None);
         };
         let w = self.window;
@@ -648,7 +757,7 @@ impl Stream {
         d.set_item("features", feats)?;
         self.window += 1;
         if self.window == rec.n_windows {
-            self.ready.pop_front();
+            self.current = None;
             self.window = 0;
         }
         Ok(Some(d))
@@ -656,25 +765,38 @@ impl Stream {
 
     /// Samples this stream yields in all (runs × windows_per_run).
     fn __len__(&self) -> usize {
-        self.runs_total as usize * self.recipe.file.signal.windows_per_run
+        self.shared.runs.len() * self.shared.recipe.file.signal.windows_per_run
     }
 
-    /// Run ids still to be computed (not counting computed ones being yielded).
+    /// Runs this stream yields in all.
+    #[getter]
+    fn runs(&self) -> u64 {
+        self.shared.runs.len() as u64
+    }
+
+    /// The recipe's `dataset.runs` (the runs of the file that `generate` writes).
+    #[getter]
+    fn dataset_runs(&self) -> u64 {
+        self.shared.recipe.runs
+    }
+
+    /// Run ids not yet handed out (some may be computing already).
     #[getter]
     fn pending_runs(&self) -> Vec<u64> {
-        self.todo.iter().copied().collect()
+        let next = self.producer.as_ref().map_or(0, |p| p.next);
+        self.shared.runs[next..].to_vec()
     }
 
     /// The recipe text the stream follows (with the seed override applied).
     #[getter]
     fn recipe_text(&self) -> String {
-        self.recipe.text.clone()
+        self.shared.recipe.text.clone()
     }
 
     /// Master seed.
     #[getter]
     fn seed(&self) -> u64 {
-        self.recipe.file.dataset.seed
+        self.shared.recipe.file.dataset.seed
     }
 
     /// Channel names, units, sampling rate, window length and feature descriptions, as JSON

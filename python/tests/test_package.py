@@ -276,3 +276,68 @@ def test_gil_is_released_during_a_long_call():
     # The call lasts about a second; a thread that holds the GIL would leave 0 ticks.
     assert t1 - t0 > 0.2
     assert len(during) > 0.25 * (t1 - t0) / 0.002, (len(during), t1 - t0)
+
+
+def test_torch_wrapper_splits_runs_across_workers_without_overlap(small_file):
+    """examples/python/gearsynth_torch.py: each worker yields runs r ≡ id (mod workers); together
+    they are the file; epoch 1 is fresh runs."""
+    import importlib.util
+    from types import SimpleNamespace
+
+    spec = importlib.util.spec_from_file_location("gearsynth_torch", ROOT / "examples" / "python" / "gearsynth_torch.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    parts = []
+    for wid in range(3):
+        ds = mod.GearsynthStream(small_recipe(), label=None,
+                                 worker_info=lambda w=wid: SimpleNamespace(id=w, num_workers=3))
+        assert ds.runs_per_epoch == 6
+        parts.append(list(ds))
+    runs = [sorted({it["run_id"] for it in p}) for p in parts]
+    assert runs == [[0, 3], [1, 4], [2, 5]]
+    items = sorted((it for p in parts for it in p), key=lambda it: it["sample_index"])
+    with h5py.File(small_file, "r") as f:
+        assert_rows_equal(f, list(range(12)), items)
+    ds = mod.GearsynthStream(small_recipe(), label="fault_component", worker_info=lambda: None)
+    ds.set_epoch(1)
+    x, y = next(iter(ds))
+    assert x.shape == (2, 2048) and y in (0, 1, 2)
+    fresh = next(iter(mod.GearsynthStream(small_recipe(), label=None, worker_info=lambda: None, runs_per_epoch=6)))
+    ds2 = mod.GearsynthStream(small_recipe(), label=None, worker_info=lambda: None)
+    ds2.set_epoch(1)
+    assert next(iter(ds2))["run_id"] == 6 and fresh["run_id"] == 0
+
+
+def test_ctrl_c_stops_generate_and_leaves_no_file(tmp_path):
+    import signal
+    import sys
+    import tomllib  # noqa: F401
+
+    r = small_recipe()
+    r["dataset"]["runs"] = 40
+    recipe = tmp_path / "long.toml"
+    recipe.write_text(gs.Stream(r, stop_run=0).recipe_text)
+    out = tmp_path / "out" / "long.h5"
+    code = "import sys, gearsynth as gs; gs.generate(sys.argv[1], sys.argv[2], threads=1)"
+    p = subprocess.Popen([sys.executable, "-c", code, str(recipe), str(out)],
+                         stderr=subprocess.PIPE, text=True)
+    time.sleep(2.5)
+    assert p.poll() is None, "generation ended before the interrupt"
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode != 0 and "KeyboardInterrupt" in err, err
+    left = list(out.parent.iterdir()) if out.parent.exists() else []
+    assert left == [], left
+
+
+def test_readme_python_example_runs(tmp_path):
+    """The README's "From Python" block, verbatim, from the repository root."""
+    import re
+    import sys
+
+    text = (ROOT / "README.md").read_text()
+    section = text.split("## From Python", 1)[1]
+    block = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    p = subprocess.run([sys.executable, "-c", block], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.splitlines()[-1] == "48"
