@@ -14,19 +14,6 @@ use std::process::Command;
 use dataset_support::*;
 use gearsynth::dataset::{generate, GenerateOptions};
 
-/// The Python interpreter to use (module doc).
-fn python() -> String {
-    if let Some(p) = std::env::var_os("GEARSYNTH_PYTHON") {
-        return p.to_string_lossy().into_owned();
-    }
-    let venv = concat!(env!("CARGO_MANIFEST_DIR"), "/.venv/bin/python");
-    if std::path::Path::new(venv).exists() {
-        venv.to_string()
-    } else {
-        "python3".to_string()
-    }
-}
-
 fn python_ready() -> Result<(), String> {
     let out = Command::new(python())
         .args(["-c", "import h5py, numpy"])
@@ -46,10 +33,7 @@ fn python_ready() -> Result<(), String> {
 #[test]
 fn h5py_reads_the_dataset() {
     if let Err(why) = python_ready() {
-        if std::env::var_os("CI").is_some() {
-            panic!("h5py reading test cannot run in CI: {why}");
-        }
-        eprintln!("\n**************** SKIPPED: h5py reading test: {why} ****************\n");
+        skip_python_test("h5py reading test", &why);
         return;
     }
     let dir = tempfile::tempdir().unwrap();

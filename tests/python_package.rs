@@ -8,23 +8,15 @@
 //! SKIPPED and passes, unless the environment variable CI is set: then it fails. `.ci/run`
 //! builds the wheel and installs it before the tests.
 
+mod dataset_support;
+
 use std::path::Path;
 use std::process::Command;
 use std::time::SystemTime;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+use dataset_support::{python, skip_python_test};
 
-fn python() -> String {
-    if let Some(p) = std::env::var_os("GEARSYNTH_PYTHON") {
-        return p.to_string_lossy().into_owned();
-    }
-    let venv = format!("{ROOT}/.venv/bin/python");
-    if Path::new(&venv).exists() {
-        venv
-    } else {
-        "python3".to_string()
-    }
-}
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 /// Newest modification time of the files under `dir` (recursively).
 fn newest(dir: &Path) -> SystemTime {
@@ -96,10 +88,7 @@ fn ready() -> Result<(), String> {
 #[test]
 fn python_package_matches_the_cli() {
     if let Err(why) = ready() {
-        if std::env::var_os("CI").is_some() {
-            panic!("Python package test cannot run in CI: {why}");
-        }
-        eprintln!("\n**************** SKIPPED: Python package test: {why} ****************\n");
+        skip_python_test("Python package test", &why);
         return;
     }
     let out = Command::new(python())

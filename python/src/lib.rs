@@ -129,17 +129,12 @@ fn to_json(v: &impl serde::Serialize) -> PyResult<String> {
 }
 
 /// Rows of equal length as a 2-D array (rows × n).
-fn rows_f64<'py>(py: Python<'py>, rows: &[Vec<f64>]) -> PyResult<Bound<'py, PyAny>> {
+fn rows<'py, T: numpy::Element + Copy>(
+    py: Python<'py>,
+    rows: &[Vec<T>],
+) -> PyResult<Bound<'py, PyAny>> {
     let n = rows.first().map_or(0, |r| r.len());
-    let flat: Vec<f64> = rows.iter().flatten().copied().collect();
-    let a = Array2::from_shape_vec((rows.len(), n), flat)
-        .map_err(|e| PyRuntimeError::new_err(format!("shape: {e}")))?;
-    Ok(a.into_pyarray(py).into_any())
-}
-
-fn rows_f32<'py>(py: Python<'py>, rows: &[Vec<f32>]) -> PyResult<Bound<'py, PyAny>> {
-    let n = rows.first().map_or(0, |r| r.len());
-    let flat: Vec<f32> = rows.iter().flatten().copied().collect();
+    let flat: Vec<T> = rows.iter().flatten().copied().collect();
     let a = Array2::from_shape_vec((rows.len(), n), flat)
         .map_err(|e| PyRuntimeError::new_err(format!("shape: {e}")))?;
     Ok(a.into_pyarray(py).into_any())
@@ -282,11 +277,11 @@ fn simulate<'py>(
     d.set_item("wall_time_s", run.wall_time_s)?;
     d.set_item("dof_names", PyList::new(py, &r.dof_names)?)?;
     d.set_item("mesh_names", PyList::new(py, &r.mesh_names)?)?;
-    d.set_item("displacement", rows_f64(py, &r.displacement)?)?;
-    d.set_item("velocity", rows_f64(py, &r.velocity)?)?;
-    d.set_item("acceleration", rows_f64(py, &r.acceleration)?)?;
-    d.set_item("mesh_force", rows_f64(py, &r.mesh_force)?)?;
-    d.set_item("mesh_stiffness", rows_f64(py, &r.mesh_stiffness)?)?;
+    d.set_item("displacement", rows(py, &r.displacement)?)?;
+    d.set_item("velocity", rows(py, &r.velocity)?)?;
+    d.set_item("acceleration", rows(py, &r.acceleration)?)?;
+    d.set_item("mesh_force", rows(py, &r.mesh_force)?)?;
+    d.set_item("mesh_stiffness", rows(py, &r.mesh_stiffness)?)?;
     d.set_item("sun_angle", PyArray1::from_slice(py, &r.sun_angle))?;
     d.set_item("carrier_angle", PyArray1::from_slice(py, &r.carrier_angle))?;
     if let Some(s) = &run.sensed {
@@ -296,7 +291,7 @@ fn simulate<'py>(
         sd.set_item("units", PyList::new(py, &m.units)?)?;
         sd.set_item("snr_db", PyList::new(py, &m.snr_db)?)?;
         sd.set_item("sampling_rate_hz", m.sampling_rate_hz)?;
-        sd.set_item("vibration", rows_f32(py, &m.channels)?)?;
+        sd.set_item("vibration", rows(py, &m.channels)?)?;
         match &m.tach {
             Some(t) => sd.set_item("tach", PyArray1::from_slice(py, t))?,
             None => sd.set_item("tach", py.None())?,

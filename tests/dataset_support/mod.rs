@@ -239,3 +239,27 @@ pub fn read_f64(path: &std::path::Path, name: &str) -> Vec<f64> {
     let f = hdf5::File::open(path).unwrap();
     f.dataset(name).unwrap().read_raw::<f64>().unwrap()
 }
+
+/// The Python interpreter of the Python tests (h5py reading, the Python package):
+/// `$GEARSYNTH_PYTHON` if set, else the repository's `.venv/bin/python` (the README's install
+/// line creates it), else `python3`.
+pub fn python() -> String {
+    if let Some(p) = std::env::var_os("GEARSYNTH_PYTHON") {
+        return p.to_string_lossy().into_owned();
+    }
+    let venv = concat!(env!("CARGO_MANIFEST_DIR"), "/.venv/bin/python");
+    if std::path::Path::new(venv).exists() {
+        venv.to_string()
+    } else {
+        "python3".to_string()
+    }
+}
+
+/// A Python test that cannot run here (`why`): a loud SKIPPED, or a failure when the
+/// environment variable CI is set (CI installs what these tests need).
+pub fn skip_python_test(what: &str, why: &str) {
+    if std::env::var_os("CI").is_some() {
+        panic!("{what} cannot run in CI: {why}");
+    }
+    eprintln!("\n**************** SKIPPED: {what}: {why} ****************\n");
+}
