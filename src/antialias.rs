@@ -270,7 +270,17 @@ pub fn simulate_outputs(
         rtol: sim.rtol,
         integrator: sim.integrator,
     };
-    let (fine, impulse) = simulate::simulate_with_impulse(gb, tables, op, &fine_sim)?;
+    // The stiffness is kept as point samples at the output instants only (`pick` below).
+    let (fine, impulse) = simulate::simulate_with_impulse(
+        gb,
+        tables,
+        op,
+        &fine_sim,
+        simulate::StiffnessSamples {
+            first: left,
+            stride: r,
+        },
+    )?;
     if fine.len() < n_fine {
         return Err(Error::Numerical(format!(
             "anti-aliasing: simulation returned {} samples, {n_fine} needed",
@@ -331,7 +341,11 @@ pub fn simulate_outputs(
         acceleration: filt(&fine.displacement, 2, &g2),
         mesh_names: fine.mesh_names.clone(),
         mesh_force: filt(&impulse, 3, &g),
-        mesh_stiffness: fine.mesh_stiffness.iter().map(|x| pick(x)).collect(),
+        mesh_stiffness: fine
+            .mesh_stiffness
+            .iter()
+            .map(|x| x[..n_out].to_vec())
+            .collect(),
         carrier_angle: pick(&fine.carrier_angle),
         sun_angle: pick(&fine.sun_angle),
         planet_angles: fine.planet_angles.clone(),

@@ -1153,7 +1153,7 @@ pub fn simulate_with_tables(
     sim: &Simulation,
 ) -> Result<SimResult> {
     let prep = prepare(gb, sun_planet, ring_planet, op, sim)?;
-    run(prep, gb, op, sim, false).map(|(r, _)| r)
+    run(prep, gb, op, sim, None).map(|(r, _)| r)
 }
 
 /// [`simulate`] that also returns the mesh impulses J_j(t) = ∫₀ᵗ F_j dt (N·s) on the output
@@ -1162,16 +1162,32 @@ pub fn simulate_with_tables(
 /// mesh force jumps at every contact change; J is continuous, so its band-limited derivative
 /// is the anti-aliased force ([`crate::antialias`]). Because this path exists for callers that
 /// derive accelerations and forces themselves, the returned `acceleration` and `mesh_force`
-/// are empty (no point samples are evaluated); everything else is as in [`simulate`].
+/// are empty (no point samples are evaluated); everything else is as in [`simulate`], except
+/// `mesh_stiffness`: it holds the samples `stiffness.first + m·stiffness.stride` of the grid
+/// only (m = 0, 1, …; the ones a decimating caller keeps), each the same number as in
+/// [`simulate`]. Evaluating the stiffness at every sample of the oversampled grid, only to
+/// discard three of four, cost 1.7 % of the instructions of a band-limited run (callgrind,
+/// `gearsynth simulate` of chen2013 for 0.2 s: 753 M → 740 M; the files are identical).
 pub fn simulate_with_impulse(
     gb: &Gearbox,
     tables: &FaultTables,
     op: &Operating,
     sim: &Simulation,
+    stiffness: StiffnessSamples,
 ) -> Result<(SimResult, Vec<Vec<f64>>)> {
     let prep = prepare(gb, &tables.sun_planet, &tables.ring_planet, op, sim)?;
-    let (r, j) = run(prep, gb, op, sim, true)?;
+    let (r, j) = run(prep, gb, op, sim, Some(stiffness))?;
     Ok((r, j.unwrap_or_default()))
+}
+
+/// Which output samples of [`simulate_with_impulse`] get a mesh-stiffness value: `first`,
+/// `first + stride`, `first + 2·stride`, …
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StiffnessSamples {
+    /// First sample.
+    pub first: usize,
+    /// Distance between samples (≥ 1).
+    pub stride: usize,
 }
 
 /// Simulate one run (contract of the brief): `tables` from [`crate::stiffness::fault_tables`].
@@ -1418,13 +1434,21 @@ fn case_name(gb: &Gearbox, op: &Operating, sys: &PlanetarySystem) -> String {
     )
 }
 
+/// Integrate a prepared run. With `impulse` (the band-limited path), the mesh impulses are
+/// integrated too, no point accelerations or forces are evaluated, and the mesh stiffness is
+/// sampled only where it says.
 fn run(
     prep: Prepared,
     gb: &Gearbox,
     op: &Operating,
     sim: &Simulation,
-    impulse: bool,
+    impulse: Option<StiffnessSamples>,
 ) -> Result<(SimResult, Option<Vec<Vec<f64>>>)> {
+    let k_samples = impulse.unwrap_or(StiffnessSamples {
+        first: 0,
+        stride: 1,
+    });
+    let impulse = impulse.is_some();
     let Prepared {
         mut system,
         y0,
@@ -1478,7 +1502,15 @@ fn run(
     };
     let mut acceleration = point(n);
     let mut mesh_force = point(nm);
-    let mut mesh_stiffness = vec![vec![0.0; ns]; nm];
+    if k_samples.stride == 0 {
+        return Err(Error::input("stiffness.stride", "must be at least 1"));
+    }
+    let n_k = if k_samples.first < ns {
+        (ns - 1 - k_samples.first) / k_samples.stride + 1
+    } else {
+        0
+    };
+    let mut mesh_stiffness = vec![vec![0.0; n_k]; nm];
     let mut carrier_angle = vec![0.0; ns];
     let mut sun_angle = vec![0.0; ns];
     let mut impulses = if impulse {
@@ -1495,8 +1527,11 @@ fn run(
                 displacement[d][i] = y[d];
                 velocity[d][i] = y[n + d];
             }
+            let k_here = i >= k_samples.first && (i - k_samples.first) % k_samples.stride == 0;
             if impulse {
-                probe.mesh_stiffness_at(t, &y[..n]);
+                if k_here {
+                    probe.mesh_stiffness_at(t, &y[..n]);
+                }
             } else {
                 probe.rhs(t, y, &mut dy);
                 for d in 0..n {
@@ -1506,8 +1541,11 @@ fn run(
                     f[i] = k * d;
                 }
             }
-            for (s, k) in mesh_stiffness.iter_mut().zip(&probe.k_last) {
-                s[i] = *k;
+            if k_here {
+                let m = (i - k_samples.first) / k_samples.stride;
+                for (s, k) in mesh_stiffness.iter_mut().zip(&probe.k_last) {
+                    s[m] = *k;
+                }
             }
             carrier_angle[i] = probe.nominal.theta_c(t) + y[dof(CARRIER, 2)] / r_c;
             sun_angle[i] = probe.nominal.theta_s(t) + y[dof(SUN, 2)] / r_s;
