@@ -220,7 +220,7 @@ def _progress_callable(progress: ProgressLike) -> Tuple[Optional[Callable[[int, 
     else:
         bar = None
     if hasattr(progress, "update"):
-        t = progress
+        t: Any = progress
         state = {"done": 0}
 
         def to_bar(done: int, total: int) -> None:

@@ -341,3 +341,36 @@ def test_readme_python_example_runs(tmp_path):
     p = subprocess.run([sys.executable, "-c", block], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr
     assert p.stdout.splitlines()[-1] == "48"
+
+
+def test_config_as_path_toml_text_and_dict_give_the_same_run():
+    import tomllib
+
+    text = CHEN.read_text()
+    a = gs.simulate(CHEN, "sun:crack2.H", 0.05, sensors=False)
+    b = gs.simulate(text, "sun:crack2.H", 0.05, sensors=False)
+    c = gs.simulate(tomllib.loads(text), "sun:crack2.H", 0.05, sensors=False)
+    for r in (b, c):
+        assert r["acceleration"].tobytes() == a["acceleration"].tobytes()
+    assert gs.modes(text) == gs.modes(tomllib.loads(text)) == gs.modes(str(CHEN))
+
+
+def test_progress_accepts_a_tqdm_like_bar(tmp_path):
+    class Bar:  # the part of tqdm's interface that generate uses
+        def __init__(self):
+            self.n, self.total, self.closed = 0, None, False
+
+        def update(self, k):
+            self.n += k
+
+        def refresh(self):
+            pass
+
+        def close(self):
+            self.closed = True
+
+    r = small_recipe()
+    r["dataset"]["runs"] = 2
+    bar = Bar()
+    gs.generate(r, tmp_path / "bar.h5", threads=1, progress=bar)
+    assert bar.n == bar.total == 4
