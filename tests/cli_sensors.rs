@@ -64,6 +64,14 @@ fn simulate_emits_sensor_channels_and_features() {
             .unwrap()
             > 1.0
     );
+    // The healthy twin is the baseline, as in a dataset: every Eq. 25 relative severity is a
+    // number (NaN without a baseline), and the cracked run's RMS is above its twin's.
+    let sev = j["sensors"]["features"]["severity"].as_object().unwrap();
+    assert_eq!(sev.len(), 8);
+    for (name, v) in sev {
+        assert!(v.as_f64().is_some_and(f64::is_finite), "{name} = {v}");
+    }
+    assert!(sev["acc1.rms.relative_severity"].as_f64().unwrap() > 0.0);
     let f = hdf5::File::open(&out).unwrap();
     let v = f.dataset("sensors/vibration").unwrap();
     // one housing accelerometer (the virtual channel is off by default)

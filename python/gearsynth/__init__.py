@@ -168,8 +168,9 @@ def simulate(
     noise ``seed``): ``sensors`` = ``{"channels", "units", "snr_db", "sampling_rate_hz",
     "vibration": float32 [n_channels, n], "tach": float32 [n] or None}`` and ``features`` =
     ``{group: {"names", "units", "formulas", "references", "values": float32 [k]}}``, every
-    feature of the whole record with its formula and reference. With a fault the SNR refers to
-    the healthy twin's clean power, as in a dataset.
+    feature of the whole record with its formula and reference. As in a dataset, the healthy
+    twin (the run itself when healthy), measured with independent noise, is the reference of
+    the SNR and the baseline of the Eq. 25 relative severities and of NA4/NB4.
     """
     kind, text = _source(config, "config")
     res = _core.simulate(

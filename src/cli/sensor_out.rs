@@ -26,10 +26,14 @@ pub struct SensorRun {
     pub twin: Option<Measurement>,
 }
 
-/// Measure `res` with `cfg` (noise seed `seed`) and compute every feature of the record. With
-/// `twin` (the healthy run of a faulted one) the noise refers to the twin's clean power, as in
-/// a dataset, and the twin is measured too (noise seed from
-/// [`crate::pipeline::baseline_noise_seed`]).
+/// Measure `res` with `cfg` (noise seed `seed`) and compute every feature of the record, the
+/// way a dataset does for a run: the healthy reference (`twin`, the healthy run of a faulted
+/// one; `res` itself when healthy) is measured with an independent noise seed
+/// ([`crate::pipeline::baseline_noise_seed`]); its clean power is the SNR's reference and its
+/// features are the baseline of the Eq. 25 relative severities and of NA4/NB4 (without it the
+/// relative severities would be NaN and NA4 self-normalised, unlike a dataset's). The one
+/// difference from a dataset: the twin is always a full simulation here, where a dataset at
+/// constant speed and torque uses its periodic steady state (within 0.5 %, `periodic`).
 pub fn measure(
     res: &SimResult,
     gb: &Gearbox,
@@ -37,24 +41,20 @@ pub fn measure(
     seed: u64,
     twin: Option<&SimResult>,
 ) -> Result<SensorRun> {
-    let (twin_m, twin_rms) = match twin {
-        Some(t) => {
-            let (m, r) = sensor::measure_with_report(
-                t,
-                gb,
-                cfg,
-                crate::pipeline::baseline_noise_seed(seed),
-            )?;
-            (Some(m), Some(r.clean_rms))
-        }
-        None => (None, None),
-    };
-    let (measurement, _) = sensor::measure_referenced(res, gb, cfg, seed, twin_rms.as_deref())?;
-    let features = features::compute(&measurement, res, gb, None)?;
+    let base_sim = twin.unwrap_or(res);
+    let (base_m, base_r) = sensor::measure_with_report(
+        base_sim,
+        gb,
+        cfg,
+        crate::pipeline::baseline_noise_seed(seed),
+    )?;
+    let (measurement, _) = sensor::measure_referenced(res, gb, cfg, seed, Some(&base_r.clean_rms))?;
+    let baseline = features::Baseline::new(&features::compute(&base_m, base_sim, gb, None)?)?;
+    let features = features::compute(&measurement, res, gb, Some(&baseline))?;
     Ok(SensorRun {
         measurement,
         features,
-        twin: twin_m,
+        twin: twin.map(|_| base_m),
     })
 }
 

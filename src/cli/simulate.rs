@@ -59,8 +59,9 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub integrator: Option<String>,
     /// Also run the fixed-sensor model (the config's `[sensors]` table, defaults otherwise) and
-    /// compute every feature: channels and features go to --out (/sensors, /features) and to
-    /// the --json summary.
+    /// compute every feature as a dataset does (the healthy twin, measured with independent
+    /// noise, is the SNR reference and the Eq. 25 / NA4 baseline): channels and features go to
+    /// --out (/sensors, /features) and to the --json summary.
     #[arg(long)]
     pub sensors: bool,
     /// Seed of the sensor noise (with --sensors).
