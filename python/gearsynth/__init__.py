@@ -31,7 +31,7 @@ from __future__ import annotations
 import json
 import os
 import sys
-from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Tuple, Union
+from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -41,6 +41,7 @@ from ._gearsynth import AuditError, __version__
 __all__ = [
     "AuditError",
     "Stream",
+    "cases",
     "__version__",
     "fault_spec",
     "generate",
@@ -286,6 +287,36 @@ def inspect(path: Union[str, "os.PathLike[str]"], verify: bool = False, *, check
     return json.loads(doc)
 
 
+def cases(
+    recipe: Source,
+    seed: Optional[int] = None,
+    start_run: int = 0,
+    stop_run: Optional[int] = None,
+    *,
+    runs: Optional[Sequence[int]] = None,
+) -> Dict[str, "np.ndarray[Any, Any]"]:
+    """The labels of runs of a recipe, without simulating them.
+
+    Returns ``{label: array}`` over the runs ``start_run <= r < stop_run`` (default: the
+    recipe's ``dataset.runs``) or over ``runs``: ``run_id``, ``unit_id``, ``fault_component``,
+    ``planet_index``, ``tooth_index``, the crack (``q0_mm``, ``wc_ratio``, ``q2_mm``,
+    ``angle_deg``), ``severity`` (loss of minimum mesh stiffness, from the stiffness tables
+    alone) and ``severity_class``, ``speed_rpm``, ``torque_nm``, ``speed_profile``: the values
+    the file stores under ``/labels`` for every window of those runs (``window_index`` aside).
+    Choosing runs from it and passing them to ``Stream(recipe, runs=...)`` gives curricula
+    (severe cracks first, say) or class-balanced subsets without simulating the others.
+    """
+    kind, text = _source(recipe, "recipe")
+    if runs is None:
+        if start_run < 0:
+            raise ValueError(f"start_run: must be >= 0, got {start_run}")
+        stop = Stream(recipe, seed, 0, 0).dataset_runs if stop_run is None else int(stop_run)
+        if stop < start_run:
+            raise ValueError(f"stop_run: must be >= start_run = {start_run}, got {stop}")
+        runs = range(int(start_run), stop)
+    return dict(_core.cases(kind, text, seed, [int(r) for r in runs]))
+
+
 class Stream:
     """The labelled samples of a recipe, computed on demand, in file order.
 
@@ -312,6 +343,10 @@ class Stream:
     stays bounded); they hold no GIL, so generation overlaps training. Waiting for a run
     releases the GIL and answers Ctrl-C. The threads stop when the stream is dropped.
 
+    ``runs=[...]`` streams exactly those runs in that order instead of a range (a curriculum
+    or a balanced subset chosen with :func:`cases`); each item is still the file's row
+    ``sample_index``.
+
     Splits are not part of the stream: a split groups whole runs, and ``run_id`` /
     ``labels["unit_id"]`` are there to make one.
     """
@@ -325,13 +360,19 @@ class Stream:
         *,
         shard: Union[None, str, Tuple[int, int]] = None,
         threads: int = 1,
+        runs: Optional[Sequence[int]] = None,
     ) -> None:
         kind, text = _source(recipe, "recipe")
         if isinstance(shard, tuple):
             shard = f"{int(shard[0])}/{int(shard[1])}"
         if start_run < 0:
             raise ValueError(f"start_run: must be >= 0, got {start_run}")
-        self._s = _core.Stream(kind, text, seed, int(start_run), stop_run, shard, int(threads))
+        run_list = None if runs is None else [int(r) for r in runs]
+        if run_list is not None and any(r < 0 for r in run_list):
+            raise ValueError("runs: every run id must be >= 0")
+        self._s = _core.Stream(
+            kind, text, seed, int(start_run), stop_run, shard, int(threads), run_list
+        )
         self._info: Optional[Dict[str, Any]] = None
 
     def __iter__(self) -> Iterator[Dict[str, Any]]:

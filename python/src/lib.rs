@@ -438,6 +438,56 @@ fn inspect(py: Python<'_>, path: &str, verify: bool) -> PyResult<(String, Vec<St
     Ok((to_json(&v)?, problems))
 }
 
+/// `cases(kind, text, seed, runs)` → {label: array over `runs`}: the labels of those runs of
+/// the recipe (schema order, `window_index` left out) without simulating them. The severity
+/// comes from the mesh-stiffness tables alone, exactly as in the file.
+#[pyfunction]
+fn cases<'py>(
+    py: Python<'py>,
+    kind: &str,
+    text: &str,
+    seed: Option<u64>,
+    runs: Vec<u64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let cols = py
+        .detach(|| -> gearsynth::Result<Vec<(String, Column)>> {
+            let recipe = load_recipe(kind, text, seed)?;
+            let schema = LabelSchema::builtin();
+            let mut cols: Vec<(String, Column)> = Vec::new();
+            for &run in &runs {
+                let case = recipe.sample_run(run)?;
+                let healthy = gearsynth::stiffness::fault_tables(&case.gearbox, None)?;
+                let tables =
+                    gearsynth::stiffness::fault_tables(&case.gearbox, case.fault.as_ref())?;
+                let sev = gearsynth::pipeline::severity(&healthy, &tables, case.fault.as_ref());
+                let labels = gearsynth::dataset::writer::case_labels(&case, sev, 1, schema)?;
+                if cols.is_empty() {
+                    cols = labels
+                        .iter()
+                        .map(|(k, c)| (k.clone(), Column::empty(c.dtype())))
+                        .collect();
+                }
+                for ((_, all), (_, one)) in cols.iter_mut().zip(&labels) {
+                    all.extend(one)?;
+                }
+            }
+            Ok(cols)
+        })
+        .map_err(py_err)?;
+    let d = PyDict::new(py);
+    for (name, col) in cols {
+        if name == "window_index" {
+            continue;
+        }
+        match col {
+            Column::I32(v) => d.set_item(name, PyArray1::from_vec(py, v))?,
+            Column::U64(v) => d.set_item(name, PyArray1::from_vec(py, v))?,
+            Column::F64(v) => d.set_item(name, PyArray1::from_vec(py, v))?,
+        }
+    }
+    Ok(d)
+}
+
 /// Label and metadata value `i` of a column as a Python int or float.
 fn column_value<'py>(py: Python<'py>, c: &Column, i: usize) -> PyResult<Bound<'py, PyAny>> {
     Ok(match c {
@@ -647,7 +697,7 @@ fn describe(rec: &RunRecord) -> PyResult<String> {
 #[pymethods]
 impl Stream {
     #[new]
-    #[pyo3(signature = (kind, text, seed, start_run, stop_run, shard, threads))]
+    #[pyo3(signature = (kind, text, seed, start_run, stop_run, shard, threads, runs))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -658,6 +708,7 @@ impl Stream {
         stop_run: Option<u64>,
         shard: Option<String>,
         threads: usize,
+        runs: Option<Vec<u64>>,
     ) -> PyResult<Self> {
         let recipe = py
             .detach(|| load_recipe(kind, text, seed))
@@ -682,7 +733,10 @@ impl Stream {
             .transpose()
             .map_err(py_err)?
             .unwrap_or(Shard { index: 0, count: 1 });
-        let runs: Vec<u64> = (start_run..stop)
+        // An explicit list (any order, e.g. a curriculum) or the range; the shard filters both.
+        let runs: Vec<u64> = runs
+            .unwrap_or_else(|| (start_run..stop).collect())
+            .into_iter()
             .filter(|r| r % shard.count == shard.index)
             .collect();
         Ok(Self {
@@ -814,6 +868,7 @@ fn _gearsynth(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(generate, m)?)?;
     m.add_function(wrap_pyfunction!(inspect, m)?)?;
+    m.add_function(wrap_pyfunction!(cases, m)?)?;
     m.add_class::<Stream>()?;
     Ok(())
 }

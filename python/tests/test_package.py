@@ -374,3 +374,22 @@ def test_progress_accepts_a_tqdm_like_bar(tmp_path):
     bar = Bar()
     gs.generate(r, tmp_path / "bar.h5", threads=1, progress=bar)
     assert bar.n == bar.total == 4
+
+
+def test_cases_are_the_file_labels_and_drive_a_curriculum(small_file):
+    c = gs.cases(small_recipe())
+    assert list(c["run_id"]) == list(range(6))
+    with h5py.File(small_file, "r") as f:
+        first = np.arange(6) * 2  # the first window of each run
+        for name, values in c.items():
+            stored = f[f"labels/{name}"][()][first]
+            assert stored.dtype == values.dtype, name
+            assert stored.tobytes() == values.tobytes(), name
+        # Severe first: the runs in decreasing severity, each row still the file's.
+        order = [int(r) for r in np.argsort(-c["severity"], kind="stable")]
+        items = list(gs.Stream(small_recipe(), runs=order, threads=2))
+        assert [it["run_id"] for it in items][::2] == order
+        assert_rows_equal(f, [it["sample_index"] for it in items], items)
+    assert list(gs.cases(small_recipe(), runs=[4, 1])["run_id"]) == [4, 1]
+    with pytest.raises(ValueError, match="runs"):
+        gs.Stream(small_recipe(), runs=[-1])

@@ -275,53 +275,8 @@ impl RunRecord {
             }
         }
         // Labels, in schema order.
-        let faulted = case.fault.is_some();
-        let class = schema
-            .severity_classes
-            .classify(faulted, if faulted { out.severity } else { 0.0 }) as i32;
-        let [q0, wc, q2, ang] = case.crack_mm_deg;
+        let labels = case_labels(case, out.severity, n, schema)?;
         let op = &case.operating;
-        let profile = match op.speed_profile {
-            SpeedProfileKind::Constant => 0,
-            SpeedProfileKind::Ramp => 1,
-            SpeedProfileKind::Sinusoidal => 2,
-        };
-        let mut labels = Vec::with_capacity(schema.fields.len());
-        for f in &schema.fields {
-            let i32c = |v: i32| Column::I32(vec![v; n]);
-            let f64c = |v: f64| Column::F64(vec![v; n]);
-            let col = match f.name.as_str() {
-                "fault_component" => i32c(case.fault_component()),
-                "planet_index" => i32c(case.planet_index()),
-                "tooth_index" => i32c(case.tooth_index()),
-                "q0_mm" => f64c(q0),
-                "wc_ratio" => f64c(wc),
-                "q2_mm" => f64c(q2),
-                "angle_deg" => f64c(ang),
-                "severity" => f64c(if faulted { out.severity } else { 0.0 }),
-                "severity_class" => i32c(class),
-                "speed_rpm" => f64c(op.speed_rpm),
-                "torque_nm" => f64c(op.torque_nm),
-                "speed_profile" => i32c(profile),
-                "unit_id" => i32c(case.unit_id as i32),
-                "run_id" => Column::U64(vec![case.run_id; n]),
-                "window_index" => Column::I32((0..n as i32).collect()),
-                other => {
-                    return Err(Error::Numerical(format!(
-                        "label schema field '{other}' has no producer in the writer"
-                    )))
-                }
-            };
-            if col.dtype() != f.dtype {
-                return Err(Error::Numerical(format!(
-                    "label '{}' is produced as {} but the schema says {}",
-                    f.name,
-                    col.dtype().name(),
-                    f.dtype.name()
-                )));
-            }
-            labels.push((f.name.clone(), col));
-        }
         // Metadata.
         let g = &case.gearbox_section;
         let k = case.gearbox.kinematics(op.speed_rpm);
@@ -1081,4 +1036,63 @@ fn write_gearbox(g: &hdf5::Group, s: &GearboxSection, recipe: &Recipe) -> Result
         "nominal gearbox of the recipe; per-unit values in /meta/unit_*, characteristic frequencies per sample in /meta/f_*",
     )?;
     Ok(())
+}
+
+/// The label columns of a run (schema order, `n` windows each): what the writer stores under
+/// /labels, from the case and the run's severity. Also the labels of a case before it is
+/// simulated (the Python package's `cases`), since none of them needs the simulation.
+pub fn case_labels(
+    case: &RunCase,
+    severity: f64,
+    n: usize,
+    schema: &LabelSchema,
+) -> Result<Vec<(String, Column)>> {
+    let faulted = case.fault.is_some();
+    let class = schema
+        .severity_classes
+        .classify(faulted, if faulted { severity } else { 0.0 }) as i32;
+    let [q0, wc, q2, ang] = case.crack_mm_deg;
+    let op = &case.operating;
+    let profile = match op.speed_profile {
+        SpeedProfileKind::Constant => 0,
+        SpeedProfileKind::Ramp => 1,
+        SpeedProfileKind::Sinusoidal => 2,
+    };
+    let mut labels = Vec::with_capacity(schema.fields.len());
+    for f in &schema.fields {
+        let i32c = |v: i32| Column::I32(vec![v; n]);
+        let f64c = |v: f64| Column::F64(vec![v; n]);
+        let col = match f.name.as_str() {
+            "fault_component" => i32c(case.fault_component()),
+            "planet_index" => i32c(case.planet_index()),
+            "tooth_index" => i32c(case.tooth_index()),
+            "q0_mm" => f64c(q0),
+            "wc_ratio" => f64c(wc),
+            "q2_mm" => f64c(q2),
+            "angle_deg" => f64c(ang),
+            "severity" => f64c(if faulted { severity } else { 0.0 }),
+            "severity_class" => i32c(class),
+            "speed_rpm" => f64c(op.speed_rpm),
+            "torque_nm" => f64c(op.torque_nm),
+            "speed_profile" => i32c(profile),
+            "unit_id" => i32c(case.unit_id as i32),
+            "run_id" => Column::U64(vec![case.run_id; n]),
+            "window_index" => Column::I32((0..n as i32).collect()),
+            other => {
+                return Err(Error::Numerical(format!(
+                    "label schema field '{other}' has no producer in the writer"
+                )))
+            }
+        };
+        if col.dtype() != f.dtype {
+            return Err(Error::Numerical(format!(
+                "label '{}' is produced as {} but the schema says {}",
+                f.name,
+                col.dtype().name(),
+                f.dtype.name()
+            )));
+        }
+        labels.push((f.name.clone(), col));
+    }
+    Ok(labels)
 }
