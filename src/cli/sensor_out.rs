@@ -27,19 +27,19 @@ pub struct SensorRun {
 }
 
 /// Measure `res` with `cfg` (noise seed `seed`) and compute every feature of the record, the
-/// way a dataset does for a run: the healthy reference (`twin`, the healthy run of a faulted
-/// one; `res` itself when healthy) is measured with an independent noise seed
-/// ([`crate::pipeline::baseline_noise_seed`]); its clean power is the SNR's reference and its
-/// features are the baseline of the Eq. 25 relative severities and of NA4/NB4 (without it the
-/// relative severities would be NaN and NA4 self-normalised, unlike a dataset's). The one
-/// difference from a dataset: the twin is always a full simulation here, where a dataset at
-/// constant speed and torque uses its periodic steady state (within 0.5 %, `periodic`).
+/// way a dataset does for a run: the healthy reference (`twin`, the healthy twin of the run,
+/// periodic or full as [`crate::pipeline`] makes it; `res` itself when `None`) is measured
+/// with an independent noise seed ([`crate::pipeline::baseline_noise_seed`]); its clean power
+/// is the SNR's reference and its features are the baseline of the Eq. 25 relative severities
+/// and of NA4/NB4 (without it the relative severities would be NaN and NA4 self-normalised,
+/// unlike a dataset's). With `keep_twin` the twin's measurement is kept for the sensor plot.
 pub fn measure(
     res: &SimResult,
     gb: &Gearbox,
     cfg: &SensorConfig,
     seed: u64,
     twin: Option<&SimResult>,
+    keep_twin: bool,
 ) -> Result<SensorRun> {
     let base_sim = twin.unwrap_or(res);
     let (base_m, base_r) = sensor::measure_with_report(
@@ -54,7 +54,7 @@ pub fn measure(
     Ok(SensorRun {
         measurement,
         features,
-        twin: twin.map(|_| base_m),
+        twin: keep_twin.then_some(base_m),
     })
 }
 

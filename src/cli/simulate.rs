@@ -230,9 +230,10 @@ impl SimulateRequest {
 }
 
 impl PreparedSimulation {
-    /// Simulate, and with sensors measure and compute the features. With a fault, the sensors
-    /// also measure the healthy twin (same gearbox and operating point): the SNR refers to it,
-    /// as in a dataset, and the sensor plot draws it beside.
+    /// Simulate, and with sensors measure and compute the features. The sensors also measure
+    /// the healthy twin (same gearbox and operating point), as a dataset does: the SNR refers
+    /// to it, the features take it as their baseline, and with a fault the sensor plot draws
+    /// it beside.
     pub fn run(&self) -> Result<Simulated> {
         let start = std::time::Instant::now();
         let (gb, op, sim, aa) = (&self.gearbox, &self.operating, &self.simulation, &self.aa);
@@ -241,12 +242,19 @@ impl PreparedSimulation {
         let wall_time_s = start.elapsed().as_secs_f64();
         let sensed = match &self.sensor_config {
             Some(c) => {
-                let twin = match &self.fault {
-                    Some(_) => {
-                        let healthy = crate::stiffness::fault_tables(gb, None)?;
-                        Some(crate::antialias::simulate(gb, &healthy, op, sim, aa)?)
-                    }
-                    None => None,
+                // The healthy twin as a dataset makes it: from its periodic steady state where
+                // that holds (constant speed and torque, healthy and faulted runs alike), else
+                // a full simulation for a faulted run and the run itself for a healthy one.
+                let healthy = crate::stiffness::fault_tables(gb, None)?;
+                let periodic =
+                    match crate::periodic::simulate_periodic(gb, &healthy, op, sim, aa, None)? {
+                        crate::periodic::Periodic::Accepted { sim, .. } => Some(*sim),
+                        _ => None,
+                    };
+                let twin = match (periodic, &self.fault) {
+                    (Some(p), _) => Some(p),
+                    (None, Some(_)) => Some(crate::antialias::simulate(gb, &healthy, op, sim, aa)?),
+                    (None, None) => None,
                 };
                 Some(super::sensor_out::measure(
                     &res,
@@ -254,6 +262,7 @@ impl PreparedSimulation {
                     c,
                     self.request.seed,
                     twin.as_ref(),
+                    self.fault.is_some(),
                 )?)
             }
             None => None,
