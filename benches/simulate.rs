@@ -21,12 +21,7 @@ use gearsynth::simulate::{prepare, simulate};
 use gearsynth::stiffness::fault_tables;
 
 fn config() -> ConfigFile {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/datasets/chen2013.toml"
-    ))
-    .unwrap();
-    ConfigFile::parse(&text, "chen2013.toml").unwrap()
+    ConfigFile::chen2013()
 }
 
 fn bench(c: &mut Criterion) {

@@ -17,6 +17,8 @@ use crate::units::{deg, rpm_to_hz, MM, UM};
 // TOML sections (edge units)
 // ---------------------------------------------------------------------------------------------
 
+/// The text of `datasets/chen2013.toml`, the paper's case ([`ConfigFile::chen2013`]).
+pub const CHEN2013_TOML: &str = include_str!("../datasets/chen2013.toml");
 /// A central member (sun or ring) as written in a config.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -1070,6 +1072,14 @@ impl ConfigFile {
             ))
         })?;
         Self::from_text(&text, &source)
+    }
+
+    /// The shipped config of Chen & Shao (2013) (`datasets/chen2013.toml`: the Table 2
+    /// gearbox, the paper's operating point and its named cracks), parsed but not validated,
+    /// for tests, benchmarks and examples that start from the paper's case.
+    pub fn chen2013() -> Self {
+        Self::parse(CHEN2013_TOML, "datasets/chen2013.toml")
+            .expect("datasets/chen2013.toml parses (tests/config.rs checks it)")
     }
 
     /// Parse and validate config text read from `source` (a name for messages).

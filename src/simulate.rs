@@ -1604,12 +1604,7 @@ mod tests {
     use crate::config::ConfigFile;
 
     fn chen() -> ConfigFile {
-        let text = std::fs::read_to_string(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/datasets/chen2013.toml"
-        ))
-        .unwrap();
-        ConfigFile::parse(&text, "chen2013.toml").unwrap()
+        ConfigFile::chen2013()
     }
 
     fn square(k_hi: f64, k_lo: f64, eps: f64) -> Arc<MeshTable> {

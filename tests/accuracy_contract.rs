@@ -35,12 +35,7 @@ const WAVE_LIMIT: f64 = 5e-3;
 const LINE_LIMIT: f64 = 1e-2;
 
 fn chen() -> ConfigFile {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/datasets/chen2013.toml"
-    ))
-    .unwrap();
-    ConfigFile::parse(&text, "chen2013.toml").unwrap()
+    ConfigFile::chen2013()
 }
 
 /// One case: gearbox, operating point, tables and a name.

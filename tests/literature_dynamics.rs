@@ -17,12 +17,7 @@ const F_E: f64 = 35.0 / 3.0;
 const F_DP: f64 = 17.5;
 
 fn config() -> ConfigFile {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/datasets/chen2013.toml"
-    ))
-    .unwrap();
-    ConfigFile::parse(&text, "chen2013.toml").unwrap()
+    ConfigFile::chen2013()
 }
 
 fn run(spec: &str, samples: usize) -> SimResult {

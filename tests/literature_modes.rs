@@ -10,12 +10,7 @@ use gearsynth::config::{ConfigFile, Gearbox, MeshStiffnessOverride};
 use gearsynth::model::{modes, Mode, ModeKind, PlanetaryModel};
 
 fn chen_config() -> ConfigFile {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/datasets/chen2013.toml"
-    ))
-    .unwrap();
-    ConfigFile::parse(&text, "chen2013.toml").unwrap()
+    ConfigFile::chen2013()
 }
 
 /// The Table 2 gearbox with N planets; Z_p = 21, Z_r = 72 for N = 3 and 6 (paper Sec. 4.2).

@@ -20,12 +20,7 @@ use gearsynth::signals::SimResult;
 use gearsynth::stiffness::fault_tables;
 
 fn config() -> ConfigFile {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/datasets/chen2013.toml"
-    ))
-    .unwrap();
-    ConfigFile::parse(&text, "chen2013.toml").unwrap()
+    ConfigFile::chen2013()
 }
 
 fn run(section: &GearboxSection, duration: f64) -> (Gearbox, SimResult) {

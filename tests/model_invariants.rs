@@ -13,12 +13,7 @@ use gearsynth::stiffness::MeshTable;
 use nalgebra::DMatrix;
 
 fn config() -> ConfigFile {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/datasets/chen2013.toml"
-    ))
-    .unwrap();
-    ConfigFile::parse(&text, "chen2013.toml").unwrap()
+    ConfigFile::chen2013()
 }
 
 fn gearbox(n: usize, angles: Option<Vec<f64>>) -> Gearbox {
