@@ -953,11 +953,7 @@ impl FeatureEngine {
                 for (i, &v) in ind.to_array().iter().enumerate() {
                     out.push(G_ANGLE, v, || Meta {
                         name: format!("{ch}.{dn}.{}", INDICATOR_NAMES[i]),
-                        unit: if i >= 7 {
-                            format!("({unit})^2")
-                        } else {
-                            "1".to_string()
-                        },
+                        unit: indicator_unit(i, unit),
                         formula: format!("{} [TSA over the {dn} angle]", INDICATOR_FORMULAS[i]),
                         reference: indicators::INDICATOR_REFERENCE,
                     });
@@ -1070,11 +1066,7 @@ impl FeatureEngine {
         for (i, &v) in wind.to_array().iter().enumerate() {
             out.push(G_ANGLE, v, || Meta {
                 name: format!("{ch}.{dn}.{}", INDICATOR_NAMES[i]),
-                unit: if i >= 7 {
-                    format!("({unit})^2")
-                } else {
-                    "1".to_string()
-                },
+                unit: indicator_unit(i, unit),
                 formula: format!(
                     "{} [McFadden windowed average ({dn}): Hann windows of width 4π/N around \
                      each planet pass; self-normalised, no baseline]",
@@ -1179,6 +1171,16 @@ fn aligned_angles(sim: &SimResult, fs: f64, n: usize) -> Result<AnglePair<'_>> {
 
 /// Features from sensor channels given as slices plus the simulation that produced them
 /// (angles, sampled on the channel grid or interpolated onto it) and its gearbox (teeth,
+/// Unit of angle-domain indicator `i` (order of `INDICATOR_NAMES`) of a channel in `unit`: the
+/// residual and envelope variances (7, 8) are in unit², the other indicators are ratios.
+fn indicator_unit(i: usize, unit: &str) -> String {
+    if i >= 7 {
+        format!("({unit})^2")
+    } else {
+        "1".to_string()
+    }
+}
+
 /// planets), on a given engine.
 #[allow(clippy::too_many_arguments)]
 pub fn compute_parts_with(
