@@ -1,18 +1,19 @@
 //! Profiling driver: the chen2013 healthy case, 1 simulated second at 20 kHz, repeated.
-//! `cargo run --release --example sim_profile -- [repeats] [exponential|dopri5]` (use under
-//! `perf record`).
-use gearsynth::config::{ConfigFile, Simulation};
+//! `cargo run --release --example sim_profile -- [repeats] [exponential|dopri5] [point|band]`
+//! (use under `perf record` or `valgrind --tool=callgrind`). `point` is `simulate::simulate`
+//! (point samples at 20 kHz); `band` (default) is the dataset path: the band-limited simulation
+//! of the series the default housing sensors read (`antialias::simulate_outputs`).
+use gearsynth::antialias::{self, AntiAlias};
+use gearsynth::config::{ConfigFile, IntegratorKind, Simulation};
+use gearsynth::sensor::{self, SensorConfig};
 use gearsynth::simulate::simulate;
 use gearsynth::stiffness::fault_tables;
 use std::time::Instant;
 
 fn main() {
-    let reps: usize = std::env::args()
-        .nth(1)
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(5);
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/chen2013.toml");
-    let cfg = ConfigFile::parse(&std::fs::read_to_string(path).unwrap(), "chen2013.toml").unwrap();
+    let arg = |i: usize| std::env::args().nth(i);
+    let reps: usize = arg(1).and_then(|s| s.parse().ok()).unwrap_or(5);
+    let cfg = ConfigFile::chen2013();
     let gb = cfg.gearbox().unwrap();
     let op = cfg.operating().unwrap();
     let base = cfg.simulation().unwrap();
@@ -22,14 +23,28 @@ fn main() {
         duration_s: 0.9,
         settle_s: 0.1,
         rtol: base.rtol,
-        integrator: match std::env::args().nth(2).as_deref() {
-            Some("dopri5") => gearsynth::config::IntegratorKind::Dopri5,
-            _ => gearsynth::config::IntegratorKind::Exponential,
+        integrator: match arg(2).as_deref() {
+            Some("dopri5") => IntegratorKind::Dopri5,
+            _ => IntegratorKind::Exponential,
         },
     };
+    let band = arg(3).as_deref() != Some("point");
+    let outputs = sensor::required_outputs(&SensorConfig::default(), gb.planets);
     for _ in 0..reps {
         let t0 = Instant::now();
-        let r = simulate(&gb, &tables, &op, &sim).unwrap();
+        let r = if band {
+            antialias::simulate_outputs(
+                &gb,
+                &tables,
+                &op,
+                &sim,
+                &AntiAlias::default(),
+                Some(&outputs),
+            )
+        } else {
+            simulate(&gb, &tables, &op, &sim)
+        }
+        .unwrap();
         let s = r.stats;
         println!(
             "{:.1} ms  steps {} rejected {} rhs {}",

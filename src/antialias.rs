@@ -280,6 +280,7 @@ pub fn simulate_outputs(
             first: left,
             stride: r,
         },
+        outputs,
     )?;
     if fine.len() < n_fine {
         return Err(Error::Numerical(format!(

@@ -132,26 +132,37 @@ pub trait ContactSystem {
     fn torque(&self, t: f64) -> f64;
 }
 
-/// φ₀..φ₄ of a complex argument (module doc; φ₄(x) = (eˣ − 1 − x − x²/2 − x³/6)/x⁴): Taylor
-/// series below |x| = 0.5, closed forms above (relative error ≈ 1e-14 both).
+/// φ₀..φ₄ of a complex argument (module doc; φ₄(x) = (eˣ − 1 − x − x²/2 − x³/6)/x⁴).
+///
+/// For |x| < 1 (every regular step: |λτ| ≤ 0.82 for the 21 kHz mode at 1/160 000 s), φ₄ from
+/// its Taylor series Σ xⁱ/(i + 4)! (16 terms, truncation < 1e-16 relative), then the others by
+/// the backward recurrence φ_k = x φ_{k+1} + 1/k!, which is stable for |x| < 1 (an error in
+/// φ_{k+1} enters φ_k multiplied by |x|). Above, the closed forms φ₀ = eˣ,
+/// φ_{k+1} = (φ_k − 1/k!)/x, which do not cancel there. Relative error ≈ 1e-15 both ways.
 fn phis(x: C64) -> [C64; 5] {
-    let one = C64::new(1.0, 0.0);
-    if x.norm() < 0.5 {
-        // φ_k(x) = Σ_i xⁱ/(i + k)!, 18 terms.
-        let mut out = [C64::new(0.0, 0.0); 5];
-        for (k, o) in out.iter_mut().enumerate() {
-            let mut term = one;
-            for i in 1..=k {
-                term /= i as f64;
-            }
-            let mut sum = term;
-            for i in 1..18 {
-                term = term * x / (i + k) as f64;
-                sum += term;
-            }
-            *o = sum;
+    /// 1/(i + 4)! for i = 0..16.
+    const INV_FACT4: [f64; 16] = {
+        let mut out = [0.0; 16];
+        let mut f = 24.0;
+        let mut i = 0;
+        while i < 16 {
+            out[i] = 1.0 / f;
+            f *= (i + 5) as f64;
+            i += 1;
         }
         out
+    };
+    let one = C64::new(1.0, 0.0);
+    if x.norm_sqr() < 1.0 {
+        let mut p4 = C64::new(INV_FACT4[15], 0.0);
+        for &c in INV_FACT4[..15].iter().rev() {
+            p4 = p4 * x + c;
+        }
+        let p3 = p4 * x + 1.0 / 6.0;
+        let p2 = p3 * x + 0.5;
+        let p1 = p2 * x + 1.0;
+        let p0 = p1 * x + 1.0;
+        [p0, p1, p2, p3, p4]
     } else {
         let e = x.exp();
         let p1 = (e - one) / x;
@@ -162,20 +173,39 @@ fn phis(x: C64) -> [C64; 5] {
     }
 }
 
-/// View complex numbers as interleaved (re, im) pairs. `num_complex::Complex<f64>` is
-/// `#[repr(C)]` and documented as layout-compatible with `[f64; 2]`.
-#[inline(always)]
-fn flat(z: &[C64]) -> &[f64] {
-    // SAFETY: Complex<f64> is repr(C) { re, im } (num-complex guarantees the layout of [T; 2]),
-    // so a slice of n of them is a slice of 2n f64 with the same alignment.
-    unsafe { std::slice::from_raw_parts(z.as_ptr().cast::<f64>(), 2 * z.len()) }
+/// Complex vectors are stored **split**: a vector v of m complex numbers is the 2m reals
+/// [Re v₀ … Re v_{m−1}, Im v₀ … Im v_{m−1}], so that element-wise complex products are plain
+/// vectorisable loops over the two halves, and Re(c · z) is one real [`dot`] of a row stored by
+/// [`re_rows`] with the split z.
+fn split(v: &[C64]) -> Vec<f64> {
+    v.iter()
+        .map(|c| c.re)
+        .chain(v.iter().map(|c| c.im))
+        .collect()
 }
 
-/// Mutable form of [`flat`].
+/// Element i of a split vector of m complex numbers.
 #[inline(always)]
-fn flat_mut(z: &mut [C64]) -> &mut [f64] {
-    // SAFETY: as in `flat`.
-    unsafe { std::slice::from_raw_parts_mut(z.as_mut_ptr().cast::<f64>(), 2 * z.len()) }
+fn put(v: &mut [f64], m: usize, i: usize, c: C64) {
+    v[i] = c.re;
+    v[m + i] = c.im;
+}
+
+/// out = Σ_k a_k ⊙ b_k over (a, b) pairs of split vectors of m complex numbers (⊙: element-wise
+/// complex product), each product summed in the order given.
+#[inline(always)]
+fn cmul_sum<const K: usize>(out: &mut [f64], m: usize, terms: [(&[f64], &[f64]); K]) {
+    let (ore, oim) = out[..2 * m].split_at_mut(m);
+    for i in 0..m {
+        let (mut re, mut im) = (0.0, 0.0);
+        for (a, b) in terms {
+            let (ar, ai, br, bi) = (a[i], a[m + i], b[i], b[m + i]);
+            re += ar * br - ai * bi;
+            im += ar * bi + ai * br;
+        }
+        ore[i] = re;
+        oim[i] = im;
+    }
 }
 
 /// Σ aᵢ bᵢ with four independent partial sums (the compiler keeps the order of a single
@@ -198,10 +228,122 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     s
 }
 
-/// Rows of complex vectors c stored so that Re(c · z) is one real [`dot`] with `flat(z)`:
-/// each entry as (Re c, −Im c).
-fn re_rows(c: &[C64]) -> Vec<f64> {
-    c.iter().flat_map(|v| [v.re, -v.im]).collect()
+/// The vector kernels of the step. [`Portable`] is plain Rust; [`Avx2`] does the same
+/// operations in the same order with 256-bit registers (no FMA), so both give the same bits.
+/// (The compiler vectorises [`dot`]'s four partial sums only two at a time: 140 instructions
+/// for a dot product of 40 against 61 with the AVX2 form.)
+trait Kernels {
+    /// Σ aᵢ bᵢ exactly as [`dot`].
+    fn dot(a: &[f64], b: &[f64]) -> f64;
+    /// y ← y + α x (y and x of equal length).
+    fn axpy(y: &mut [f64], alpha: f64, x: &[f64]);
+}
+
+/// Kernels in plain Rust.
+struct Portable;
+
+impl Kernels for Portable {
+    #[inline(always)]
+    fn dot(a: &[f64], b: &[f64]) -> f64 {
+        dot(a, b)
+    }
+
+    #[inline(always)]
+    fn axpy(y: &mut [f64], alpha: f64, x: &[f64]) {
+        for (v, w) in y.iter_mut().zip(x) {
+            *v += alpha * w;
+        }
+    }
+}
+
+/// Kernels with AVX2 intrinsics. Only used on the path that [`ExpIntegrator::grid_cpu`] takes
+/// after checking that the CPU has AVX2.
+#[cfg(target_arch = "x86_64")]
+struct Avx2;
+
+#[cfg(target_arch = "x86_64")]
+impl Kernels for Avx2 {
+    #[inline(always)]
+    fn dot(a: &[f64], b: &[f64]) -> f64 {
+        // SAFETY: reached only from `grid_avx2`, which runs only on CPUs with AVX2.
+        unsafe { dot_avx2(a, b) }
+    }
+
+    #[inline(always)]
+    fn axpy(y: &mut [f64], alpha: f64, x: &[f64]) {
+        // SAFETY: as in `dot`.
+        unsafe { axpy_avx2(y, alpha, x) }
+    }
+}
+
+/// [`dot`] with one 256-bit accumulator holding its four partial sums.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn dot_avx2(a: &[f64], b: &[f64]) -> f64 {
+    use std::arch::x86_64::*;
+    let n = a.len();
+    let b = &b[..n];
+    let chunks = n / 4;
+    let mut acc = _mm256_setzero_pd();
+    for i in 0..chunks {
+        // SAFETY: 4i + 3 < n for both slices.
+        let (x, y) = unsafe {
+            (
+                _mm256_loadu_pd(a.as_ptr().add(4 * i)),
+                _mm256_loadu_pd(b.as_ptr().add(4 * i)),
+            )
+        };
+        acc = _mm256_add_pd(acc, _mm256_mul_pd(x, y));
+    }
+    let mut t = [0.0f64; 4];
+    // SAFETY: t holds four f64.
+    unsafe { _mm256_storeu_pd(t.as_mut_ptr(), acc) };
+    let mut s = (t[0] + t[1]) + (t[2] + t[3]);
+    for i in 4 * chunks..n {
+        s += a[i] * b[i];
+    }
+    s
+}
+
+/// y ← y + α x with 256-bit registers, element for element as [`Portable::axpy`].
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn axpy_avx2(y: &mut [f64], alpha: f64, x: &[f64]) {
+    use std::arch::x86_64::*;
+    let n = y.len();
+    let x = &x[..n];
+    let chunks = n / 4;
+    let av = _mm256_set1_pd(alpha);
+    for i in 0..chunks {
+        // SAFETY: 4i + 3 < n for both slices.
+        unsafe {
+            let p = y.as_mut_ptr().add(4 * i);
+            let v = _mm256_add_pd(
+                _mm256_loadu_pd(p),
+                _mm256_mul_pd(av, _mm256_loadu_pd(x.as_ptr().add(4 * i))),
+            );
+            _mm256_storeu_pd(p, v);
+        }
+    }
+    for i in 4 * chunks..n {
+        y[i] += alpha * x[i];
+    }
+}
+
+/// Rows of m complex numbers c (c holds whole rows) stored so that Re(c · z) is one real
+/// [`dot`] with a split z: each row as [Re c₀ … Re c_{m−1}, −Im c₀ … −Im c_{m−1}].
+fn re_rows(c: &[C64], m: usize) -> Vec<f64> {
+    c.chunks_exact(m)
+        .flat_map(|row| row.iter().map(|v| v.re).chain(row.iter().map(|v| -v.im)))
+        .collect()
 }
 
 /// Step coefficients of one step length τ, per mode, and the implicit mesh matrix.
@@ -219,19 +361,20 @@ fn re_rows(c: &[C64]) -> Vec<f64> {
 /// ```
 ///
 /// (for λ → 0 the quadratic weights are the Adams–Moulton ones, 8/12, 5/12, −1/12).
+/// All per-mode weights are split complex vectors ([`split`]).
 #[derive(Debug, Clone, Default)]
 struct StepCoef {
     tau: f64,
-    e: Vec<C64>,
+    e: Vec<f64>,
     /// Weights of g₀, g₁, g₋ in z₁.
-    a0: Vec<C64>,
-    a1: Vec<C64>,
-    am: Vec<C64>,
+    a0: Vec<f64>,
+    a1: Vec<f64>,
+    am: Vec<f64>,
     /// Weights of z₀, g₀, g₁, g₋ in ∫z.
-    j0: Vec<C64>,
-    jg0: Vec<C64>,
-    jg1: Vec<C64>,
-    jgm: Vec<C64>,
+    j0: Vec<f64>,
+    jg0: Vec<f64>,
+    jg1: Vec<f64>,
+    jgm: Vec<f64>,
     /// Weights of u₀, u₁, u₋ in ∫u.
     w0: f64,
     w1: f64,
@@ -244,7 +387,7 @@ struct StepCoef {
 
 impl StepCoef {
     fn sized(m: usize, nm: usize) -> Self {
-        let z = vec![C64::new(0.0, 0.0); m];
+        let z = vec![0.0; 2 * m];
         Self {
             tau: f64::NAN,
             e: z.clone(),
@@ -270,32 +413,41 @@ impl StepCoef {
         let zero = C64::new(0.0, 0.0);
         for i in 0..m {
             let [p0, p1, p2, p3, p4] = phis(c.lam[i] * tau);
-            self.e[i] = p0;
-            self.j0[i] = p1 * tau;
-            if quadratic {
-                self.a0[i] = (p1 - p3 * 2.0) * tau;
-                self.a1[i] = (p2 * 0.5 + p3) * tau;
-                self.am[i] = (p3 - p2 * 0.5) * tau;
-                self.jg0[i] = (p2 - p4 * 2.0) * t2;
-                self.jg1[i] = (p3 * 0.5 + p4) * t2;
-                self.jgm[i] = (p4 - p3 * 0.5) * t2;
+            put(&mut self.e, m, i, p0);
+            put(&mut self.j0, m, i, p1 * tau);
+            let (a0, a1, am, jg0, jg1, jgm) = if quadratic {
+                (
+                    (p1 - p3 * 2.0) * tau,
+                    (p2 * 0.5 + p3) * tau,
+                    (p3 - p2 * 0.5) * tau,
+                    (p2 - p4 * 2.0) * t2,
+                    (p3 * 0.5 + p4) * t2,
+                    (p4 - p3 * 0.5) * t2,
+                )
             } else {
-                self.a0[i] = (p1 - p2) * tau;
-                self.a1[i] = p2 * tau;
-                self.am[i] = zero;
-                self.jg0[i] = (p2 - p3) * t2;
-                self.jg1[i] = p3 * t2;
-                self.jgm[i] = zero;
-            }
+                (
+                    (p1 - p2) * tau,
+                    p2 * tau,
+                    zero,
+                    (p2 - p3) * t2,
+                    p3 * t2,
+                    zero,
+                )
+            };
+            put(&mut self.a0, m, i, a0);
+            put(&mut self.a1, m, i, a1);
+            put(&mut self.am, m, i, am);
+            put(&mut self.jg0, m, i, jg0);
+            put(&mut self.jg1, m, i, jg1);
+            put(&mut self.jgm, m, i, jgm);
         }
         (self.w0, self.w1, self.wm) = if quadratic {
             (tau * 8.0 / 12.0, tau * 5.0 / 12.0, -tau / 12.0)
         } else {
             (0.5 * tau, 0.5 * tau, 0.0)
         };
-        let a1 = flat(&self.a1);
         for (g, p) in self.g.iter_mut().zip(c.pg.chunks_exact(2 * m)) {
-            *g = dot(p, a1);
+            *g = dot(p, &self.a1);
         }
         debug_assert_eq!(self.g.len(), nm * nm);
     }
@@ -307,24 +459,26 @@ struct Contact {
     key: Vec<u16>,
     k_frozen: Vec<f64>,
     lam: Vec<C64>,
-    /// L₊ (m × 2m): z = L₊ y.
-    l: Vec<C64>,
-    /// 2 V₊ (2m × m): y = Re(vy z).
-    vy: Vec<C64>,
-    /// L₊,η̇ ĝ (m).
-    bt: Vec<C64>,
-    /// L₊,η̇ (m × m), for the speed terms.
-    lv: Vec<C64>,
-    /// Output rows for real dot products with `flat(z)` ([`re_rows`]):
+    /// Re and Im of L₊ (m × 2m each): z = L₊ y.
+    lre: Vec<f64>,
+    lim: Vec<f64>,
+    /// 2 V₊ (2m × m) as [`re_rows`]: y_r = dot(vyr_r, z).
+    vyr: Vec<f64>,
+    /// L₊,η̇ ĝ (split, m).
+    bt: Vec<f64>,
+    /// Re and Im of L₊,η̇ (m × m each), for the speed terms.
+    lvre: Vec<f64>,
+    lvim: Vec<f64>,
+    /// Output rows for real dot products with the split z ([`re_rows`]):
     /// C_z = 2 W V₊,η (nm × m), δ = Re(C_z z); ch = 2 hvibᵀ V₊,η (m), h_vib = Re(ch · z);
     /// oq, ov = 2 Φ V₊,η and 2 Φ V₊,η̇ (n × m), q = Re(oq z), q̇ = Re(ov z).
     czr: Vec<f64>,
     chr: Vec<f64>,
     oqr: Vec<f64>,
     ovr: Vec<f64>,
-    /// B_m = L₊,η̇ Wᵀ (m × nm) by mesh column, interleaved (nm × 2m): flat(B_m u) = Σ_j u_j bmc_j.
+    /// B_m = L₊,η̇ Wᵀ (m × nm) by mesh column, each split (nm × 2m): B_m u = Σ_j u_j bmc_j.
     bmc: Vec<f64>,
-    /// P_ab,i = C_z,ai B_m,ib as [`re_rows`] (nm² rows of 2m): G_ab = dot(P_ab, flat(a₁)).
+    /// P_ab,i = C_z,ai B_m,ib as [`re_rows`] (nm² rows of 2m): G_ab = dot(P_ab, a₁).
     pg: Vec<f64>,
     /// Coefficients of the regular step, linear and quadratic input.
     reg: StepCoef,
@@ -369,25 +523,31 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
         )));
     }
     lam.sort_by(|x, y| x.im.total_cmp(&y.im));
-    // Right eigenvectors by inverse iteration at the computed eigenvalues.
+    // Right eigenvectors by inverse iteration at the computed eigenvalues, on the quadratic
+    // pencil rather than on A: A = [0 I; −K̃ −D̃], so A (x, λx) = λ (x, λx) exactly when
+    // Q(λ) x = (λ² I + λ D̃ + K̃) x = 0, and each iteration factors an m × m matrix instead of a
+    // 2m × 2m one (8× fewer operations; the diagonalisation of a contact state is then
+    // dominated by the Schur form and V⁻¹).
     let ac: DMatrix<C64> = a.map(|x| C64::new(x, 0.0));
     let anorm = a.norm();
+    let kt = DMatrix::<C64>::from_fn(m, m, |i, k| C64::new(-a[(m + i, k)], 0.0));
+    let dt = DMatrix::<C64>::from_fn(m, m, |i, k| C64::new(-a[(m + i, m + k)], 0.0));
     let mut vfull = DMatrix::<C64>::zeros(2 * m, 2 * m);
     // A repeated eigenvalue (e.g. the planet modes of N ≥ 5 equally spaced planets) has an
     // eigenspace, not a vector: the members of a cluster (relative distance < 1e-7) are made
-    // orthogonal to the ones found before them.
+    // orthogonal to the ones found before them (for one λ, (x, λx) ⊥ (x', λx') iff x ⊥ x').
     let mut found: Vec<nalgebra::DVector<C64>> = Vec::with_capacity(m);
     for (c, &l) in lam.iter().enumerate() {
-        let shift = l * (1.0 + 1e-11);
-        let mut mtx = ac.clone();
-        for i in 0..2 * m {
-            mtx[(i, i)] -= shift;
+        let mu = l * (1.0 + 1e-11);
+        let mut q = &kt + &dt * mu;
+        for i in 0..m {
+            q[(i, i)] += mu * mu;
         }
-        let lu = mtx.lu();
+        let lu = q.lu();
         let cluster: Vec<usize> = (0..c)
             .filter(|&p| (lam[p] - l).norm() < 1e-7 * l.norm())
             .collect();
-        let mut x = nalgebra::DVector::<C64>::from_fn(2 * m, |i, _| {
+        let mut x = nalgebra::DVector::<C64>::from_fn(m, |i, _| {
             let a = (i * (c + 3)) as f64;
             C64::new(1.0 + 0.1 * (0.7 * a).sin(), 0.3 * (1.3 * a).cos())
         });
@@ -403,14 +563,27 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
             let s = x.norm();
             x /= C64::new(s, 0.0);
         }
-        let res = (&ac * &x - &x * l).norm() / anorm;
+        let mut full =
+            nalgebra::DVector::<C64>::from_fn(
+                2 * m,
+                |i, _| {
+                    if i < m {
+                        x[i]
+                    } else {
+                        x[i - m] * l
+                    }
+                },
+            );
+        let s = full.norm();
+        full /= C64::new(s, 0.0);
+        let res = (&ac * &full - &full * l).norm() / anorm;
         let limit = if cluster.is_empty() { 1e-9 } else { 1e-6 };
         if res.is_nan() || res >= limit {
             return Err(fail(format!("eigenvector residual {res:e} at λ = {l}")));
         }
         for i in 0..2 * m {
-            vfull[(i, c)] = x[i];
-            vfull[(i, m + c)] = x[i].conj();
+            vfull[(i, c)] = full[i];
+            vfull[(i, m + c)] = full[i].conj();
         }
         found.push(x);
     }
@@ -476,29 +649,28 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
         }
     }
     let bmc: Vec<f64> = (0..nm)
-        .flat_map(|j| (0..m).map(move |i| (i, j)))
-        .flat_map(|(i, j)| [bm[i * nm + j].re, bm[i * nm + j].im])
+        .flat_map(|j| split(&(0..m).map(|i| bm[i * nm + j]).collect::<Vec<_>>()))
+        .collect();
+    let pg: Vec<C64> = (0..nm * nm)
+        .flat_map(|ab| (0..m).map(move |i| (ab / nm, ab % nm, i)))
+        .map(|(a, b, i)| cz[a * m + i] * bm[i * nm + b])
         .collect();
     let mut c = Contact {
         key: key.to_vec(),
         k_frozen: kf.to_vec(),
         lam,
-        l,
-        vy,
-        bt,
-        lv,
-        czr: re_rows(&cz),
-        chr: re_rows(&ch),
-        oqr: re_rows(&oq),
-        ovr: re_rows(&ov),
+        lre: l.iter().map(|v| v.re).collect(),
+        lim: l.iter().map(|v| v.im).collect(),
+        vyr: re_rows(&vy, m),
+        bt: split(&bt),
+        lvre: lv.iter().map(|v| v.re).collect(),
+        lvim: lv.iter().map(|v| v.im).collect(),
+        czr: re_rows(&cz, m),
+        chr: re_rows(&ch, m),
+        oqr: re_rows(&oq, m),
+        ovr: re_rows(&ov, m),
         bmc,
-        pg: (0..nm * nm)
-            .flat_map(|ab| (0..m).map(move |i| (ab / nm, ab % nm, i)))
-            .flat_map(|(a, b, i)| {
-                let p = cz[a * m + i] * bm[i * nm + b];
-                [p.re, -p.im]
-            })
-            .collect(),
+        pg: re_rows(&pg, m),
         reg: StepCoef::sized(m, nm),
         quad: StepCoef::sized(m, nm),
     };
@@ -511,24 +683,31 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
     Ok(c)
 }
 
-/// Solve the dense n × n system A x = b in place (partial pivoting; A is destroyed, x in b).
-/// Returns false when a pivot vanishes. The mesh counts of 3 to 6 planets (6, 8, 10, 12) get
-/// fixed-size copies that the compiler unrolls.
+/// Solve the dense n × n system A x = b in place (A is destroyed, x in b). Returns false when
+/// a pivot vanishes.
+///
+/// The mesh system of a step is I + G diag(Δk) with ‖G diag(Δk)‖ of order (ω τ)² Δk/k ≪ 1
+/// (≈ 1e-3 on the paper's gearbox), so it is strongly diagonally dominant and needs no
+/// pivoting: the mesh counts of 3 to 6 planets (6, 8, 10, 12) are eliminated without row
+/// exchanges on a fixed-size stack copy that the compiler unrolls, and any other size, or a
+/// matrix with a pivot below 1/2 in magnitude, goes to [`solve_general`] (partial pivoting).
 #[inline(always)]
 fn solve_dense(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
-    match n {
+    let done = match n {
         6 => solve_fixed::<6, 36>(a, b),
         8 => solve_fixed::<8, 64>(a, b),
         10 => solve_fixed::<10, 100>(a, b),
         12 => solve_fixed::<12, 144>(a, b),
-        _ => solve_general(a, b, n),
-    }
+        _ => false,
+    };
+    done || solve_general(a, b, n)
 }
 
-/// Gaussian elimination with partial pivoting on a stack copy of compile-time size N (the
-/// same operations in the same order as [`solve_general`], so the same result; NN = N²).
+/// Gaussian elimination without row exchanges on a stack copy of compile-time size N
+/// (NN = N²), for a near-identity matrix. Leaves `a` and `b` untouched and returns false when
+/// a pivot is not finite or is below 1/2 in magnitude (so the caller can pivot).
 #[inline(always)]
-fn solve_fixed<const N: usize, const NN: usize>(a: &mut [f64], b: &mut [f64]) -> bool {
+fn solve_fixed<const N: usize, const NN: usize>(a: &[f64], b: &mut [f64]) -> bool {
     let mut m = [[0.0f64; N]; N];
     for (row, src) in m.iter_mut().zip(a[..NN].chunks_exact(N)) {
         row.copy_from_slice(src);
@@ -536,27 +715,21 @@ fn solve_fixed<const N: usize, const NN: usize>(a: &mut [f64], b: &mut [f64]) ->
     let mut x = [0.0f64; N];
     x.copy_from_slice(&b[..N]);
     for col in 0..N {
-        let mut piv = col;
-        for r in col + 1..N {
-            if m[r][col].abs() > m[piv][col].abs() {
-                piv = r;
-            }
-        }
-        if m[piv][col] == 0.0 || !m[piv][col].is_finite() {
+        let p = m[col][col];
+        if !p.is_finite() || p.abs() < 0.5 {
             return false;
         }
-        if piv != col {
-            m.swap(col, piv);
-            x.swap(col, piv);
-        }
-        let inv = 1.0 / m[col][col];
+        let inv = 1.0 / p;
         let pivot_row = m[col];
+        let xc = x[col];
         for r in col + 1..N {
             let f = m[r][col] * inv;
-            for k in col..N {
+            // Whole rows, a fixed-length loop the compiler vectorises: the entries left of
+            // `col` of rows below are never read again, so updating them changes nothing.
+            for k in 0..N {
                 m[r][k] -= f * pivot_row[k];
             }
-            x[r] -= f * x[col];
+            x[r] -= f * xc;
         }
     }
     for col in (0..N).rev() {
@@ -612,13 +785,15 @@ fn solve_general(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
 pub struct ExpIntegrator {
     states: Vec<Contact>,
     cur: usize,
-    z: Vec<C64>,
-    zs: Vec<C64>,
-    g0: Vec<C64>,
-    gm: Vec<C64>,
-    gk: Vec<C64>,
-    bu: Vec<C64>,
-    iz: Vec<C64>,
+    /// Modal coordinates z, the step's predictor z*, the inputs g(t), g(t − τ), g(t + τ), the
+    /// mesh part of g(t + τ) and ∫z over the step: split complex vectors of m ([`split`]).
+    z: Vec<f64>,
+    zs: Vec<f64>,
+    g0: Vec<f64>,
+    gm: Vec<f64>,
+    gk: Vec<f64>,
+    bu: Vec<f64>,
+    iz: Vec<f64>,
     u0: Vec<f64>,
     u1: Vec<f64>,
     um: Vec<f64>,
@@ -643,6 +818,24 @@ pub struct ExpIntegrator {
     hist: bool,
     /// Contact states diagonalised in the last call.
     pub contact_states: usize,
+    /// DOFs whose displacement is reported (all when empty), see
+    /// [`Integrator::select_outputs`].
+    out_dofs: Vec<usize>,
+    /// Velocities are not reported (left at zero).
+    no_velocity: bool,
+}
+
+/// Size of a const-generic dimension: `C` when it is not 0, else the run-time `n`. The step is
+/// compiled for the model sizes of 3 to 6 planets (all loop counts known, so unrolled and
+/// vectorised) and once for any size (`C` = 0); all compute the same operations in the same
+/// order, so they give the same bits.
+#[inline(always)]
+const fn dim<const C: usize>(n: usize) -> usize {
+    if C > 0 {
+        C
+    } else {
+        n
+    }
 }
 
 impl ExpIntegrator {
@@ -653,14 +846,18 @@ impl ExpIntegrator {
 
     fn size(&mut self, md: &ModalModel) {
         let (m, nm, n) = (md.modes, md.meshes, md.ndof);
-        let zc = || vec![C64::new(0.0, 0.0); m];
-        self.z = zc();
-        self.zs = zc();
-        self.g0 = zc();
-        self.gm = zc();
-        self.gk = zc();
-        self.bu = zc();
-        self.iz = zc();
+        for v in [
+            &mut self.z,
+            &mut self.zs,
+            &mut self.g0,
+            &mut self.gm,
+            &mut self.gk,
+            &mut self.bu,
+            &mut self.iz,
+            &mut self.y,
+        ] {
+            *v = vec![0.0; 2 * m];
+        }
         for v in [
             &mut self.u0,
             &mut self.u1,
@@ -676,7 +873,6 @@ impl ExpIntegrator {
             *v = vec![0.0; nm];
         }
         self.amat = vec![0.0; nm * nm];
-        self.y = vec![0.0; 2 * m];
         self.r = vec![0.0; m];
         self.r_prev = vec![0.0; m];
         self.r_ext = vec![0.0; m];
@@ -713,12 +909,9 @@ impl ExpIntegrator {
         let c = &self.states[idx];
         let m = md.modes;
         for i in 0..m {
-            let row = &c.l[i * 2 * m..(i + 1) * 2 * m];
-            let mut s = C64::new(0.0, 0.0);
-            for (l, y) in row.iter().zip(&self.y) {
-                s += l * y;
-            }
-            self.z[i] = s;
+            let row = i * 2 * m..(i + 1) * 2 * m;
+            self.z[i] = dot(&c.lre[row.clone()], &self.y);
+            self.z[m + i] = dot(&c.lim[row], &self.y);
         }
         self.input_at(sys, t);
         Ok(())
@@ -731,27 +924,25 @@ impl ExpIntegrator {
             (md.modes, md.meshes, md.constant_speed)
         };
         let c = &self.states[self.cur];
-        let zf = flat(&self.z);
-        let hv = dot(&c.chr, zf);
+        let hv = dot(&c.chr, &self.z);
         let torque = sys.torque(t);
         sys.mesh_state(t, hv, &mut self.k, &mut self.e);
         for j in 0..nm {
-            let d = dot(&c.czr[2 * j * m..2 * (j + 1) * m], zf);
+            let d = dot(&c.czr[2 * j * m..2 * (j + 1) * m], &self.z);
             self.u0[j] = -(self.k[j] - c.k_frozen[j]) * d + self.k[j] * self.e[j];
         }
-        for i in 0..m {
-            let mut g = c.bt[i] * torque;
-            if !constant {
-                for k in 0..m {
-                    g += c.lv[i * m + k] * self.r[k];
-                }
-            }
-            self.g0[i] = g;
+        for (g, b) in self.g0.iter_mut().zip(&c.bt) {
+            *g = b * torque;
         }
-        let g0 = flat_mut(&mut self.g0);
+        if !constant {
+            for i in 0..m {
+                self.g0[i] += dot(&c.lvre[i * m..(i + 1) * m], &self.r);
+                self.g0[m + i] += dot(&c.lvim[i * m..(i + 1) * m], &self.r);
+            }
+        }
         for j in 0..nm {
             let u = self.u0[j];
-            for (g, b) in g0.iter_mut().zip(&c.bmc[2 * j * m..2 * (j + 1) * m]) {
+            for (g, b) in self.g0.iter_mut().zip(&c.bmc[2 * j * m..2 * (j + 1) * m]) {
                 *g += b * u;
             }
         }
@@ -772,23 +963,20 @@ impl ExpIntegrator {
         }
     }
 
-    /// y = Re(vy z) of the current state.
+    /// y = Re(2 V₊ z) of the current state.
     fn state_y(&mut self) {
         let c = &self.states[self.cur];
-        let m = self.z.len();
-        for r in 0..2 * m {
-            self.y[r] = c.vy[r * m..(r + 1) * m]
-                .iter()
-                .zip(&self.z)
-                .map(|(a, b)| (a * b).re)
-                .sum();
+        let m2 = self.z.len();
+        for (y, row) in self.y.iter_mut().zip(c.vyr.chunks_exact(m2)) {
+            *y = dot(row, &self.z);
         }
     }
 
     /// One step of length τ to t1 (module doc). `regular` uses the cached coefficients of the
-    /// state, quadratic in the input when the previous step allows it ([`StepCoef`]).
+    /// state, quadratic in the input when the previous step allows it ([`StepCoef`]). `M` and
+    /// `NM` are the numbers of modes and meshes, or 0 for "as the model says" ([`dim`]).
     #[inline(always)]
-    fn step<S: ContactSystem + ?Sized>(
+    fn step<S: ContactSystem + ?Sized, K: Kernels, const M: usize, const NM: usize>(
         &mut self,
         sys: &mut S,
         t1: f64,
@@ -798,8 +986,9 @@ impl ExpIntegrator {
     ) -> Result<()> {
         let (m, nm, constant) = {
             let md = sys.modal();
-            (md.modes, md.meshes, md.constant_speed)
+            (dim::<M>(md.modes), dim::<NM>(md.meshes), md.constant_speed)
         };
+        let m2 = 2 * m;
         if !regular {
             let c = &self.states[self.cur];
             self.scratch.fill(tau, c, nm, false);
@@ -811,9 +1000,9 @@ impl ExpIntegrator {
             cur,
             z,
             zs,
-            g0,
-            gm,
-            gk,
+            g0: g0v,
+            gm: gmv,
+            gk: gkv,
             bu,
             iz,
             u0,
@@ -848,31 +1037,29 @@ impl ExpIntegrator {
                 r_ext[i] = r[i] + a * (r[i] - r_prev[i]);
             }
         }
-        let (ce, ca0, ca1, cam) = (&co.e[..m], &co.a0[..m], &co.a1[..m], &co.am[..m]);
-        let (z, zs, g0, gm, gk) = (
-            &mut z[..m],
-            &mut zs[..m],
-            &mut g0[..m],
-            &mut gm[..m],
-            &mut gk[..m],
-        );
-        let bt = &c.bt[..m];
-        for i in 0..m {
-            let mut g = bt[i] * torque;
+        // g(t1) without its mesh part: ĝ T (+ L₊,η̇ r).
+        {
+            let gk = &mut gkv[..m2];
+            for (g, b) in gk.iter_mut().zip(&c.bt[..m2]) {
+                *g = b * torque;
+            }
             if !constant {
-                for (l, rv) in c.lv[i * m..(i + 1) * m].iter().zip(r_ext.iter()) {
-                    g += l * rv;
+                for i in 0..m {
+                    gk[i] += dot(&c.lvre[i * m..(i + 1) * m], r_ext);
+                    gk[m + i] += dot(&c.lvim[i * m..(i + 1) * m], r_ext);
                 }
             }
-            gk[i] = g;
-            let mut zi = ce[i] * z[i] + ca0[i] * g0[i] + ca1[i] * g;
-            if co.quadratic {
-                zi += cam[i] * gm[i];
-            }
-            zs[i] = zi;
         }
-        let zsf = flat(zs);
-        let hv = dot(&c.chr, zsf);
+        // Predictor z* = e z + a₀ g₀ + a₁ g₁' (+ a₋ g₋): z₁ = z* + a₁ ⊙ (mesh part of g₁).
+        let (z, zs) = (&mut z[..m2], &mut zs[..m2]);
+        let (g0, gm, gk) = (&mut g0v[..m2], &mut gmv[..m2], &mut gkv[..m2]);
+        let (ce, ca0, ca1, cam) = (&co.e[..m2], &co.a0[..m2], &co.a1[..m2], &co.am[..m2]);
+        if co.quadratic {
+            cmul_sum(zs, m, [(ce, &*z), (ca0, &*g0), (ca1, &*gk), (cam, &*gm)]);
+        } else {
+            cmul_sum(zs, m, [(ce, &*z), (ca0, &*g0), (ca1, &*gk)]);
+        }
+        let hv = K::dot(&c.chr[..m2], zs);
         let (k, e) = (&mut k[..nm], &mut e[..nm]);
         sys.mesh_state(t1, hv, k, e);
         let (dk, s) = (&mut dk[..nm], &mut s[..nm]);
@@ -882,12 +1069,12 @@ impl ExpIntegrator {
         }
         // (I + G diag(dk)) δ = δ* + G s.
         let (delta, amat) = (&mut delta[..nm], &mut amat[..nm * nm]);
-        for (a, (grow, arow)) in
-            co.g.chunks_exact(nm)
-                .zip(amat.chunks_exact_mut(nm))
-                .enumerate()
-        {
-            let mut d = dot(&c.czr[2 * a * m..2 * (a + 1) * m], zsf);
+        let gmat = &co.g[..nm * nm];
+        let czr = &c.czr[..nm * m2];
+        for a in 0..nm {
+            let grow = &gmat[a * nm..(a + 1) * nm];
+            let arow = &mut amat[a * nm..(a + 1) * nm];
+            let mut d = K::dot(&czr[a * m2..(a + 1) * m2], zs);
             for b in 0..nm {
                 d += grow[b] * s[b];
                 arow[b] = grow[b] * dk[b];
@@ -909,48 +1096,47 @@ impl ExpIntegrator {
                 "exponential integrator: non-finite (NaN/inf) mesh force at t = {t1:.9e} s"
             )));
         }
-        let bu = &mut bu[..m];
-        {
-            let buf = flat_mut(bu);
-            buf.fill(0.0);
-            for (u, col) in u1s.iter().zip(c.bmc.chunks_exact(2 * m)) {
-                for (b, w) in buf.iter_mut().zip(col) {
-                    *b += w * u;
-                }
-            }
+        // Mesh part of g₁: B_m u₁; then g₁ = g₁' + B_m u₁ (into gk).
+        let bu = &mut bu[..m2];
+        bu.fill(0.0);
+        for (j, &u) in u1s.iter().enumerate() {
+            K::axpy(bu, u, &c.bmc[j * m2..(j + 1) * m2]);
         }
-        let iz = &mut iz[..m];
+        for (g, b) in gk.iter_mut().zip(bu.iter()) {
+            *g += b;
+        }
+        let iz = &mut iz[..m2];
         if *with_impulse {
-            let (j0, jg0, jg1, jgm) = (&co.j0[..m], &co.jg0[..m], &co.jg1[..m], &co.jgm[..m]);
-            for i in 0..m {
-                let g1 = gk[i] + bu[i];
-                let mut v = j0[i] * z[i] + jg0[i] * g0[i] + jg1[i] * g1;
-                if co.quadratic {
-                    v += jgm[i] * gm[i];
-                }
-                iz[i] = v;
+            let (j0, jg0, jg1, jgm) = (&co.j0[..m2], &co.jg0[..m2], &co.jg1[..m2], &co.jgm[..m2]);
+            if co.quadratic {
+                cmul_sum(iz, m, [(j0, &*z), (jg0, &*g0), (jg1, &*gk), (jgm, &*gm)]);
+            } else {
+                cmul_sum(iz, m, [(j0, &*z), (jg0, &*g0), (jg1, &*gk)]);
             }
         }
-        for i in 0..m {
-            let g1 = gk[i] + bu[i];
-            z[i] = zs[i] + ca1[i] * bu[i];
-            gm[i] = g0[i];
-            g0[i] = g1;
+        // z₁ = z* + a₁ ⊙ B_m u₁.
+        {
+            let (zr, zi) = z.split_at_mut(m);
+            let (sr, si) = zs.split_at(m);
+            let (ar, ai) = ca1.split_at(m);
+            let (br, bi) = bu.split_at(m);
+            for i in 0..m {
+                zr[i] = sr[i] + (ar[i] * br[i] - ai[i] * bi[i]);
+                zi[i] = si[i] + (ar[i] * bi[i] + ai[i] * br[i]);
+            }
         }
         if *with_impulse {
             // Impulses: ∫F_j = k̂_j Re(C_z ∫z) − ∫u_j.
-            let izf = flat(iz);
             let (u0, um) = (&u0[..nm], &um[..nm]);
-            for (j, (imp, row)) in impulse[..nm]
-                .iter_mut()
-                .zip(c.czr.chunks_exact(2 * m))
-                .enumerate()
-            {
-                *imp += c.k_frozen[j] * dot(row, izf)
+            for j in 0..nm {
+                impulse[j] += c.k_frozen[j] * K::dot(&czr[j * m2..(j + 1) * m2], iz)
                     - (co.w0 * u0[j] + co.w1 * u1s[j] + co.wm * um[j]);
             }
         }
         *hist = regular;
+        // g₋ ← g₀, g₀ ← g₁ (gk's old contents are overwritten by the next step).
+        std::mem::swap(gmv, g0v);
+        std::mem::swap(g0v, gkv);
         // u₋ ← u₀, u₀ ← u₁.
         std::mem::swap(um, u0);
         std::mem::swap(u0, u1);
@@ -960,13 +1146,13 @@ impl ExpIntegrator {
             let om = sys.omega_c(t1);
             std::mem::swap(&mut self.r_prev, &mut self.r);
             self.speed_terms(sys.modal(), om);
+            for (x, r) in self.r_ext.iter_mut().zip(&self.r) {
+                *x = r - *x;
+            }
             let c = &self.states[self.cur];
             for i in 0..m {
-                let mut g = C64::new(0.0, 0.0);
-                for k in 0..m {
-                    g += c.lv[i * m + k] * (self.r[k] - self.r_ext[k]);
-                }
-                self.g0[i] += g;
+                self.g0[i] += dot(&c.lvre[i * m..(i + 1) * m], &self.r_ext);
+                self.g0[m + i] += dot(&c.lvim[i * m..(i + 1) * m], &self.r_ext);
             }
         }
         Ok(())
@@ -974,27 +1160,39 @@ impl ExpIntegrator {
 
     /// Report the grid point i at t: [q, q̇(, J)] to `out`.
     #[inline(always)]
-    fn emit(
+    fn emit<K: Kernels, const M: usize>(
         &mut self,
         out: &mut dyn FnMut(usize, f64, &[f64]),
         i: usize,
         t: f64,
         (n, nm): (usize, usize),
     ) {
-        self.output(n, nm);
+        self.output::<K, M>(n, nm);
         let len = if self.with_impulse { 2 * n + nm } else { 2 * n };
         out(i, t, &self.yout[..len]);
     }
 
-    /// Write the output state [q, q̇, J] at the current z.
+    /// Write the output state [q, q̇, J] at the current z: the selected displacements and
+    /// (when asked for) velocities; the others stay at zero.
     #[inline(always)]
-    fn output(&mut self, n: usize, nm: usize) {
+    fn output<K: Kernels, const M: usize>(&mut self, n: usize, nm: usize) {
         let c = &self.states[self.cur];
-        let m = self.z.len();
-        let zf = flat(&self.z);
-        for d in 0..n {
-            self.yout[d] = dot(&c.oqr[2 * d * m..2 * (d + 1) * m], zf);
-            self.yout[n + d] = dot(&c.ovr[2 * d * m..2 * (d + 1) * m], zf);
+        let m2 = 2 * dim::<M>(self.z.len() / 2);
+        let z = &self.z[..m2];
+        let row = |rows: &[f64], d: usize| K::dot(&rows[d * m2..(d + 1) * m2], z);
+        if self.out_dofs.is_empty() {
+            for d in 0..n {
+                self.yout[d] = row(&c.oqr, d);
+            }
+        } else {
+            for &d in &self.out_dofs {
+                self.yout[d] = row(&c.oqr, d);
+            }
+        }
+        if !self.no_velocity {
+            for d in 0..n {
+                self.yout[n + d] = row(&c.ovr, d);
+            }
         }
         self.yout[2 * n..2 * n + nm].copy_from_slice(&self.impulse);
     }
@@ -1014,24 +1212,31 @@ impl<S: ContactSystem + ?Sized> Integrator<S> for ExpIntegrator {
         grid: OutputGrid,
         out: &mut dyn FnMut(usize, f64, &[f64]),
     ) -> Result<IntegrationStats> {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU reports AVX2.
-            return unsafe { self.grid_avx2(sys, t0, y0, t_end, grid, out) };
+        let md = sys.modal();
+        // The model sizes of 3, 4, 5 and 6 planets (3(N + 3) DOFs less the rigid-body mode,
+        // 2N meshes) get their own compiled loop; any other size the general one.
+        match (md.modes, md.meshes) {
+            (17, 6) => self.grid_cpu::<S, 17, 6>(sys, t0, y0, t_end, grid, out),
+            (20, 8) => self.grid_cpu::<S, 20, 8>(sys, t0, y0, t_end, grid, out),
+            (23, 10) => self.grid_cpu::<S, 23, 10>(sys, t0, y0, t_end, grid, out),
+            (26, 12) => self.grid_cpu::<S, 26, 12>(sys, t0, y0, t_end, grid, out),
+            _ => self.grid_cpu::<S, 0, 0>(sys, t0, y0, t_end, grid, out),
         }
-        self.grid_body(sys, t0, y0, t_end, grid, out)
+    }
+
+    fn select_outputs(&mut self, dofs: &[bool], velocity: bool) {
+        self.out_dofs = if dofs.iter().all(|&k| k) {
+            Vec::new()
+        } else {
+            (0..dofs.len()).filter(|&d| dofs[d]).collect()
+        };
+        self.no_velocity = !velocity;
     }
 }
 
 impl ExpIntegrator {
-    /// [`ExpIntegrator::grid_body`] compiled for AVX2 (without FMA, so that results are
-    /// bit-identical to the generic build).
-    ///
-    /// # Safety
-    /// The CPU must support AVX2.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn grid_avx2<S: ContactSystem + ?Sized>(
+    /// [`ExpIntegrator::grid_body`], compiled for AVX2 when the CPU has it.
+    fn grid_cpu<S: ContactSystem + ?Sized, const M: usize, const NM: usize>(
         &mut self,
         sys: &mut S,
         t0: f64,
@@ -1040,12 +1245,36 @@ impl ExpIntegrator {
         grid: OutputGrid,
         out: &mut dyn FnMut(usize, f64, &[f64]),
     ) -> Result<IntegrationStats> {
-        self.grid_body(sys, t0, y0, t_end, grid, out)
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU reports AVX2.
+            return unsafe { self.grid_avx2::<S, M, NM>(sys, t0, y0, t_end, grid, out) };
+        }
+        self.grid_body::<S, Portable, M, NM>(sys, t0, y0, t_end, grid, out)
+    }
+
+    /// [`ExpIntegrator::grid_body`] compiled for AVX2 (without FMA, so that results are
+    /// bit-identical to the generic build).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn grid_avx2<S: ContactSystem + ?Sized, const M: usize, const NM: usize>(
+        &mut self,
+        sys: &mut S,
+        t0: f64,
+        y0: &[f64],
+        t_end: f64,
+        grid: OutputGrid,
+        out: &mut dyn FnMut(usize, f64, &[f64]),
+    ) -> Result<IntegrationStats> {
+        self.grid_body::<S, Avx2, M, NM>(sys, t0, y0, t_end, grid, out)
     }
 
     /// The integration loop of [`Integrator::integrate_grid`].
     #[inline(always)]
-    fn grid_body<S: ContactSystem + ?Sized>(
+    fn grid_body<S: ContactSystem + ?Sized, K: Kernels, const M: usize, const NM: usize>(
         &mut self,
         sys: &mut S,
         t0: f64,
@@ -1078,6 +1307,12 @@ impl ExpIntegrator {
                 format!("must lie in [{t0}, {t_end}] s"),
             ));
         }
+        if let Some(&d) = self.out_dofs.iter().find(|&&d| d >= n) {
+            return Err(Error::input(
+                "select_outputs",
+                format!("DOF {d} selected, the system has {n}"),
+            ));
+        }
         self.size(&md);
         self.with_impulse = with_impulse;
         // η = Φᵀ M q, η̇ = Φᵀ M q̇.
@@ -1108,7 +1343,7 @@ impl ExpIntegrator {
         let mut stats = IntegrationStats::default();
         let mut next_out = 0usize;
         if grid.n > 0 && (grid.t_first - t).abs() <= tol {
-            self.emit(out, 0, grid.time(0), (n, nm));
+            self.emit::<K, M>(out, 0, grid.time(0), (n, nm));
             next_out = 1;
         }
         let max_steps = (((t_end - t0) / hs) * 4.0) as u64 + 1_000_000;
@@ -1137,7 +1372,7 @@ impl ExpIntegrator {
             }
             let tau = t1 - t;
             let regular = (tau - hs).abs() <= 1e-9 * hs;
-            self.step(sys, t1, tau, regular, tau_prev)?;
+            self.step::<S, K, M, NM>(sys, t1, tau, regular, tau_prev)?;
             tau_prev = tau;
             stats.steps += 1;
             stats.rhs_evals += 1;
@@ -1150,7 +1385,7 @@ impl ExpIntegrator {
             if on_lattice && kn % sub == 0 && kn >= 0 {
                 let i = (kn / sub) as usize;
                 if i == next_out && i < grid.n {
-                    self.emit(out, i, grid.time(i), (n, nm));
+                    self.emit::<K, M>(out, i, grid.time(i), (n, nm));
                     next_out += 1;
                 }
             }
@@ -1161,7 +1396,7 @@ impl ExpIntegrator {
             }
         }
         while next_out < grid.n {
-            self.emit(out, next_out, grid.time(next_out), (n, nm));
+            self.emit::<K, M>(out, next_out, grid.time(next_out), (n, nm));
             next_out += 1;
         }
         self.contact_states = self.states.len();
@@ -1181,6 +1416,9 @@ mod tests {
             (-1.2, 0.4),
             (1e-6, 1e-5),
             (-0.45, 0.2),
+            (0.7, -0.7),
+            (0.72, 0.7),
+            (-0.01, 0.999),
         ] {
             let x = C64::new(re, im);
             let [p0, p1, p2, p3, p4] = phis(x);
@@ -1233,6 +1471,25 @@ mod tests {
                     b0[r]
                 );
             }
+        }
+        // A near-identity mesh system takes the unpivoted path and solves it.
+        let n = 8;
+        let a0: Vec<f64> = (0..n * n)
+            .map(|i| {
+                let off = 0.02 * (((i * 5 % 13) as f64) - 6.0) / 6.0;
+                if i % (n + 1) == 0 {
+                    1.0 + off
+                } else {
+                    off
+                }
+            })
+            .collect();
+        let b0: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
+        let mut b = b0.clone();
+        assert!(solve_fixed::<8, 64>(&a0, &mut b));
+        for r in 0..n {
+            let s: f64 = (0..n).map(|k| a0[r * n + k] * b[k]).sum();
+            assert!((s - b0[r]).abs() < 1e-14, "row {r}: {s} vs {}", b0[r]);
         }
     }
 }

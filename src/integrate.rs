@@ -115,6 +115,15 @@ pub trait Integrator<S: ?Sized> {
         grid: OutputGrid,
         out: &mut dyn FnMut(usize, f64, &[f64]),
     ) -> Result<IntegrationStats>;
+
+    /// Tell the integrator which parts of the reported state its caller reads: the
+    /// displacements q_d with `dofs[d]` true, and the velocities only when `velocity`. An
+    /// integrator whose output costs work per component (the exponential one maps modal
+    /// coordinates to every reported component) may then leave the others at zero; the state it
+    /// integrates is the same. The default reports everything.
+    fn select_outputs(&mut self, dofs: &[bool], velocity: bool) {
+        let _ = (dofs, velocity);
+    }
 }
 
 impl<S: OdeSystem + Breakpoints + Clone> Integrator<S> for Dopri5 {

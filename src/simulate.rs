@@ -67,7 +67,7 @@ use crate::expint::{ContactSystem, ExpIntegrator, ModalModel};
 use crate::integrate::{Breakpoints, Dopri5, Dopri5Options, Integrator, OdeSystem, OutputGrid};
 use crate::model::{dof, mesh_phasing, modal_basis, Spring, CARRIER, RING, SUN};
 use crate::profile::{carrier_ratio, SpeedProfile, TorqueProfile};
-use crate::signals::SimResult;
+use crate::signals::{OutputSet, SimResult};
 use crate::stiffness::{FaultTables, MeshTable};
 
 const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
@@ -1168,15 +1168,22 @@ pub fn simulate_with_tables(
 /// [`simulate`]. Evaluating the stiffness at every sample of the oversampled grid, only to
 /// discard three of four, cost 1.7 % of the instructions of a band-limited run (callgrind,
 /// `gearsynth simulate` of chen2013 for 0.2 s: 753 M → 740 M; the files are identical).
+///
+/// `outputs` (all when `None`) names the band-limited series the caller will derive: only the
+/// displacements they need (every displacement, velocity and acceleration of `outputs` is
+/// derived from a displacement, plus the sun and carrier rotations of the angles) are
+/// returned, the others and every velocity are empty, and the integrator is told so
+/// ([`crate::integrate::Integrator::select_outputs`]).
 pub fn simulate_with_impulse(
     gb: &Gearbox,
     tables: &FaultTables,
     op: &Operating,
     sim: &Simulation,
     stiffness: StiffnessSamples,
+    outputs: Option<&OutputSet>,
 ) -> Result<(SimResult, Vec<Vec<f64>>)> {
     let prep = prepare(gb, &tables.sun_planet, &tables.ring_planet, op, sim)?;
-    let (r, j) = run(prep, gb, op, sim, Some(stiffness))?;
+    let (r, j) = run(prep, gb, op, sim, Some((stiffness, outputs)))?;
     Ok((r, j.unwrap_or_default()))
 }
 
@@ -1397,7 +1404,10 @@ impl ContactSystem for PlanetarySystem {
     }
 
     /// k_j on the selected piece at the true coordinate h_nom + h_vib + γ_j (clamped into the
-    /// piece, as [`PlanetarySystem::mesh_k`]) and e_j = e₀ cos 2π(h_true + γ_j).
+    /// piece, as [`PlanetarySystem::mesh_k`]) and e_j = e₀ cos 2π(h_true + γ_j). Inlined into
+    /// the integrator's loop, so that it is compiled with the loop's instruction set (the
+    /// table's `floor` is then one instruction instead of a libm call).
+    #[inline(always)]
     fn mesh_state(&mut self, t: f64, h_vib: f64, k: &mut [f64], e: &mut [f64]) {
         let h_true = self.nominal.rel(t) * self.zs_over_2pi + h_vib;
         let (s2, c2) = sin_cos_cycles(h_true);
@@ -1442,13 +1452,16 @@ fn run(
     gb: &Gearbox,
     op: &Operating,
     sim: &Simulation,
-    impulse: Option<StiffnessSamples>,
+    band: Option<(StiffnessSamples, Option<&OutputSet>)>,
 ) -> Result<(SimResult, Option<Vec<Vec<f64>>>)> {
-    let k_samples = impulse.unwrap_or(StiffnessSamples {
-        first: 0,
-        stride: 1,
-    });
-    let impulse = impulse.is_some();
+    let k_samples = band.map_or(
+        StiffnessSamples {
+            first: 0,
+            stride: 1,
+        },
+        |b| b.0,
+    );
+    let impulse = band.is_some();
     let Prepared {
         mut system,
         y0,
@@ -1489,8 +1502,22 @@ fn run(
         IntegratorKind::Dopri5 => Box::new(Dopri5::new(dim, opts)?),
         IntegratorKind::Exponential => Box::new(ExpIntegrator::new()),
     };
-    let mut displacement = vec![vec![0.0; ns]; n];
-    let mut velocity = vec![vec![0.0; ns]; n];
+    // DOFs whose displacement is kept: all, or on the band-limited path those `outputs`
+    // derives a series from plus the two rotations of the angles.
+    let keep: Vec<bool> = match band.and_then(|b| b.1) {
+        Some(o) => {
+            let m = o.masks(&dof_names, &mesh_names);
+            (0..n)
+                .map(|d| m[0][d] || m[1][d] || m[2][d] || d == dof(SUN, 2) || d == dof(CARRIER, 2))
+                .collect()
+        }
+        None => vec![true; n],
+    };
+    let kept: Vec<usize> = (0..n).filter(|&d| keep[d]).collect();
+    integrator.select_outputs(&keep, !impulse);
+    let series = |on: bool| if on { vec![0.0; ns] } else { Vec::new() };
+    let mut displacement: Vec<Vec<f64>> = keep.iter().map(|&k| series(k)).collect();
+    let mut velocity: Vec<Vec<f64>> = (0..n).map(|_| series(!impulse)).collect();
     // The band-limited path (impulse) derives accelerations and forces itself: skip the
     // RHS per output sample that would only fill point samples it discards.
     let point = |rows: usize| {
@@ -1523,9 +1550,13 @@ fn run(
     let name = case_name(gb, op, &system);
     let stats = integrator
         .integrate_grid(&mut system, 0.0, &y0, t_end, grid, &mut |i, t, y| {
-            for d in 0..n {
+            for &d in &kept {
                 displacement[d][i] = y[d];
-                velocity[d][i] = y[n + d];
+            }
+            if !impulse {
+                for d in 0..n {
+                    velocity[d][i] = y[n + d];
+                }
             }
             let k_here = i >= k_samples.first && (i - k_samples.first) % k_samples.stride == 0;
             if impulse {
