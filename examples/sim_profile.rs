@@ -1,8 +1,9 @@
 //! Profiling driver: the chen2013 healthy case, 1 simulated second at 20 kHz, repeated.
-//! `cargo run --release --example sim_profile -- [repeats] [exponential|dopri5] [point|band]`
-//! (use under `perf record` or `valgrind --tool=callgrind`). `point` is `simulate::simulate`
-//! (point samples at 20 kHz); `band` (default) is the dataset path: the band-limited simulation
-//! of the series the default housing sensors read (`antialias::simulate_outputs`).
+//! `cargo run --release --example sim_profile -- [repeats] [exponential|dopri5] [point|band]
+//! [constant|ramp]` (use under `perf record` or `valgrind --tool=callgrind`). `point` is
+//! `simulate::simulate` (point samples at 20 kHz); `band` (default) is the dataset path: the
+//! band-limited simulation of the series the default housing sensors read
+//! (`antialias::simulate_outputs`). `ramp` runs a +200 rpm ramp instead of constant speed.
 use gearsynth::antialias::{self, AntiAlias};
 use gearsynth::config::{ConfigFile, IntegratorKind, Simulation};
 use gearsynth::sensor::{self, SensorConfig};
@@ -15,7 +16,11 @@ fn main() {
     let reps: usize = arg(1).and_then(|s| s.parse().ok()).unwrap_or(5);
     let cfg = ConfigFile::chen2013();
     let gb = cfg.gearbox().unwrap();
-    let op = cfg.operating().unwrap();
+    let mut op = cfg.operating().unwrap();
+    if arg(4).as_deref() == Some("ramp") {
+        op.speed_profile = gearsynth::config::SpeedProfileKind::Ramp;
+        op.speed_end_rpm = op.speed_rpm + 200.0;
+    }
     let base = cfg.simulation().unwrap();
     let tables = fault_tables(&gb, None).unwrap();
     let sim = Simulation {

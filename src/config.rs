@@ -300,13 +300,14 @@ pub fn default_rtol() -> f64 {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum IntegratorKind {
-    /// Adaptive Dormand–Prince 5(4) at `rtol` ([`crate::integrate`]): the default and the
-    /// reference.
-    #[default]
+    /// Adaptive Dormand–Prince 5(4) at `rtol` ([`crate::integrate`]): the reference, with an
+    /// error estimate; `rtol` applies to it only.
     Dopri5,
     /// Exponential integrator, exact per contact state, fixed step of at most 1/160 000 s
-    /// ([`crate::expint`]). Meets the accuracy contract of `tests/accuracy_contract.rs` but is
-    /// not yet faster than DOPRI5 (see the module doc), so it is opt-in.
+    /// ([`crate::expint`]): the default. Meets the accuracy contract of
+    /// `tests/accuracy_contract.rs` with 1.7× fewer instructions than DOPRI5 at its default
+    /// tolerance on the band-limited dataset path.
+    #[default]
     Exponential,
 }
 
@@ -349,7 +350,8 @@ pub struct SimulationSection {
     /// Relative tolerance of the adaptive integrator. Default 3e-5 (evidence at `default_rtol`).
     #[serde(default = "default_rtol")]
     pub rtol: f64,
-    /// Time integrator: `"dopri5"` (default, adaptive, at `rtol`) or `"exponential"`.
+    /// Time integrator: `"exponential"` (default, fixed step, exact per contact state) or
+    /// `"dopri5"` (adaptive, at `rtol`; the reference).
     #[serde(default)]
     pub integrator: IntegratorKind,
 }

@@ -228,6 +228,13 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     s
 }
 
+/// Which compiled form of the step runs: 0 (normal) the AVX2 kernels where the CPU has them
+/// and the loop compiled for the model's size; 1 the portable kernels; 2 the portable kernels
+/// and the loop compiled for any size. For the test that all give the same bits (files must
+/// not depend on the machine that made them).
+#[doc(hidden)]
+pub static KERNEL_CHOICE: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+
 /// The vector kernels of the step. [`Portable`] is plain Rust; [`Avx2`] does the same
 /// operations in the same order with 256-bit registers (no FMA), so both give the same bits.
 /// (The compiler vectorises [`dot`]'s four partial sums only two at a time: 140 instructions
@@ -469,6 +476,11 @@ struct Contact {
     /// Re and Im of L₊,η̇ (m × m each), for the speed terms.
     lvre: Vec<f64>,
     lvim: Vec<f64>,
+    /// Rows of Ĝ η̇ and K̂_Ω η as functions of the split z (m × 2m each, [`re_rows`] form):
+    /// the speed terms are r_i = −(Ω − Ω_r) dot(rg_i, z) + (Ω² − Ω_r²) dot(rk_i, z). Empty at
+    /// constant speed.
+    rg: Vec<f64>,
+    rk: Vec<f64>,
     /// Output rows for real dot products with the split z ([`re_rows`]):
     /// C_z = 2 W V₊,η (nm × m), δ = Re(C_z z); ch = 2 hvibᵀ V₊,η (m), h_vib = Re(ch · z);
     /// oq, ov = 2 Φ V₊,η and 2 Φ V₊,η̇ (n × m), q = Re(oq z), q̇ = Re(ov z).
@@ -665,6 +677,8 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
         bt: split(&bt),
         lvre: lv.iter().map(|v| v.re).collect(),
         lvim: lv.iter().map(|v| v.im).collect(),
+        rg: Vec::new(),
+        rk: Vec::new(),
         czr: re_rows(&cz, m),
         chr: re_rows(&ch, m),
         oqr: re_rows(&oq, m),
@@ -674,6 +688,23 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
         reg: StepCoef::sized(m, nm),
         quad: StepCoef::sized(m, nm),
     };
+    if !md.constant_speed {
+        // η = rows 0..m of vyr, η̇ rows m..2m.
+        let (eta, deta) = c.vyr.split_at(m * 2 * m);
+        let mut rg = vec![0.0; m * 2 * m];
+        let mut rk = vec![0.0; m * 2 * m];
+        for i in 0..m {
+            for k in 0..m {
+                let (g, kc) = (md.gyro[i * m + k], md.centripetal[i * m + k]);
+                for col in 0..2 * m {
+                    rg[i * 2 * m + col] += g * deta[k * 2 * m + col];
+                    rk[i * 2 * m + col] += kc * eta[k * 2 * m + col];
+                }
+            }
+        }
+        c.rg = rg;
+        c.rk = rk;
+    }
     let mut reg = StepCoef::sized(m, nm);
     reg.fill(h, &c, nm, false);
     let mut quad = StepCoef::sized(m, nm);
@@ -804,9 +835,13 @@ pub struct ExpIntegrator {
     delta: Vec<f64>,
     amat: Vec<f64>,
     y: Vec<f64>,
+    /// Speed terms r(t) and r(t − τ) (m, module doc).
     r: Vec<f64>,
     r_prev: Vec<f64>,
-    r_ext: Vec<f64>,
+    /// Their part of the input, L₊,η̇ r, at t, at t − τ and extrapolated to t + τ (split, m).
+    gs0: Vec<f64>,
+    gsp: Vec<f64>,
+    gse: Vec<f64>,
     impulse: Vec<f64>,
     with_impulse: bool,
     yout: Vec<f64>,
@@ -855,6 +890,9 @@ impl ExpIntegrator {
             &mut self.bu,
             &mut self.iz,
             &mut self.y,
+            &mut self.gs0,
+            &mut self.gsp,
+            &mut self.gse,
         ] {
             *v = vec![0.0; 2 * m];
         }
@@ -875,7 +913,6 @@ impl ExpIntegrator {
         self.amat = vec![0.0; nm * nm];
         self.r = vec![0.0; m];
         self.r_prev = vec![0.0; m];
-        self.r_ext = vec![0.0; m];
         self.yout = vec![0.0; 2 * n + nm];
         self.key = vec![0; nm];
         self.scratch = StepCoef::sized(m, nm);
@@ -935,9 +972,16 @@ impl ExpIntegrator {
             *g = b * torque;
         }
         if !constant {
+            // The speed part in this state's coordinates, now and one step back.
             for i in 0..m {
-                self.g0[i] += dot(&c.lvre[i * m..(i + 1) * m], &self.r);
-                self.g0[m + i] += dot(&c.lvim[i * m..(i + 1) * m], &self.r);
+                let row = i * m..(i + 1) * m;
+                self.gs0[i] = dot(&c.lvre[row.clone()], &self.r);
+                self.gs0[m + i] = dot(&c.lvim[row.clone()], &self.r);
+                self.gsp[i] = dot(&c.lvre[row.clone()], &self.r_prev);
+                self.gsp[m + i] = dot(&c.lvim[row], &self.r_prev);
+            }
+            for (g, v) in self.g0.iter_mut().zip(&self.gs0) {
+                *g += v;
             }
         }
         for j in 0..nm {
@@ -949,26 +993,26 @@ impl ExpIntegrator {
     }
 
     /// Speed terms r = −(Ω − Ω_r) Ĝ η̇ + (Ω² − Ω_r²) K̂_Ω η at t from y, into `self.r`.
-    fn speed_terms(&mut self, md: &ModalModel, om: f64) {
+    #[inline(always)]
+    fn speed_terms<K: Kernels>(&mut self, md: &ModalModel, om: f64) {
         let m = md.modes;
         let (eta, deta) = self.y.split_at(m);
         let dw = om - md.omega_ref;
         let dw2 = om * om - md.omega_ref * md.omega_ref;
         for i in 0..m {
-            let mut s = 0.0;
-            for k in 0..m {
-                s += -dw * md.gyro[i * m + k] * deta[k] + dw2 * md.centripetal[i * m + k] * eta[k];
-            }
-            self.r[i] = s;
+            let row = i * m..(i + 1) * m;
+            self.r[i] =
+                -dw * K::dot(&md.gyro[row.clone()], deta) + dw2 * K::dot(&md.centripetal[row], eta);
         }
     }
 
     /// y = Re(2 V₊ z) of the current state.
-    fn state_y(&mut self) {
+    #[inline(always)]
+    fn state_y<K: Kernels>(&mut self) {
         let c = &self.states[self.cur];
         let m2 = self.z.len();
         for (y, row) in self.y.iter_mut().zip(c.vyr.chunks_exact(m2)) {
-            *y = dot(row, &self.z);
+            *y = K::dot(row, &self.z);
         }
     }
 
@@ -1016,7 +1060,9 @@ impl ExpIntegrator {
             amat,
             r,
             r_prev,
-            r_ext,
+            gs0,
+            gsp,
+            gse,
             impulse,
             with_impulse,
             scratch,
@@ -1030,23 +1076,19 @@ impl ExpIntegrator {
             _ => &*scratch,
         };
         let torque = sys.torque(t1);
-        if !constant {
-            // r(t1) extrapolated linearly from the two previous steps.
-            let a = if tau_prev > 0.0 { tau / tau_prev } else { 0.0 };
-            for i in 0..m {
-                r_ext[i] = r[i] + a * (r[i] - r_prev[i]);
-            }
-        }
-        // g(t1) without its mesh part: ĝ T (+ L₊,η̇ r).
+        // g(t1) without its mesh part: ĝ T (+ the speed part, extrapolated linearly from the
+        // two previous steps; replaced by its actual value after the step).
         {
             let gk = &mut gkv[..m2];
             for (g, b) in gk.iter_mut().zip(&c.bt[..m2]) {
                 *g = b * torque;
             }
             if !constant {
-                for i in 0..m {
-                    gk[i] += dot(&c.lvre[i * m..(i + 1) * m], r_ext);
-                    gk[m + i] += dot(&c.lvim[i * m..(i + 1) * m], r_ext);
+                let a = if tau_prev > 0.0 { tau / tau_prev } else { 0.0 };
+                let (gse, gs0, gsp) = (&mut gse[..m2], &gs0[..m2], &gsp[..m2]);
+                for i in 0..m2 {
+                    gse[i] = gs0[i] + a * (gs0[i] - gsp[i]);
+                    gk[i] += gse[i];
                 }
             }
         }
@@ -1141,18 +1183,28 @@ impl ExpIntegrator {
         std::mem::swap(um, u0);
         std::mem::swap(u0, u1);
         if !constant {
-            // Replace the extrapolated speed terms in g(t1) by the actual ones.
-            self.state_y();
+            // The actual speed terms at t1 from the new z, and their input part, which
+            // replaces the extrapolated one in g(t1).
+            let md = sys.modal();
             let om = sys.omega_c(t1);
-            std::mem::swap(&mut self.r_prev, &mut self.r);
-            self.speed_terms(sys.modal(), om);
-            for (x, r) in self.r_ext.iter_mut().zip(&self.r) {
-                *x = r - *x;
-            }
-            let c = &self.states[self.cur];
+            let dw = om - md.omega_ref;
+            let dw2 = om * om - md.omega_ref * md.omega_ref;
+            std::mem::swap(r_prev, r);
+            let (r, z) = (&mut r[..m], &z[..m2]);
             for i in 0..m {
-                self.g0[i] += dot(&c.lvre[i * m..(i + 1) * m], &self.r_ext);
-                self.g0[m + i] += dot(&c.lvim[i * m..(i + 1) * m], &self.r_ext);
+                let row = i * m2..(i + 1) * m2;
+                r[i] = -dw * K::dot(&c.rg[row.clone()], z) + dw2 * K::dot(&c.rk[row], z);
+            }
+            // gs₋ ← gs₀, gs₀ ← L₊,η̇ r(t1); g(t1) += gs₀ − gs_extrapolated.
+            std::mem::swap(gsp, gs0);
+            let (gs0, gse, g0) = (&mut gs0[..m2], &gse[..m2], &mut g0v[..m2]);
+            for i in 0..m {
+                let row = i * m..(i + 1) * m;
+                gs0[i] = K::dot(&c.lvre[row.clone()], r);
+                gs0[m + i] = K::dot(&c.lvim[row], r);
+            }
+            for i in 0..m2 {
+                g0[i] += gs0[i] - gse[i];
             }
         }
         Ok(())
@@ -1213,9 +1265,15 @@ impl<S: ContactSystem + ?Sized> Integrator<S> for ExpIntegrator {
         out: &mut dyn FnMut(usize, f64, &[f64]),
     ) -> Result<IntegrationStats> {
         let md = sys.modal();
+        let choice = KERNEL_CHOICE.load(std::sync::atomic::Ordering::Relaxed);
+        let sizes = if choice == 2 {
+            (0, 0)
+        } else {
+            (md.modes, md.meshes)
+        };
         // The model sizes of 3, 4, 5 and 6 planets (3(N + 3) DOFs less the rigid-body mode,
         // 2N meshes) get their own compiled loop; any other size the general one.
-        match (md.modes, md.meshes) {
+        match sizes {
             (17, 6) => self.grid_cpu::<S, 17, 6>(sys, t0, y0, t_end, grid, out),
             (20, 8) => self.grid_cpu::<S, 20, 8>(sys, t0, y0, t_end, grid, out),
             (23, 10) => self.grid_cpu::<S, 23, 10>(sys, t0, y0, t_end, grid, out),
@@ -1246,7 +1304,9 @@ impl ExpIntegrator {
         out: &mut dyn FnMut(usize, f64, &[f64]),
     ) -> Result<IntegrationStats> {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if std::arch::is_x86_feature_detected!("avx2")
+            && KERNEL_CHOICE.load(std::sync::atomic::Ordering::Relaxed) == 0
+        {
             // SAFETY: the CPU reports AVX2.
             return unsafe { self.grid_avx2::<S, M, NM>(sys, t0, y0, t_end, grid, out) };
         }
@@ -1335,7 +1395,7 @@ impl ExpIntegrator {
         let tol = 1e-7 * hs;
         let mut t = t0;
         if !md.constant_speed {
-            self.speed_terms(&md, sys.omega_c(t));
+            self.speed_terms::<K>(&md, sys.omega_c(t));
             self.r_prev.copy_from_slice(&self.r);
         }
         let mut tb = sys.next_break(t);
@@ -1357,7 +1417,7 @@ impl ExpIntegrator {
             if let Some(b) = tb {
                 if b <= t + tol {
                     // A breakpoint at the current time: enter the next state without stepping.
-                    self.state_y();
+                    self.state_y::<K>();
                     tb = sys.next_break(b.max(t));
                     self.enter(sys, t, tb, hs)?;
                     continue;
@@ -1390,7 +1450,7 @@ impl ExpIntegrator {
                 }
             }
             if landing {
-                self.state_y();
+                self.state_y::<K>();
                 tb = sys.next_break(t);
                 self.enter(sys, t, tb, hs)?;
             }
@@ -1400,6 +1460,7 @@ impl ExpIntegrator {
             next_out += 1;
         }
         self.contact_states = self.states.len();
+        stats.contact_states = self.states.len() as u64;
         Ok(stats)
     }
 }

@@ -14,8 +14,11 @@ pub struct IntegrationStats {
     pub steps: u64,
     /// Rejected steps.
     pub rejected: u64,
-    /// Right-hand-side evaluations.
+    /// Right-hand-side evaluations (the exponential integrator: one mesh-input evaluation per
+    /// step).
     pub rhs_evals: u64,
+    /// Contact states diagonalised (exponential integrator; 0 for DOPRI5).
+    pub contact_states: u64,
 }
 
 /// Uniformly sampled output of one simulated run (after the settling interval).

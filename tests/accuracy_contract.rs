@@ -212,10 +212,7 @@ fn check(sim: &Simulation, label: &str) -> Vec<(String, f64, f64)> {
     rows
 }
 
-/// The default settings meet the contract in every case.
-#[test]
-fn default_integration_meets_the_accuracy_contract() {
-    let rows = check(&default_simulation(), "default");
+fn assert_contract(rows: Vec<(String, f64, f64)>) {
     for (name, w, l) in rows {
         assert!(
             w <= WAVE_LIMIT,
@@ -228,22 +225,21 @@ fn default_integration_meets_the_accuracy_contract() {
     }
 }
 
-/// The exponential integrator (opt-in, `integrator = "exponential"`) meets the contract too.
+/// The default settings (the exponential integrator) meet the contract in every case.
 #[test]
-fn exponential_integrator_meets_the_accuracy_contract() {
+fn default_integration_meets_the_accuracy_contract() {
+    let sim = default_simulation();
+    assert_eq!(sim.integrator, IntegratorKind::Exponential);
+    assert_contract(check(&sim, "default (exponential)"));
+}
+
+/// DOPRI5 at its default tolerance (`integrator = "dopri5"`, the reference integrator)
+/// meets the contract too.
+#[test]
+fn dopri5_at_the_default_rtol_meets_the_accuracy_contract() {
     let mut sim = default_simulation();
-    sim.integrator = IntegratorKind::Exponential;
-    let rows = check(&sim, "exponential");
-    for (name, w, l) in rows {
-        assert!(
-            w <= WAVE_LIMIT,
-            "{name}: in-band waveform error {w:.3e} > {WAVE_LIMIT}"
-        );
-        assert!(
-            l <= LINE_LIMIT,
-            "{name}: mesh-line error {l:.3e} > {LINE_LIMIT}"
-        );
-    }
+    sim.integrator = IntegratorKind::Dopri5;
+    assert_contract(check(&sim, "dopri5"));
 }
 
 /// The measure can fail: a loose DOPRI5 tolerance (rtol 1e-2) breaks it.

@@ -331,7 +331,7 @@ pub struct SignalSection {
     /// Integrator relative tolerance, in [1e-12, 1e-2]. Default 3e-5 (`config::default_rtol`).
     #[serde(default = "default_rtol")]
     pub rtol: f64,
-    /// Time integrator, `"dopri5"` (default, adaptive, at `rtol`) or `"exponential"`
+    /// Time integrator, `"exponential"` (default) or `"dopri5"` (adaptive, at `rtol`)
     /// (`config::IntegratorKind`).
     #[serde(default)]
     pub integrator: IntegratorKind,
