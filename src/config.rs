@@ -271,7 +271,8 @@ fn default_duration() -> f64 {
 pub fn default_settle() -> f64 {
     0.05
 }
-/// Default relative tolerance of the DOPRI5 time integration: 3e-5.
+/// Default relative tolerance of the DOPRI5 time integration (`integrator = "dopri5"`; the
+/// default exponential integrator has a fixed step and no tolerance): 3e-5.
 ///
 /// Chosen on what users get, the band-limited accelerations of every DOF and the band-limited
 /// mesh forces of every mesh (`antialias::simulate`, 4× oversampling), against the same outputs

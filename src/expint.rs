@@ -49,19 +49,43 @@
 //! `tests/accuracy_contract.rs`. Per step the method does not allocate (contact states are
 //! built, and allocate, only when first met).
 //!
-//! **Status (measured 2026-12-17, nine cases of the accuracy contract, worst channel).** With
+//! **Accuracy (measured 2026-12-17, nine cases of the accuracy contract, worst channel).** With
 //! the quadratic input form ([`StepCoef`]) at [`MAX_STEP_S`] = 1/160 000 s the method meets the
-//! contract everywhere: waveform ≤ 7.9e-4, mesh lines ≤ 3.7e-3 (N = 5; healthy 3.3e-4 /
+//! contract everywhere: waveform ≤ 7.9e-4, mesh lines ≤ 3.8e-3 (N = 5; healthy 3.3e-4 /
 //! 1.3e-3, against 5.5e-4 / 2.3e-3 with the linear form). At 1/80 000 s it does not (sun
-//! Crack2 H lines 1.9e-2, N = 5 1.3e-2): the ringing of k_j(t) δ_j after each contact change
-//! is not polynomial over a step. Cost, counted with `valgrind --tool=callgrind` (deterministic;
-//! wall time on the shared machine is not) on `simulate --config datasets/chen2013.toml
-//! --duration 0.2`: 1.17e9 instructions against 0.77e9 for DOPRI5 at its default rtol, so
-//! DOPRI5 stays the default. The regular step is ≈ 11 000 instructions for ≈ 3 000 flops; the
-//! diagonalisation of the 12 contact states met is ≈ 19 M instructions each.
+//! Crack2 H lines 1.9e-2, N = 5 1.3e-2, healthy 7.4e-3): the ringing of k_j(t) δ_j after each
+//! contact change is not polynomial over a step.
+//!
+//! **Cost** (`valgrind --tool=callgrind`, deterministic, unlike wall time on the shared machine;
+//! `examples/sim_profile.rs`, one simulated second of chen2013 on the dataset path, i.e. the
+//! band-limited series the default housing sensors read): 1.19e9 instructions at constant
+//! speed and 1.67e9 on a +200 rpm ramp, against 2.11e9 and 2.14e9 for DOPRI5 at its default
+//! rtol (gearsynth 0.4.0's form of this integrator: 2.27e9 at constant speed). What made it
+//! cheaper, in order of effect:
+//! - only the outputs the caller reads ([`Integrator::select_outputs`]): on the band-limited
+//!   path the displacements of the DOFs the sensors derive series from, no velocities;
+//! - the step compiled for the model's size (3 to 6 planets, so every loop count is a
+//!   constant), split complex storage ([`split`]) and AVX2 kernels for its dot products and
+//!   updates ([`Kernels`]; same summation order as the portable code, so the same bits:
+//!   `tests/exponential_integrator.rs`);
+//! - the speed terms' input extrapolated in input space, and r(t + τ) from per-state rows
+//!   acting on z ([`Contact`] `rg`, `rk`) instead of rebuilding (η, η̇) every step;
+//! - φ-functions by a backward recurrence, the mesh system without pivoting ([`solve_dense`]),
+//!   eigenvectors by inverse iteration on the m × m quadratic pencil (≈ 9.5 M instructions per
+//!   contact state instead of 18.7 M), and a per-thread cache of contact states
+//!   ([`cached_contact`]) that a faulted run and its healthy twin share.
+//!
+//! A regular step is now ≈ 5 700 instructions (≈ 4 000 flops: the mesh system, the predictor,
+//! the mesh input and the impulse quadrature, and every second step the outputs). The 20×
+//! real-time goal (≤ 50 ms per simulated second) would need ≈ 300 ns per step at this step
+//! length, or a step of 1/80 000 s with a more accurate treatment of the within-step stiffness
+//! variation; neither is done.
 
 // Index loops over several parallel arrays are the clearest form of this numerical code.
 #![allow(clippy::needless_range_loop)]
+
+use std::cell::RefCell;
+use std::hash::{Hash, Hasher};
 
 use nalgebra::{Complex, DMatrix};
 
@@ -714,6 +738,83 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
     Ok(c)
 }
 
+/// Diagonalised contact states kept per thread across integrations, at most this many.
+const STATE_CACHE_LEN: usize = 96;
+
+/// One cached contact state and what it was built from.
+struct CachedState {
+    /// [`fingerprint`] of the model.
+    model: u64,
+    /// Bits of the regular step length.
+    step: u64,
+    key: Vec<u16>,
+    /// Bits of the frozen stiffnesses.
+    k_frozen: Vec<u64>,
+    state: Contact,
+}
+
+thread_local! {
+    /// Cached contact states, oldest first. A faulted run and its healthy twin share their
+    /// gearbox, operating point and grid, so the twin finds the healthy states of the run here
+    /// (≈ 1 ms each, 12 for the paper's gearbox).
+    static STATE_CACHE: RefCell<Vec<CachedState>> = const { RefCell::new(Vec::new()) };
+}
+
+/// Fingerprint of everything in the modal model that [`build_contact`] reads.
+fn fingerprint(md: &ModalModel) -> u64 {
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    (md.ndof, md.modes, md.meshes, md.constant_speed).hash(&mut h);
+    for v in [
+        &md.phi,
+        &md.mass,
+        &md.omega,
+        &md.damping,
+        &md.w,
+        &md.k_mean,
+        &md.load,
+        &md.gyro,
+        &md.centripetal,
+        &md.hvib,
+    ] {
+        v.len().hash(&mut h);
+        for x in v.iter() {
+            x.to_bits().hash(&mut h);
+        }
+    }
+    md.omega_ref.to_bits().hash(&mut h);
+    h.finish()
+}
+
+/// The state of `key` from this thread's cache, or built ([`build_contact`], a pure function
+/// of its inputs, so a cached state is the same bits as a new one) and cached.
+fn cached_contact(md: &ModalModel, fp: u64, key: &[u16], kf: &[f64], h: f64) -> Result<Contact> {
+    let kb: Vec<u64> = kf.iter().map(|x| x.to_bits()).collect();
+    let hit = STATE_CACHE.with(|c| {
+        c.borrow()
+            .iter()
+            .find(|e| e.model == fp && e.step == h.to_bits() && e.key == key && e.k_frozen == kb)
+            .map(|e| e.state.clone())
+    });
+    if let Some(c) = hit {
+        return Ok(c);
+    }
+    let c = build_contact(md, key, kf, h)?;
+    STATE_CACHE.with(|cache| {
+        let mut cache = cache.borrow_mut();
+        if cache.len() >= STATE_CACHE_LEN {
+            cache.remove(0);
+        }
+        cache.push(CachedState {
+            model: fp,
+            step: h.to_bits(),
+            key: key.to_vec(),
+            k_frozen: kb,
+            state: c.clone(),
+        });
+    });
+    Ok(c)
+}
+
 /// Solve the dense n × n system A x = b in place (A is destroyed, x in b). Returns false when
 /// a pivot vanishes.
 ///
@@ -858,6 +959,8 @@ pub struct ExpIntegrator {
     out_dofs: Vec<usize>,
     /// Velocities are not reported (left at zero).
     no_velocity: bool,
+    /// [`fingerprint`] of the model of the current call.
+    fingerprint: u64,
 }
 
 /// Size of a const-generic dimension: `C` when it is not 0, else the run-time `n`. The step is
@@ -937,7 +1040,8 @@ impl ExpIntegrator {
         let idx = match self.states.iter().position(|c| c.key == self.key) {
             Some(i) => i,
             None => {
-                self.states.push(build_contact(md, &self.key, &self.kf, h)?);
+                let c = cached_contact(md, self.fingerprint, &self.key, &self.kf, h)?;
+                self.states.push(c);
                 self.states.len() - 1
             }
         };
@@ -1374,6 +1478,7 @@ impl ExpIntegrator {
             ));
         }
         self.size(&md);
+        self.fingerprint = fingerprint(&md);
         self.with_impulse = with_impulse;
         // η = Φᵀ M q, η̇ = Φᵀ M q̇.
         for i in 0..m {

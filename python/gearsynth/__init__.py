@@ -156,8 +156,8 @@ def simulate(
     The 3(N+3)-DOF model of Lin & Parker (1999) in the rotating carrier frame with the
     time-varying mesh stiffness of Chen & Shao (2013), integrated after the config's settling
     interval and band-limited before decimation to the output rate (``oversampling``: 1–16).
-    ``duration`` (s) overrides ``[simulation] duration_s``; ``integrator`` (``"dopri5"`` or
-    ``"exponential"``) overrides ``[simulation] integrator``. With ``out`` the CLI's HDF5 file
+    ``duration`` (s) overrides ``[simulation] duration_s``; ``integrator`` (``"exponential"``, the
+    default, or ``"dopri5"``) overrides ``[simulation] integrator``. With ``out`` the CLI's HDF5 file
     (``gearsynth simulate --out``, float32) is written as well.
 
     Returns a dict: ``sampling_rate_hz``, ``t0_s``, ``speed_rpm``, ``torque_nm``,

@@ -54,8 +54,8 @@ pub struct SimulateArgs {
     /// modes at a 20 kHz rate). See `gearsynth::antialias`.
     #[arg(long, default_value_t = 4)]
     pub oversampling: usize,
-    /// Time integrator, overriding `[simulation] integrator`: dopri5 (the default, adaptive
-    /// reference at `rtol`) or exponential (`gearsynth::expint`).
+    /// Time integrator, overriding `[simulation] integrator`: exponential (the default,
+    /// `gearsynth::expint`) or dopri5 (the adaptive reference, at `rtol`).
     #[arg(long)]
     pub integrator: Option<String>,
     /// Also run the fixed-sensor model (the config's `[sensors]` table, defaults otherwise) and
