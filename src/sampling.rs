@@ -17,6 +17,9 @@ use crate::error::{Error, Result};
 pub const UNIT_STREAM_BASE: u64 = 1 << 62;
 /// First stream number used for split shuffles.
 pub const SPLIT_STREAM_BASE: u64 = 1 << 61;
+/// First stream number used for the severity-by-design redraws (run `r` uses
+/// `SEVERITY_STREAM_BASE + r`).
+pub const SEVERITY_STREAM_BASE: u64 = 1 << 63;
 
 /// The ChaCha8 stream `stream` under the master seed `seed`.
 pub fn stream_rng(seed: u64, stream: u64) -> ChaCha8Rng {

@@ -333,3 +333,105 @@ fn every_shipped_recipe_parses() {
     }
     assert!(seen >= 4, "found only {seen} recipes in {dir}");
 }
+
+/// Severity by design (`faults.severity_classes`): every faulted run lands in a class of
+/// positive weight, the classes are shared by the weights (binomial bounds), the location and
+/// tooth of each run are those of the plain recipe, and an unreachable class is refused naming
+/// the field.
+#[test]
+fn severity_classes_put_faulted_runs_in_the_asked_classes() {
+    use gearsynth::dataset::schema::{LabelSchema, SeverityClass};
+    use gearsynth::stiffness::fault_tables;
+    // Planet cracks: with q0 ≤ 1.5 mm a planet crack spans all three classes (a sun crack stays
+    // below the severe bin, 0.118 at most, which the refusal below checks).
+    let base = recipe_with("runs = 24", "runs = 90").replacen(
+        "location_weights = { sun = 1.0, planet = 1.0 }",
+        "location_weights = { sun = 0.0, planet = 1.0 }",
+        1,
+    );
+    let plain = Recipe::parse(&base, "plain.toml").unwrap();
+    let text = base.replacen(
+        "[faults]",
+        "[faults]\nseverity_classes = { incipient = 1.0, moderate = 1.0, severe = 2.0 }",
+        1,
+    );
+    let r = Recipe::parse(&text, "designed.toml").unwrap();
+    let bins = LabelSchema::builtin().severity_classes;
+    let mut counts = [0usize; 4];
+    for run in 0..90 {
+        let c = r.sample_run(run).unwrap();
+        let p = plain.sample_run(run).unwrap();
+        // The run's other draws are those of the plain recipe.
+        assert_eq!(c.noise_seed, p.noise_seed);
+        assert_eq!(c.operating, p.operating);
+        assert_eq!(c.fault.is_some(), p.fault.is_some());
+        let Some(f) = &c.fault else { continue };
+        assert_eq!(
+            f.site,
+            p.fault.as_ref().unwrap().site,
+            "run {run}: location kept"
+        );
+        let healthy = fault_tables(&c.gearbox, None).unwrap();
+        let tables = fault_tables(&c.gearbox, Some(f)).unwrap();
+        let s = gearsynth::pipeline::severity(&healthy, &tables, Some(f));
+        let class = bins.classify(true, s);
+        counts[class as usize] += 1;
+        // The recorded parameters are the crack's.
+        let [q0, wc, _, angle] = c.crack_mm_deg;
+        assert!(
+            (f.crack.q0 - q0 * 1e-3).abs() < 1e-12 && f.crack.wc_ratio == wc,
+            "run {run}"
+        );
+        assert!(
+            (f.crack.angle.to_degrees() - angle).abs() < 1e-9,
+            "run {run}"
+        );
+    }
+    let faulted: usize = counts[1..].iter().sum();
+    assert!(faulted > 40, "{counts:?}");
+    // Shares 1/4, 1/4, 1/2 of the faulted runs: each count within 4 binomial sd.
+    for (class, share) in [(1, 0.25), (2, 0.25), (3, 0.5)] {
+        let n = faulted as f64;
+        let (mean, sd) = (n * share, (n * share * (1.0 - share)).sqrt());
+        let k = counts[class] as f64;
+        assert!(
+            (k - mean).abs() <= 4.0 * sd,
+            "class {class}: {k} of {n} ({counts:?})"
+        );
+    }
+    assert_eq!(counts[SeverityClass::Healthy as usize], 0);
+    // A class the crack distributions cannot reach (severe for a sun crack here) is refused
+    // when its run is drawn (`generate` draws every run before simulating any), with the
+    // severities it reached.
+    let sun = Recipe::parse(
+        &text.replacen(
+            "location_weights = { sun = 0.0, planet = 1.0 }",
+            "location_weights = { sun = 1.0, planet = 0.0 }",
+            1,
+        ),
+        "sun.toml",
+    )
+    .unwrap();
+    let e = (0..90)
+        .find_map(|run| sun.sample_run(run).err())
+        .expect("an unreachable class must be refused")
+        .to_string();
+    assert!(
+        e.contains("faults.severity_classes")
+            && e.contains("sampled in run")
+            && e.contains("severities drawn"),
+        "{e}"
+    );
+    let e = err(&text.replacen(
+        "severity_classes = { incipient = 1.0, moderate = 1.0, severe = 2.0 }",
+        "severity_classes = { incipient = 0.0 }",
+        1,
+    ));
+    assert!(e.contains("faults.severity_classes"), "{e}");
+    let e = err(&text.replacen(
+        "severity_classes = { incipient = 1.0, moderate = 1.0, severe = 2.0 }",
+        "severity_classes = { incipient = 1.0, mild = 1.0 }",
+        1,
+    ));
+    assert!(e.contains("mild"), "{e}");
+}

@@ -24,8 +24,12 @@ use crate::config::{
     Crack, CrackSite, Fault, Gearbox, GearboxSection, IntegratorKind, Operating, OperatingSection,
     Simulation, SimulationSection, SpeedProfileKind,
 };
+use crate::dataset::schema::{LabelSchema, SeverityClass};
 use crate::error::{check_range, Error, InputError, Result};
-use crate::sampling::{choose_weighted, run_rng, stream_rng, Dist, UNIT_STREAM_BASE};
+use crate::sampling::{
+    choose_weighted, run_rng, stream_rng, Dist, SEVERITY_STREAM_BASE, UNIT_STREAM_BASE,
+};
+use crate::stiffness;
 
 fn one() -> f64 {
     1.0
@@ -178,7 +182,42 @@ pub struct FaultsSection {
     /// Crack inclination (deg), in [0, 89]. Default 60 (Table 1).
     #[serde(default = "default_angle")]
     pub angle_deg: Dist,
+    /// Severity by design: target weights of the severity classes among the faulted runs
+    /// ([`SeverityWeights`]). Default none: the crack distributions alone set the classes.
+    #[serde(default)]
+    pub severity_classes: Option<SeverityWeights>,
 }
+
+/// `faults.severity_classes`: relative weights of `incipient`, `moderate` and `severe`
+/// (labels/schema.toml bins) among the faulted runs; a class left out weighs 0.
+///
+/// Method (rejection through the stiffness tables): a faulted run draws its target class from
+/// these weights (its own random stream, so a recipe without the table draws exactly as
+/// before), keeps its fault location and tooth, and keeps its crack (q0_mm, wc_ratio, q2_mm,
+/// angle_deg) if its severity s = 1 − K_min,cracked/K_min,healthy falls in the class's bin;
+/// otherwise it redraws the four crack parameters from their distributions until one does, at
+/// most [`SEVERITY_MAX_DRAWS`] times (then the recipe is refused, naming the class and the
+/// run). The result is the crack distributions conditioned on the class, mixed with the
+/// target weights, so each faulted run's class is the target class exactly and the class
+/// shares over the runs are the weights in expectation. Each draw costs one stiffness table of
+/// the new crack (≈ 3 ms).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct SeverityWeights {
+    /// Weight of `incipient` (≥ 0). Default 0.
+    #[serde(default)]
+    pub incipient: f64,
+    /// Weight of `moderate` (≥ 0). Default 0.
+    #[serde(default)]
+    pub moderate: f64,
+    /// Weight of `severe` (≥ 0). Default 0.
+    #[serde(default)]
+    pub severe: f64,
+}
+
+/// Most crack draws per run for [`SeverityWeights`] (a class that takes more is refused: its
+/// probability under the crack distributions is below ≈ 1/100).
+pub const SEVERITY_MAX_DRAWS: usize = 500;
 
 /// `faults.q2_rule`: how a q2 draw above q0 is handled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -207,6 +246,7 @@ impl Default for FaultsSection {
             q2_mm: zero_dist(),
             q2_rule: Q2Rule::Refuse,
             angle_deg: default_angle(),
+            severity_classes: None,
         }
     }
 }
@@ -748,6 +788,21 @@ impl Recipe {
                 "sun + planet must be > 0 when healthy_fraction < 1",
             ));
         }
+        if let Some(sw) = &f.severity_classes {
+            for (name, v) in [
+                ("incipient", sw.incipient),
+                ("moderate", sw.moderate),
+                ("severe", sw.severe),
+            ] {
+                check_range(&format!("faults.severity_classes.{name}"), v, 0.0, 1e9, "")?;
+            }
+            if sw.incipient + sw.moderate + sw.severe <= 0.0 {
+                return Err(Error::input(
+                    "faults.severity_classes",
+                    "at least one of incipient, moderate, severe must have a weight > 0",
+                ));
+            }
+        }
         if let Some(pw) = &f.planet_weights {
             if pw.len() != gearbox.planets {
                 return Err(Error::input(
@@ -1122,6 +1177,58 @@ impl Recipe {
         self.file.signal.windows_per_run
     }
 
+    /// Severity by design ([`SeverityWeights`]): the target class of faulted run `run` and a
+    /// crack that lands in it, starting from `first` (q0, Wc/W, q2, angle) and redrawing with
+    /// `draw` from the run's severity stream. Sets `fault.crack` and returns the parameters.
+    fn crack_in_class(
+        &self,
+        run: u64,
+        weights: &SeverityWeights,
+        gearbox: &Gearbox,
+        fault: &mut Fault,
+        first: [f64; 4],
+        draw: &dyn Fn(&mut rand_chacha::ChaCha8Rng) -> [f64; 4],
+    ) -> Result<[f64; 4]> {
+        let mut rng = stream_rng(self.file.dataset.seed, SEVERITY_STREAM_BASE + run);
+        let classes = [
+            SeverityClass::Incipient,
+            SeverityClass::Moderate,
+            SeverityClass::Severe,
+        ];
+        let target = classes[choose_weighted(
+            &mut rng,
+            &[weights.incipient, weights.moderate, weights.severe],
+        )];
+        let bins = LabelSchema::builtin().severity_classes;
+        let healthy = stiffness::fault_tables(gearbox, None)?;
+        let mut params = first;
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for _ in 0..SEVERITY_MAX_DRAWS {
+            let tables = stiffness::fault_tables(gearbox, Some(fault))?;
+            let s = crate::pipeline::severity(&healthy, &tables, Some(fault));
+            if bins.classify(true, s) == target {
+                return Ok(params);
+            }
+            (lo, hi) = (lo.min(s), hi.max(s));
+            params = draw(&mut rng);
+            let [q0, wc, q2, angle] = params;
+            fault.crack = Crack::from_mm_deg("faults", q0, wc, q2, angle)?;
+            check_crack_on_tooth(gearbox, fault)?;
+        }
+        let schema = LabelSchema::builtin();
+        let name = &schema.class_names("severity_class")[target as usize];
+        Err(Error::input(
+            "faults.severity_classes",
+            format!(
+                "no crack of class {name} (severity bins: incipient < {}, severe ≥ {}) in \
+                 {SEVERITY_MAX_DRAWS} draws of faults.q0_mm, wc_ratio, q2_mm and angle_deg at \
+                 this run's fault location (severities drawn: {lo:.4}..{hi:.4}): widen those \
+                 distributions or give {name} weight 0",
+                bins.incipient_below, bins.severe_from
+            ),
+        ))
+    }
+
     /// Draw run `run` (deterministic in the master seed and `run` only).
     pub fn sample_run(&self, run: u64) -> Result<RunCase> {
         let mut rng = run_rng(self.file.dataset.seed, run);
@@ -1151,11 +1258,15 @@ impl Recipe {
             ToothRule::Uniform => tooth_draw,
             ToothRule::Zero => 0,
         };
-        let q0 = f.q0_mm.sample(&mut rng);
-        let wc = f.wc_ratio.sample(&mut rng);
-        let q2_draw = f.q2_mm.sample(&mut rng);
-        let q2 = if wc < 1.0 { 0.0 } else { q2_draw.min(q0) };
-        let angle = f.angle_deg.sample(&mut rng);
+        let draw_crack = |rng: &mut rand_chacha::ChaCha8Rng| {
+            let q0 = f.q0_mm.sample(rng);
+            let wc = f.wc_ratio.sample(rng);
+            let q2_draw = f.q2_mm.sample(rng);
+            let q2 = if wc < 1.0 { 0.0 } else { q2_draw.min(q0) };
+            let angle = f.angle_deg.sample(rng);
+            [q0, wc, q2, angle]
+        };
+        let mut crack_mm_deg = draw_crack(&mut rng);
         let pw = &o.speed_profile_weights;
         let profile = [
             SpeedProfileKind::Constant,
@@ -1185,6 +1296,7 @@ impl Recipe {
             } else {
                 CrackSite::Planet { planet, tooth }
             };
+            let [q0, wc, q2, angle] = crack_mm_deg;
             let crack = Crack::from_mm_deg("faults", q0, wc, q2, angle).map_err(ctx)?;
             Some(Fault {
                 site,
@@ -1213,8 +1325,14 @@ impl Recipe {
         let operating = Operating::from_section(&operating_section).map_err(ctx)?;
         let unit_id = (run % self.units.len() as u64) as usize;
         let (gearbox_section, gearbox) = self.unit_gearbox(unit_id).map_err(ctx)?;
-        if let Some(f) = &fault {
-            check_crack_on_tooth(&gearbox, f).map_err(ctx)?;
+        let mut fault = fault;
+        if let Some(flt) = fault.as_mut() {
+            check_crack_on_tooth(&gearbox, flt).map_err(ctx)?;
+            if let Some(sw) = &f.severity_classes {
+                crack_mm_deg = self
+                    .crack_in_class(run, sw, &gearbox, flt, crack_mm_deg, &draw_crack)
+                    .map_err(ctx)?;
+            }
         }
         let s = &self.file.signal;
         Ok(RunCase {
@@ -1224,11 +1342,7 @@ impl Recipe {
             noise_seed,
             gearbox_section,
             gearbox,
-            crack_mm_deg: if healthy {
-                [0.0; 4]
-            } else {
-                [q0, wc, q2, angle]
-            },
+            crack_mm_deg: if healthy { [0.0; 4] } else { crack_mm_deg },
             fault,
             operating_section,
             operating,
