@@ -314,7 +314,9 @@ def test_ctrl_c_stops_generate_and_leaves_no_file(tmp_path):
     import tomllib  # noqa: F401
 
     r = small_recipe()
-    r["dataset"]["runs"] = 40
+    # Long enough to be running well after the signal (40 runs took ≈ 2.5 s with 0.5.0's
+    # integrator, and the interrupt could land as generation ended); it stops at the signal.
+    r["dataset"]["runs"] = 400
     recipe = tmp_path / "long.toml"
     recipe.write_text(gs.Stream(r, stop_run=0).recipe_text)
     out = tmp_path / "out" / "long.h5"
