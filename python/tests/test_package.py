@@ -314,13 +314,20 @@ def test_ctrl_c_stops_generate_and_leaves_no_file(tmp_path):
     import tomllib  # noqa: F401
 
     r = small_recipe()
-    # Long enough to be running well after the signal (40 runs took ≈ 2.5 s with 0.5.0's
-    # integrator, and the interrupt could land as generation ended); it stops at the signal.
+    # Long enough to be running well after the signal on a fast machine; it stops at the
+    # signal.
     r["dataset"]["runs"] = 400
     recipe = tmp_path / "long.toml"
     recipe.write_text(gs.Stream(r, stop_run=0).recipe_text)
     out = tmp_path / "out" / "long.h5"
-    code = "import sys, gearsynth as gs; gs.generate(sys.argv[1], sys.argv[2], threads=1)"
+    # Python leaves SIGINT ignored when it starts with it ignored (a job started in the
+    # background by a non-interactive shell, as some CI runners do): the child installs the
+    # default KeyboardInterrupt handler itself, as an interactive session has it.
+    code = (
+        "import signal, sys, gearsynth as gs; "
+        "signal.signal(signal.SIGINT, signal.default_int_handler); "
+        "gs.generate(sys.argv[1], sys.argv[2], threads=1)"
+    )
     p = subprocess.Popen([sys.executable, "-c", code, str(recipe), str(out)],
                          stderr=subprocess.PIPE, text=True)
     time.sleep(2.5)
