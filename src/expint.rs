@@ -952,8 +952,6 @@ pub struct ExpIntegrator {
     /// The previous step had the regular length and lies in the current contact state, so
     /// g₋ and u₋ are valid and the quadratic input form applies.
     hist: bool,
-    /// Contact states diagonalised in the last call.
-    pub contact_states: usize,
     /// DOFs whose displacement is reported (all when empty), see
     /// [`Integrator::select_outputs`].
     out_dofs: Vec<usize>,
@@ -1564,7 +1562,6 @@ impl ExpIntegrator {
             self.emit::<K, M>(out, next_out, grid.time(next_out), (n, nm));
             next_out += 1;
         }
-        self.contact_states = self.states.len();
         stats.contact_states = self.states.len() as u64;
         Ok(stats)
     }
