@@ -20,6 +20,10 @@ pub const SPLIT_STREAM_BASE: u64 = 1 << 61;
 /// First stream number used for the severity-by-design redraws (run `r` uses
 /// `SEVERITY_STREAM_BASE + r`).
 pub const SEVERITY_STREAM_BASE: u64 = 1 << 63;
+/// First stream number used for the exact-balance plan (`faults.balance = "exact"`): unit `u`
+/// shuffles its classes with `BALANCE_STREAM_BASE + u`, and class `c` stratifies its speeds
+/// with `BALANCE_STREAM_BASE + (1 << 32) + c`.
+pub const BALANCE_STREAM_BASE: u64 = 3 << 62;
 
 /// The ChaCha8 stream `stream` under the master seed `seed`.
 pub fn stream_rng(seed: u64, stream: u64) -> ChaCha8Rng {
@@ -229,6 +233,34 @@ impl Dist {
         Ok(())
     }
 
+    /// The value at probability `u` ∈ [0, 1] of the distribution's inverse CDF, F⁻¹(u), for
+    /// stratified sampling: `fixed` → value; `uniform` → min + u (max − min); `log_uniform` →
+    /// exp(ln min + u (ln max − ln min)); `choice` → the first value whose cumulative weight
+    /// share exceeds u. `None` for `normal` (its truncated inverse CDF is not implemented;
+    /// callers draw it with [`Dist::sample`] instead).
+    pub fn quantile(&self, u: f64) -> Option<f64> {
+        let u = u.clamp(0.0, 1.0);
+        match self {
+            Dist::Fixed { value } => Some(*value),
+            Dist::Uniform { min, max } => Some(min + u * (max - min)),
+            Dist::LogUniform { min, max } => Some((min.ln() + u * (max.ln() - min.ln())).exp()),
+            Dist::Normal { .. } => None,
+            Dist::Choice { values, weights } => {
+                let w = weights.clone().unwrap_or(vec![1.0; values.len()]);
+                let total: f64 = w.iter().sum();
+                let mut acc = 0.0;
+                for (v, wi) in values.iter().zip(&w) {
+                    acc += wi / total;
+                    if u < acc {
+                        return Some(*v);
+                    }
+                }
+                let last = w.iter().rposition(|&x| x > 0.0).unwrap_or(0);
+                Some(values[last])
+            }
+        }
+    }
+
     /// Draw one value.
     pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
         match self {
@@ -295,6 +327,35 @@ mod tests {
         toml::from_str::<W>(&format!("d = {s}"))
             .map(|w| w.d)
             .map_err(|e| e.message().to_string())
+    }
+
+    #[test]
+    fn quantile_inverts_the_cdf() {
+        let u = Dist::Uniform {
+            min: 600.0,
+            max: 1800.0,
+        };
+        assert_eq!(u.quantile(0.25), Some(900.0));
+        let l = Dist::LogUniform {
+            min: 1.0,
+            max: 100.0,
+        };
+        assert!((l.quantile(0.5).unwrap() - 10.0).abs() < 1e-12);
+        let c = Dist::Choice {
+            values: vec![1.0, 2.0, 3.0],
+            weights: Some(vec![1.0, 0.0, 3.0]),
+        };
+        assert_eq!(c.quantile(0.2), Some(1.0));
+        assert_eq!(c.quantile(0.3), Some(3.0));
+        assert_eq!(c.quantile(1.0), Some(3.0));
+        assert_eq!(Dist::fixed(5.0).quantile(0.9), Some(5.0));
+        let n = Dist::Normal {
+            mean: 0.0,
+            sd: 1.0,
+            min: -1.0,
+            max: 1.0,
+        };
+        assert_eq!(n.quantile(0.5), None);
     }
 
     #[test]

@@ -435,3 +435,125 @@ fn severity_classes_put_faulted_runs_in_the_asked_classes() {
     ));
     assert!(e.contains("mild"), "{e}");
 }
+
+/// `faults.balance = "exact"`: the class counts (healthy, location × severity class) are the
+/// largest-remainder apportionment of the runs, every unit holds its share of every class to
+/// within one run, each class covers the speed range stratified (every quarter of the range
+/// within two runs of its share), the severity of each faulted run is its planned class, and
+/// the stratified, held-out-unit and held-out-speed test parts inherit the balance.
+#[test]
+fn exact_balance_fixes_class_counts_per_unit_speed_bin_and_split() {
+    use gearsynth::dataset::schema::LabelSchema;
+    use gearsynth::dataset::splits::{build_splits, RunInfo};
+    use gearsynth::stiffness::fault_tables;
+    let text = recipe_with("runs = 24", "runs = 120")
+        .replacen(
+            "location_weights = { sun = 1.0, planet = 1.0 }",
+            "location_weights = { sun = 0.0, planet = 1.0 }\nbalance = \"exact\"\n\
+             severity_classes = { incipient = 1.0, moderate = 1.0, severe = 2.0 }",
+            1,
+        )
+        .replacen(
+            "test = 0.2",
+            "test = 0.2\nstrategies = [\"stratified\", \"held_out_unit\", \"held_out_speed\"]",
+            1,
+        );
+    let r = Recipe::parse(&text, "exact.toml").unwrap();
+    let bins = LabelSchema::builtin().severity_classes;
+    // healthy 0.3, planet incipient/moderate/severe 0.175/0.175/0.35 of 120 runs.
+    let want = [36usize, 21, 21, 42];
+    let mut count = [0usize; 4];
+    let mut per_unit = [[0usize; 4]; 3];
+    let mut per_quarter = [[0usize; 4]; 4];
+    let mut infos = Vec::new();
+    for run in 0..120u64 {
+        let c = r.sample_run(run).unwrap();
+        let class = match &c.fault {
+            None => 0,
+            Some(f) => {
+                assert!(matches!(f.site, CrackSite::Planet { .. }), "run {run}");
+                let h = fault_tables(&c.gearbox, None).unwrap();
+                let t = fault_tables(&c.gearbox, Some(f)).unwrap();
+                bins.classify(true, gearsynth::pipeline::severity(&h, &t, Some(f))) as usize
+            }
+        };
+        count[class] += 1;
+        per_unit[c.unit_id][class] += 1;
+        let s = c.operating_section.speed_rpm;
+        assert!((600.0..=1800.0).contains(&s));
+        per_quarter[(((s - 600.0) / 300.0) as usize).min(3)][class] += 1;
+        infos.push(RunInfo {
+            run_id: run,
+            first_sample: run,
+            n_windows: 1,
+            fault_component: c.fault_component(),
+            severity_class: class as i32,
+            speed_rpm: s,
+            unit_id: c.unit_id as i32,
+        });
+    }
+    assert_eq!(count, want);
+    for u in 0..3 {
+        for k in 0..4 {
+            let d = per_unit[u][k] as f64 - want[k] as f64 / 3.0;
+            assert!(d.abs() < 1.0, "unit {u} class {k}: {per_unit:?}");
+        }
+    }
+    for q in 0..4 {
+        for k in 0..4 {
+            let d = per_quarter[q][k] as f64 - want[k] as f64 / 4.0;
+            assert!(
+                d.abs() <= 2.0,
+                "speed quarter {q} class {k}: {per_quarter:?}"
+            );
+        }
+    }
+    let splits = build_splits(&r, &infos).unwrap();
+    for s in &splits {
+        let mut test = [0usize; 4];
+        for &i in &s.test {
+            test[infos[i as usize].severity_class as usize] += 1;
+        }
+        let share = match s.strategy.as_str() {
+            "stratified" => 0.2,
+            "held_out_unit" => 1.0 / 3.0,
+            _ => 0.25,
+        };
+        for k in 0..4 {
+            let d = test[k] as f64 - want[k] as f64 * share;
+            assert!(
+                d.abs() <= 2.0,
+                "{} test part class {k}: {test:?}",
+                s.strategy
+            );
+        }
+    }
+    // The same plan from any parse; runs beyond dataset.runs are refused, naming the field.
+    let again = Recipe::parse(&text, "exact.toml").unwrap();
+    assert_eq!(
+        again.sample_run(77).unwrap().fault,
+        r.sample_run(77).unwrap().fault
+    );
+    let e = r.sample_run(120).unwrap_err().to_string();
+    assert!(e.contains("faults.balance") && e.contains("run 120"), "{e}");
+    // Independent balance (the default) draws exactly as before the field existed.
+    let plain = Recipe::parse(&recipe_with("runs = 24", "runs = 120"), "p.toml").unwrap();
+    let indep = Recipe::parse(
+        &recipe_with("runs = 24", "runs = 120").replacen(
+            "[faults]",
+            "[faults]\nbalance = \"independent\"",
+            1,
+        ),
+        "i.toml",
+    )
+    .unwrap();
+    for run in [0, 5, 119] {
+        let (a, b) = (
+            plain.sample_run(run).unwrap(),
+            indep.sample_run(run).unwrap(),
+        );
+        assert_eq!((a.fault, a.operating), (b.fault, b.operating));
+    }
+    let e = err(&recipe_with("[faults]", "[faults]\nbalance = \"perfect\""));
+    assert!(e.contains("perfect") || e.contains("balance"), "{e}");
+}

@@ -7,6 +7,7 @@
 //! deterministic synthetic source (in the tests); `crate::pipeline::physics_source` is the place
 //! where the real pipeline is wired.
 
+pub mod balance;
 pub mod column;
 pub mod generate;
 pub mod h5;

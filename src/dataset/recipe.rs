@@ -15,6 +15,7 @@
 //! (balanced), and unit `u`'s spread factors come from stream `UNIT_STREAM_BASE + u`.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -24,6 +25,7 @@ use crate::config::{
     Crack, CrackSite, Fault, Gearbox, GearboxSection, IntegratorKind, Operating, OperatingSection,
     Simulation, SimulationSection, SpeedProfileKind,
 };
+use crate::dataset::balance::BalancePlan;
 use crate::dataset::schema::{LabelSchema, SeverityClass};
 use crate::error::{check_range, Error, InputError, Result};
 use crate::sampling::{
@@ -186,6 +188,24 @@ pub struct FaultsSection {
     /// ([`SeverityWeights`]). Default none: the crack distributions alone set the classes.
     #[serde(default)]
     pub severity_classes: Option<SeverityWeights>,
+    /// How runs get their class: `"independent"` (default: each run draws healthy, location
+    /// and severity class from its own stream, shares hold in expectation) or `"exact"` (a
+    /// plan fixed before the runs makes the class counts exact overall, per unit and per
+    /// speed stratum: [`crate::dataset::balance`]).
+    #[serde(default)]
+    pub balance: Balance,
+}
+
+/// `faults.balance`: independent draws per run, or an exact plan
+/// ([`crate::dataset::balance::BalancePlan`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Balance {
+    /// Each run draws its class independently (default).
+    #[default]
+    Independent,
+    /// Class counts exact by a seeded plan.
+    Exact,
 }
 
 /// `faults.severity_classes`: relative weights of `incipient`, `moderate` and `severe`
@@ -247,6 +267,7 @@ impl Default for FaultsSection {
             q2_rule: Q2Rule::Refuse,
             angle_deg: default_angle(),
             severity_classes: None,
+            balance: Balance::Independent,
         }
     }
 }
@@ -591,6 +612,8 @@ pub struct Recipe {
     pub simulation: Simulation,
     /// Unit factors, one per unit.
     pub units: Vec<UnitFactors>,
+    /// The exact-balance plan when `faults.balance = "exact"`.
+    pub balance: Option<Arc<BalancePlan>>,
 }
 
 /// Fixed part of the peak-memory estimate [`Recipe::peak_memory_bytes`] (bytes): the process,
@@ -1087,6 +1110,18 @@ impl Recipe {
             .iter()
             .map(|b| format!("{b:02x}"))
             .collect();
+        let balance = (file.faults.balance == Balance::Exact).then(|| {
+            let f = &file.faults;
+            Arc::new(BalancePlan::new(
+                file.dataset.seed,
+                runs,
+                units.len(),
+                f.healthy_fraction,
+                [f.location_weights.sun, f.location_weights.planet],
+                f.severity_classes
+                    .map(|w| [w.incipient, w.moderate, w.severe]),
+            ))
+        });
         let recipe = Recipe {
             source_name: source.to_string(),
             text: text.to_string(),
@@ -1096,6 +1131,7 @@ impl Recipe {
             window_hop: hop,
             simulation,
             units,
+            balance,
             file,
         };
         // Every unit gearbox must itself be valid (e.g. damping × factor ≤ 0.5).
@@ -1177,13 +1213,16 @@ impl Recipe {
         self.file.signal.windows_per_run
     }
 
-    /// Severity by design ([`SeverityWeights`]): the target class of faulted run `run` and a
-    /// crack that lands in it, starting from `first` (q0, Wc/W, q2, angle) and redrawing with
-    /// `draw` from the run's severity stream. Sets `fault.crack` and returns the parameters.
+    /// Severity by design ([`SeverityWeights`]): a crack of faulted run `run` that lands in
+    /// class `target` (`None`: drawn from `weights` on the run's severity stream), starting
+    /// from `first` (q0, Wc/W, q2, angle) and redrawing with `draw` from that stream. Sets
+    /// `fault.crack` and returns the parameters.
+    #[allow(clippy::too_many_arguments)]
     fn crack_in_class(
         &self,
         run: u64,
         weights: &SeverityWeights,
+        target: Option<SeverityClass>,
         gearbox: &Gearbox,
         fault: &mut Fault,
         first: [f64; 4],
@@ -1195,10 +1234,15 @@ impl Recipe {
             SeverityClass::Moderate,
             SeverityClass::Severe,
         ];
-        let target = classes[choose_weighted(
-            &mut rng,
-            &[weights.incipient, weights.moderate, weights.severe],
-        )];
+        let target = match target {
+            Some(t) => t,
+            None => {
+                classes[choose_weighted(
+                    &mut rng,
+                    &[weights.incipient, weights.moderate, weights.severe],
+                )]
+            }
+        };
         let bins = LabelSchema::builtin().severity_classes;
         let healthy = stiffness::fault_tables(gearbox, None)?;
         let mut params = first;
@@ -1234,15 +1278,34 @@ impl Recipe {
         let mut rng = run_rng(self.file.dataset.seed, run);
         let f = &self.file.faults;
         let o = &self.file.operating;
+        let plan = match &self.balance {
+            Some(p) if run >= p.runs() => {
+                return Err(Error::input(
+                    "faults.balance",
+                    format!(
+                        "\"exact\" plans runs 0..{} (dataset.runs) only; run {run} is outside \
+                         (use balance = \"independent\" to draw runs beyond dataset.runs)",
+                        p.runs()
+                    ),
+                )
+                .in_file(&self.source_name))
+            }
+            Some(p) => Some(p.cell(run)),
+            None => None,
+        };
         let noise_seed: u64 = rng.gen();
-        let healthy = rng.gen::<f64>() < f.healthy_fraction;
+        let mut healthy = rng.gen::<f64>() < f.healthy_fraction;
         let lw = &f.location_weights;
         let location_w = if lw.sun + lw.planet > 0.0 {
             [lw.sun, lw.planet]
         } else {
             [1.0, 1.0] // every run is healthy; the draw is made but unused
         };
-        let location = choose_weighted(&mut rng, &location_w);
+        let mut location = choose_weighted(&mut rng, &location_w);
+        if let Some(cell) = plan {
+            healthy = cell.location.is_none();
+            location = cell.location.unwrap_or(location);
+        }
         let planets = self.gearbox.planets;
         let planet = choose_weighted(
             &mut rng,
@@ -1273,7 +1336,15 @@ impl Recipe {
             SpeedProfileKind::Ramp,
             SpeedProfileKind::Sinusoidal,
         ][choose_weighted(&mut rng, &[pw.constant, pw.ramp, pw.sinusoidal])];
-        let speed = o.speed_rpm.sample(&mut rng);
+        let speed = match &self.balance {
+            Some(p) => {
+                let u = p.speed_probability(run, &mut rng);
+                o.speed_rpm
+                    .quantile(u)
+                    .unwrap_or_else(|| o.speed_rpm.sample(&mut rng))
+            }
+            None => o.speed_rpm.sample(&mut rng),
+        };
         let torque = o.torque_nm.sample(&mut rng);
         let ramp = o.ramp_delta_rpm.sample(&mut rng);
         let sfa = o.speed_fluctuation_rpm.sample(&mut rng);
@@ -1330,7 +1401,15 @@ impl Recipe {
             check_crack_on_tooth(&gearbox, flt).map_err(ctx)?;
             if let Some(sw) = &f.severity_classes {
                 crack_mm_deg = self
-                    .crack_in_class(run, sw, &gearbox, flt, crack_mm_deg, &draw_crack)
+                    .crack_in_class(
+                        run,
+                        sw,
+                        plan.and_then(|c| c.severity),
+                        &gearbox,
+                        flt,
+                        crack_mm_deg,
+                        &draw_crack,
+                    )
                     .map_err(ctx)?;
             }
         }

@@ -7,11 +7,13 @@
 //! by `run_id` before a seeded shuffle (ChaCha8 stream `SPLIT_STREAM_BASE + k` for strategy k).
 //!
 //! Strategies:
-//! - `stratified`: within each `fault_component` class, runs are shuffled and the first
-//!   round(test·n) go to test, the next round(val·n) to val, the rest to train.
+//! - `stratified`: within each class of (`fault_component`, `severity_class`), runs are
+//!   shuffled and the first round(test·n) go to test, the next round(val·n) to val, the rest to
+//!   train. With `faults.balance = "exact"` the class counts themselves are exact, so every
+//!   part holds its share of every class to within rounding.
 //! - `held_out_speed`: `speed_bins` equal-width bins over the support of the recipe's
 //!   `operating.speed_rpm`; runs in `test_speed_bins` (default: the highest bin) are test; the
-//!   others are split stratified into train/val with ratio train : val.
+//!   others are split stratified (same classes) into train/val with ratio train : val.
 //! - `held_out_unit`: runs of `test_units` (default: the last unit) are test; others as above.
 //! - `severe_to_incipient`: faulted runs go by severity class — severe → train, moderate → val,
 //!   incipient → test; healthy runs are split stratified with the recipe fractions.
@@ -72,6 +74,11 @@ impl SplitSet {
             _ => self.n_runs[2],
         }
     }
+}
+
+/// The stratification class of a run: (fault_component, severity_class) as one key.
+fn class_key(r: &RunInfo) -> i32 {
+    4 * r.fault_component + r.severity_class
 }
 
 /// Split `runs` stratified by `key` with fractions (train, val, test).
@@ -166,10 +173,13 @@ pub fn build_splits(recipe: &Recipe, runs: &[RunInfo]) -> Result<Vec<SplitSet>> 
             Strategy::Stratified => {
                 attrs.push((
                     "rule".into(),
-                    "within each fault_component class, runs shuffled (seeded) and split by the fractions; all windows of a run on one side".into(),
+                    "within each (fault_component, severity_class) class, runs shuffled (seeded) and split by the fractions; all windows of a run on one side".into(),
                 ));
-                attrs.push(("stratify_by".into(), "fault_component".into()));
-                stratified(&all, fr, &mut rng, |r| r.fault_component)
+                attrs.push((
+                    "stratify_by".into(),
+                    "fault_component, severity_class".into(),
+                ));
+                stratified(&all, fr, &mut rng, class_key)
             }
             Strategy::HeldOutSpeed => {
                 let (lo, hi) = recipe.file.operating.speed_rpm.support();
@@ -189,7 +199,7 @@ pub fn build_splits(recipe: &Recipe, runs: &[RunInfo]) -> Result<Vec<SplitSet>> 
                 ));
                 attrs.push((
                     "rule".into(),
-                    "test = runs whose speed_rpm falls in test_speed_bins (equal-width bins over the recipe's speed support); the rest split stratified by fault_component into train/val with ratio train:val".into(),
+                    "test = runs whose speed_rpm falls in test_speed_bins (equal-width bins over the recipe's speed support); the rest split stratified by (fault_component, severity_class) into train/val with ratio train:val".into(),
                 ));
                 if hi <= lo {
                     attrs.push((
@@ -208,9 +218,7 @@ pub fn build_splits(recipe: &Recipe, runs: &[RunInfo]) -> Result<Vec<SplitSet>> 
                         .filter(|r| test_bins.contains(&bin(r.speed_rpm)))
                         .collect();
                     let [tr, va, _] =
-                        stratified(&rest(&test), [fr[0], fr[1], 0.0], &mut rng, |r| {
-                            r.fault_component
-                        });
+                        stratified(&rest(&test), [fr[0], fr[1], 0.0], &mut rng, class_key);
                     [tr, va, test]
                 }
             }
@@ -230,7 +238,7 @@ pub fn build_splits(recipe: &Recipe, runs: &[RunInfo]) -> Result<Vec<SplitSet>> 
                 ));
                 attrs.push((
                     "rule".into(),
-                    "test = runs of the gearbox units test_units; the rest split stratified by fault_component into train/val with ratio train:val".into(),
+                    "test = runs of the gearbox units test_units; the rest split stratified by (fault_component, severity_class) into train/val with ratio train:val".into(),
                 ));
                 if count < 2 {
                     attrs.push((
@@ -245,9 +253,7 @@ pub fn build_splits(recipe: &Recipe, runs: &[RunInfo]) -> Result<Vec<SplitSet>> 
                         .filter(|r| test_units.contains(&(r.unit_id as usize)))
                         .collect();
                     let [tr, va, _] =
-                        stratified(&rest(&test), [fr[0], fr[1], 0.0], &mut rng, |r| {
-                            r.fault_component
-                        });
+                        stratified(&rest(&test), [fr[0], fr[1], 0.0], &mut rng, class_key);
                     [tr, va, test]
                 }
             }
