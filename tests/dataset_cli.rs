@@ -310,3 +310,105 @@ fn sigint_during_generate_exits_130_and_leaves_no_file() {
         "no temporary and no output file may remain"
     );
 }
+
+/// `inspect --card`: the card is rendered from the file (class balance by runs per split part,
+/// generation time, the recipe's own limitations and preamble) plus baseline results measured
+/// on that file; results of another file are refused (exit 2, naming `--baselines`).
+#[test]
+fn card_is_rendered_from_the_file_and_refuses_foreign_baselines() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let text = format!(
+        "# A test dataset for the card.\n# Second line of its preamble.\n{}",
+        RECIPE.replacen(
+            "seed = 42",
+            "seed = 42\nlimitations = [\"Only a test: the signals are synthetic sines.\"]",
+            1
+        )
+    );
+    let r = gearsynth::dataset::Recipe::parse(&text, "card.toml").unwrap();
+    let p = d.join("card.h5");
+    generate(
+        &r,
+        &SyntheticSource::default(),
+        &p,
+        &GenerateOptions {
+            threads: 2,
+            shard: None,
+            progress: None,
+            interrupt: None,
+        },
+    )
+    .unwrap();
+    let copy = d.join("card-copy.h5");
+    std::fs::copy(&p, &copy).unwrap();
+    let file = copy.to_str().unwrap();
+    let o = gearsynth(&["inspect", file, "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(
+        v["generation"]["generation_run_core_s"].as_f64().unwrap() >= 0.0,
+        "{v}"
+    );
+    assert_eq!(v["generation"]["generation_threads"].as_f64(), Some(2.0));
+    let good = serde_json::json!({
+        "format": "gearsynth-baselines/1",
+        "kind": "features",
+        "command": "python examples/python/baseline_classifier.py card.h5",
+        "file": {"recipe_sha256": v["recipe_sha256"], "generator": v["generator"],
+                 "samples": v["samples"]},
+        "results": [{"task": "detect", "evaluation": "stratified", "model": "forest",
+                     "runs": 5, "balanced_accuracy": 0.8125, "standard_error": 0.0625,
+                     "roc_auc": 0.9, "recall": {"healthy": {"recall": 0.75, "runs": 4}}}]
+    });
+    let json = d.join("good.json");
+    std::fs::write(&json, good.to_string()).unwrap();
+    let o = gearsynth(&[
+        "inspect",
+        file,
+        "--card",
+        "--baselines",
+        json.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let card = String::from_utf8_lossy(&o.stdout).to_string();
+    // The test part's runs per severity class, as inspect counts them.
+    let strat = v["splits"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["strategy"] == "stratified")
+        .unwrap();
+    let test = &strat["parts"]["test"];
+    let row = format!(
+        "| test | {} | {} | {} |",
+        test["runs"], test["samples"], test["runs_by_severity_class"]["healthy"]
+    );
+    for needle in [
+        "# Dataset card: test-dataset",
+        "Second line of its preamble.",
+        row.as_str(),
+        "| detect | split `stratified`, test part | forest | 5 | 0.812 ± 0.062 | 0.900 | healthy 0.75 (n=4) |",
+        "- Only a test: the signals are synthetic sines.",
+        "generation time |",
+        "audit | OK",
+    ] {
+        assert!(card.contains(needle), "missing '{needle}' in\n{card}");
+    }
+    // Another file's results are refused.
+    let mut foreign = good.clone();
+    foreign["file"]["recipe_sha256"] = serde_json::json!("0000");
+    std::fs::write(&json, foreign.to_string()).unwrap();
+    let o = gearsynth(&[
+        "inspect",
+        file,
+        "--card",
+        "--baselines",
+        json.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--baselines") && stderr(&o).contains("another file"),
+        "{}",
+        stderr(&o)
+    );
+}

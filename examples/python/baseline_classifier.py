@@ -21,6 +21,7 @@ which scores every run once and so gives the tightest numbers on a small file.
 Usage:  python3 examples/python/baseline_classifier.py out/quickstart.h5 [--cv 5] [--trees 300]
         [--channels acc_ring_0deg,acc_ring_90deg]   (only features of these channels)
         [--exclude-channels planet1_radial_virtual]
+        [--json out/X.features.json]   (results for `gearsynth inspect --card --baselines`)
 Needs:  numpy, h5py, scikit-learn.
 
 A number near chance (0.5 for two classes, 1/classes in general) means the features do not carry
@@ -102,27 +103,56 @@ def by_run(idx, proba, runs):
 
 
 def score(y_run, p_run, classes_fit, class_names, sev_run=None):
-    """Balanced accuracy ± standard error, per-class recall, ROC AUC (two classes)."""
+    """Balanced accuracy ± standard error, per-class recall, ROC AUC (two classes).
+
+    Returns the printed line and the same numbers as a dict (for `--json`). The standard error
+    is that of a mean of independent binomial recalls, sqrt(Σ r(1−r)/n_c)/k over the k classes.
+    """
     pred = classes_fit[np.argmax(p_run, axis=1)]
     recalls, var = [], 0.0
     parts = []
+    rec = {}
     for c in np.unique(y_run):
         m = y_run == c
         r = float(np.mean(pred[m] == c))
         recalls.append(r)
         var += r * (1 - r) / m.sum()
         parts.append(f"{class_names[c]} {r:.2f} (n={m.sum()})")
+        rec[class_names[c]] = {"recall": r, "runs": int(m.sum())}
     k = len(recalls)
     ba, se = float(np.mean(recalls)), float(np.sqrt(var) / k)
+    out = {"runs": int(len(y_run)), "balanced_accuracy": ba, "standard_error": se,
+           "recall": rec}
     auc = ""
     if k == 2 and p_run.shape[1] == 2:
-        auc = f", ROC AUC {roc_auc_score(y_run, p_run[:, 1]):.3f}"
+        out["roc_auc"] = float(roc_auc_score(y_run, p_run[:, 1]))
+        auc = f", ROC AUC {out['roc_auc']:.3f}"
     line = f"balanced accuracy {ba:.3f} ± {se:.3f}{auc}; recall: " + ", ".join(parts)
     if sev_run is not None:
-        flagged = [f"{SEVERITY[s]} {np.mean(pred[sev_run == s] == 1):.2f}"
-                   for s in range(1, 4) if np.any(sev_run == s)]
-        line += "; cracked recall by severity: " + ", ".join(flagged)
-    return line
+        by_sev = {SEVERITY[s]: float(np.mean(pred[sev_run == s] == 1))
+                  for s in range(1, 4) if np.any(sev_run == s)}
+        out["cracked_recall_by_severity"] = by_sev
+        line += "; cracked recall by severity: " + ", ".join(f"{k} {v:.2f}" for k, v in by_sev.items())
+    return line, out
+
+
+def file_identity(path):
+    """The root attributes that tie a result to one file (checked by `gearsynth inspect --card`)."""
+    with h5py.File(path, "r") as f:
+        a = f.attrs
+        txt = lambda k: (a[k].decode() if isinstance(a[k], bytes) else str(a[k])) if k in a else None
+        return {"recipe_sha256": txt("recipe_sha256"), "generator": txt("generator"),
+                "seed": txt("seed"), "samples": int(f["labels"]["run_id"].shape[0])}
+
+
+def write_json(path, file, kind, command, results):
+    """Write baseline results in the format `gearsynth inspect --card --baselines` renders."""
+    import json
+    doc = {"format": "gearsynth-baselines/1", "kind": kind, "command": command,
+           "file": file_identity(file), "results": results}
+    with open(path, "w") as fh:
+        json.dump(doc, fh, indent=1)
+    print(f"wrote {path}")
 
 
 def evaluate(x, y, rows, runs, sev, train, test, names, trees, seed):
@@ -148,7 +178,10 @@ def main():
     ap.add_argument("--channels", default="", help="comma-separated channels whose features to use")
     ap.add_argument("--exclude-channels", default="", help="comma-separated channels to leave out")
     ap.add_argument("--tasks", default="detect,healthy_severe,locate,severity")
+    ap.add_argument("--json", default="", help="also write the results to this JSON file "
+                    "(rendered into the dataset card by `gearsynth inspect --card --baselines`)")
     a = ap.parse_args()
+    results = []
     keep = set(filter(None, a.channels.split(",")))
     drop = set(filter(None, a.exclude_channels.split(",")))
     x, names, labels, splits = load(a.file, keep, drop)
@@ -170,8 +203,9 @@ def main():
                 print(f"  {split:22s} skipped (one class in train or empty test)")
                 continue
             for name, yr, p, cl, sr in res:
-                print(f"  {split:22s} {name:8s} test runs {len(yr):4d}: "
-                      + score(yr, p, cl, cnames, sr if is_detect else None))
+                line, d = score(yr, p, cl, cnames, sr if is_detect else None)
+                print(f"  {split:22s} {name:8s} test runs {len(yr):4d}: " + line)
+                results.append({"task": task, "evaluation": split, "model": name, **d})
         if a.cv > 1:
             # one label per run (the run's first window) for the fold assignment
             r_ids, first = np.unique(runs[rows], return_index=True)
@@ -191,15 +225,20 @@ def main():
                     acc[1].append(full)
                     acc[2].append(sr)
             for name, (ys, ps, ss) in pooled.items():
+                line, d = score(np.concatenate(ys), np.concatenate(ps), np.unique(y_run), cnames,
+                                np.concatenate(ss) if is_detect else None)
                 print(f"  {'cv' + str(a.cv) + ' (all runs)':22s} {name:8s} runs {sum(map(len, ys)):4d}: "
-                      + score(np.concatenate(ys), np.concatenate(ps), np.unique(y_run), cnames,
-                              np.concatenate(ss) if is_detect else None))
+                      + line)
+                results.append({"task": task, "evaluation": f"cv{a.cv}", "model": name, **d})
         if task == "detect":
             rf = models(a.trees, a.seed)["forest"].fit(x, y)
             imp = rf[-1].feature_importances_
             top = np.argsort(imp)[::-1][:8]
             print("    most used features (forest on all runs): "
                   + ", ".join(f"{names[i]} ({imp[i]:.3f})" for i in top))
+    if a.json:
+        command = "python examples/python/baseline_classifier.py " + " ".join(sys.argv[1:])
+        write_json(a.json, a.file, "features", command, results)
 
 
 if __name__ == "__main__":

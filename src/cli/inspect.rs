@@ -1,7 +1,8 @@
-//! `gearsynth inspect F.h5 [--json] [--verify]`: summary (samples, channels, length, sampling
-//! rate, class balance per split) and the overlap audit; with `--verify`, also read every chunk
-//! of every dataset and cross-check labels, runs and splits
-//! ([`crate::dataset::inspect::verify`]). A failed audit or verification exits with status 3
+//! `gearsynth inspect F.h5 [--json] [--verify] [--card [--baselines R.json]...]`: summary
+//! (samples, channels, length, sampling rate, class balance per split) and the overlap audit;
+//! with `--verify`, also read every chunk of every dataset and cross-check labels, runs and
+//! splits ([`crate::dataset::inspect::verify`]); with `--card`, the Markdown dataset card
+//! rendered from the file and the baseline results ([`crate::dataset::card`]). A failed audit or verification exits with status 3
 //! (an [`Error::AuditFailed`]); a file that cannot be opened is bad input (status 2).
 
 use std::path::{Path, PathBuf};
@@ -20,6 +21,13 @@ pub struct InspectArgs {
     /// consistency.
     #[arg(long)]
     pub verify: bool,
+    /// Print the Markdown dataset card rendered from the file (instead of the summary).
+    #[arg(long, conflicts_with = "json")]
+    pub card: bool,
+    /// Baseline results (JSON written by examples/python/*_baseline*.py --json) to put on the
+    /// card; each must have been measured on this file. Repeatable.
+    #[arg(long, requires = "card")]
+    pub baselines: Vec<PathBuf>,
 }
 
 /// The `--json` document of `inspect` (with `verify`, also of `--verify`) and the problems
@@ -45,7 +53,17 @@ pub fn report_json(path: &Path, verify: bool) -> Result<(serde_json::Value, Vec<
 
 /// Run `gearsynth inspect`.
 pub fn run(args: &InspectArgs) -> Result<()> {
-    let problems = if args.json {
+    let problems = if args.card {
+        let (card, report) = crate::dataset::card::render_card(&args.file, &args.baselines)?;
+        print!("{card}");
+        let mut problems = report.problems.clone();
+        if args.verify {
+            let r = crate::dataset::inspect::verify(&args.file)?;
+            eprint!("{}", r.text());
+            problems.extend(r.problems.iter().cloned());
+        }
+        problems
+    } else if args.json {
         let (v, problems) = report_json(&args.file, args.verify)?;
         println!(
             "{}",

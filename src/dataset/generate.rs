@@ -108,6 +108,7 @@ pub fn generate(
             ),
         ));
     }
+    let started = std::time::Instant::now();
     // Draw and check every run of this file before any simulation (a crack through its tooth,
     // a unit gearbox out of range): bad input fails in seconds, not after hours.
     for k in 0..n_local {
@@ -127,6 +128,7 @@ pub fn generate(
     let threads = opts.threads;
     let max_ahead = 2 * threads as u64;
     let next = AtomicU64::new(0);
+    let compute_ns = AtomicU64::new(0);
     let cancel = AtomicBool::new(false);
     let written = Mutex::new(0u64);
     let cv = Condvar::new();
@@ -136,6 +138,7 @@ pub fn generate(
         for _ in 0..threads {
             let tx = tx.clone();
             let (next, cancel, written, cv) = (&next, &cancel, &written, &cv);
+            let compute_ns = &compute_ns;
             s.spawn(move || loop {
                 let k = next.fetch_add(1, Ordering::SeqCst);
                 if k >= n_local || cancel.load(Ordering::SeqCst) {
@@ -152,7 +155,9 @@ pub fn generate(
                 }
                 let run = shard.index + k * shard.count;
                 // A panicking source must not leave the writer waiting for this run forever.
+                let t0 = std::time::Instant::now();
                 let rec = produce_run(recipe, source, schema, run);
+                compute_ns.fetch_add(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
                 if tx.send((k, rec)).is_err() {
                     break;
                 }
@@ -206,6 +211,14 @@ pub fn generate(
     });
     // On error `writer` is dropped here and removes its temporary file.
     result?;
+    writer.record_generation(&[
+        ("generation_wall_s", started.elapsed().as_secs_f64()),
+        (
+            "generation_run_core_s",
+            compute_ns.load(Ordering::Relaxed) as f64 * 1e-9,
+        ),
+        ("generation_threads", threads as f64),
+    ]);
     let splits = writer.finish()?;
     Ok(GenerateSummary {
         runs: n_local,

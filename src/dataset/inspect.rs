@@ -24,6 +24,10 @@ pub struct PartReport {
     pub fault_component: BTreeMap<String, u64>,
     /// Samples per severity_class name.
     pub severity_class: BTreeMap<String, u64>,
+    /// Runs per fault_component class name (each run counted once, by its first window).
+    pub runs_by_fault_component: BTreeMap<String, u64>,
+    /// Runs per severity_class name.
+    pub runs_by_severity_class: BTreeMap<String, u64>,
 }
 
 /// One split strategy.
@@ -86,6 +90,9 @@ pub struct Report {
     pub severity_class: BTreeMap<String, u64>,
     /// Splits.
     pub splits: Vec<SplitReport>,
+    /// Generation cost attributes present in the file (`generation_wall_s`,
+    /// `generation_run_core_s`, `generation_threads`; [`crate::dataset::writer::GENERATION_ATTRS`]).
+    pub generation: BTreeMap<String, f64>,
     /// Audit problems (empty when the audit passes).
     pub problems: Vec<String>,
 }
@@ -346,10 +353,12 @@ pub fn inspect(path: &Path) -> Result<Report> {
                     problems.push(format!("splits/{strategy}/{part}: {dup} repeated indices"));
                 }
                 let mut part_runs = std::collections::HashSet::new();
+                let mut run_first = Vec::new();
                 if let Some(c) = run_id {
                     for &i in &valid {
                         let r = c.get_f64(i) as u64;
                         if part_runs.insert(r) {
+                            run_first.push(i);
                             match owner.get(&r) {
                                 Some(&o) if o != pi => runs_two += 1,
                                 Some(_) => {}
@@ -367,6 +376,16 @@ pub fn inspect(path: &Path) -> Result<Report> {
                         runs: part_runs.len() as u64,
                         fault_component: counts(valid.iter().copied(), fc.map(|x| &x.0), fc_names),
                         severity_class: counts(valid.iter().copied(), sc.map(|x| &x.0), sc_names),
+                        runs_by_fault_component: counts(
+                            run_first.iter().copied(),
+                            fc.map(|x| &x.0),
+                            fc_names,
+                        ),
+                        runs_by_severity_class: counts(
+                            run_first.iter().copied(),
+                            sc.map(|x| &x.0),
+                            sc_names,
+                        ),
                     },
                 );
             }
@@ -413,6 +432,14 @@ pub fn inspect(path: &Path) -> Result<Report> {
         fault_component: counts(0..n, fc.map(|x| &x.0), fc_names),
         severity_class: counts(0..n, sc.map(|x| &x.0), sc_names),
         splits,
+        generation: crate::dataset::writer::GENERATION_ATTRS
+            .iter()
+            .filter_map(|&a| {
+                read_attr_num::<f64>(&file, a)
+                    .ok()
+                    .map(|v| (a.to_string(), v))
+            })
+            .collect(),
         problems,
     })
 }

@@ -346,6 +346,16 @@ pub fn merge(inputs: &[PathBuf], out: &Path, virtual_signals: bool) -> Result<Me
         writer.push(&rec).map_err(werr)?;
     }
     let samples = writer.n_samples() as u64;
+    // Generation cost of the whole file: the shards' wall and run times, summed.
+    let sum = |name: &str| -> Option<f64> {
+        shards
+            .iter()
+            .map(|s| read_attr_num::<f64>(&s.file, name).ok())
+            .sum()
+    };
+    if let (Some(wall), Some(core)) = (sum("generation_wall_s"), sum("generation_run_core_s")) {
+        writer.record_generation(&[("generation_wall_s", wall), ("generation_run_core_s", core)]);
+    }
     drop(shards);
     writer.finish().map_err(werr)?;
     Ok(MergeSummary {

@@ -8,6 +8,7 @@
 //! where the real pipeline is wired.
 
 pub mod balance;
+pub mod card;
 pub mod column;
 pub mod generate;
 pub mod h5;

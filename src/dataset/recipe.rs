@@ -448,6 +448,10 @@ pub struct DatasetSection {
     /// Free text stored as a root attribute. Default "".
     #[serde(default)]
     pub description: String,
+    /// Known limitations of this dataset, one sentence each, for its card
+    /// (`gearsynth inspect --card`; read from the stored recipe). Default none.
+    #[serde(default)]
+    pub limitations: Vec<String>,
 }
 
 /// Split strategies (the README's "Splits").

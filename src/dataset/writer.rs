@@ -541,9 +541,27 @@ pub struct DatasetWriter {
     first: Option<RunRecord>,
     labels: Vec<(String, Column)>,
     meta: Vec<(String, Column)>,
+    generation: Vec<(String, f64)>,
 }
 
+/// Root attributes of generation cost that [`DatasetWriter::record_generation`] writes:
+/// `generation_wall_s` (s, from the first run drawn to the last run written; summed over the
+/// shards of a merged file), `generation_run_core_s` (s, the sum over runs of the time a worker
+/// spent producing the run: simulation, sensor model and features; core-seconds) and
+/// `generation_threads` (worker threads; absent in a merged file). They vary from build to
+/// build, like `created_utc`; the data do not.
+pub const GENERATION_ATTRS: [&str; 3] = [
+    "generation_wall_s",
+    "generation_run_core_s",
+    "generation_threads",
+];
+
 impl DatasetWriter {
+    /// Record generation-cost attributes ([`GENERATION_ATTRS`]) for [`Self::finish`] to write.
+    pub fn record_generation(&mut self, attrs: &[(&str, f64)]) {
+        self.generation = attrs.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+    }
+
     /// Create `<out>.tmp-<pid>` and write the header (root attributes, /recipe, /gearbox).
     pub fn create(out: &Path, info: FileInfo<'_>) -> Result<Self> {
         let tmp_path = prepare_output(out)?;
@@ -621,6 +639,7 @@ impl DatasetWriter {
             first: None,
             labels: Vec::new(),
             meta: Vec::new(),
+            generation: Vec::new(),
         })
     }
 
@@ -911,6 +930,9 @@ impl DatasetWriter {
         let runs = run_infos(&self.labels)?;
         let splits = build_splits(&self.recipe, &runs)?;
         write_splits(&file, &splits)?;
+        for (name, value) in &self.generation {
+            attr_num(&file, name, *value)?;
+        }
         file.attr("complete")?.as_writer().write_scalar(&1u8)?;
         file.flush()?;
         drop(self.vibration.take());
