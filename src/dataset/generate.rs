@@ -84,6 +84,48 @@ pub fn produce_run(
     })
 }
 
+/// Draw every run of the file once ([`Recipe::sample_run`]) on `opts.threads` threads and
+/// return the error of the lowest failing run; stops early on an interrupt.
+fn preflight(
+    recipe: &Recipe,
+    shard: Shard,
+    n_local: u64,
+    opts: &GenerateOptions<'_>,
+) -> Result<()> {
+    let threads = (opts.threads as u64).min(n_local).max(1);
+    let interrupted = || opts.interrupt.is_some_and(|f| f.load(Ordering::SeqCst));
+    let failures: Vec<(u64, Error)> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..threads)
+            .map(|t| {
+                s.spawn(move || {
+                    for k in (t..n_local).step_by(threads as usize) {
+                        if interrupted() {
+                            return None;
+                        }
+                        if let Err(e) = recipe.sample_run(shard.index + k * shard.count) {
+                            return Some((k, e));
+                        }
+                    }
+                    None
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .filter_map(|h| h.join().unwrap_or(None))
+            .collect()
+    });
+    if interrupted() {
+        return Err(Error::Interrupted(
+            "stopped while drawing the runs; nothing was written".into(),
+        ));
+    }
+    match failures.into_iter().min_by_key(|(k, _)| *k) {
+        Some((_, e)) => Err(e),
+        None => Ok(()),
+    }
+}
+
 /// Generate the dataset (or one shard of it) into `out`, atomically.
 pub fn generate(
     recipe: &Recipe,
@@ -110,10 +152,10 @@ pub fn generate(
     }
     let started = std::time::Instant::now();
     // Draw and check every run of this file before any simulation (a crack through its tooth,
-    // a unit gearbox out of range): bad input fails in seconds, not after hours.
-    for k in 0..n_local {
-        recipe.sample_run(shard.index + k * shard.count)?;
-    }
+    // a unit gearbox out of range): bad input fails in seconds, not after hours. Severity by
+    // design makes a draw cost stiffness tables (≈ 3 ms each), so the threads share the work;
+    // the error reported is that of the lowest failing run, whatever the thread count.
+    preflight(recipe, shard, n_local, opts)?;
     let mut writer = DatasetWriter::create(
         out,
         FileInfo {
