@@ -117,6 +117,16 @@ impl PhysicsSource {
         baselines: Option<&[Baseline]>,
     ) -> Result<Vec<(Vec<FeatureGroup>, usize)>> {
         let len = case.window_length;
+        // Angle-domain features read the rigid-body angles, as a tachometer gives them
+        // ([`crate::simulate::nominal_angles`]), never the vibrating shaft angle.
+        let (carrier_angle, sun_angle) = crate::simulate::nominal_angles(
+            &case.gearbox,
+            &case.operating,
+            &case.simulation,
+            sim.t0,
+            sim.sampling_rate_hz,
+            sim.len(),
+        )?;
         let mut out = Vec::with_capacity(case.windows_per_run);
         ENGINE.with(|cell| -> Result<()> {
             let mut slot = cell.borrow_mut();
@@ -148,8 +158,8 @@ impl PhysicsSource {
                     channel_names: &meas.channel_names,
                     units: &meas.units,
                     channels: &chans,
-                    carrier_angle: &sim.carrier_angle[start..end],
-                    sun_angle: &sim.sun_angle[start..end],
+                    carrier_angle: &carrier_angle[start..end],
+                    sun_angle: &sun_angle[start..end],
                     planets: case.gearbox.planets,
                     sensor_angles: &meas.sensor_angles,
                     sun_teeth: case.gearbox.sun.teeth,

@@ -88,6 +88,32 @@ pub struct Nominal {
     ratio_c: f64,
 }
 
+/// Rigid-body (nominal) carrier and sun angles θ_c(t_i), θ_s(t_i) (rad, fixed frame) on the
+/// output grid t_i = `t0` + i/`fs`, i < `n`: the angles of the speed profile alone
+/// ([`Nominal`]: θ_s(t) = θ(t − shift) − θ(−shift), θ_c = θ_s Z_s/(Z_s + Z_r)), without the
+/// torsional vibration that [`SimResult`]'s angles add (q_θ/r of the sun and carrier).
+///
+/// This is the angle a tachometer of a few pulses per revolution resolves: it follows the
+/// speed profile (ramps, fluctuations) but not the micro-radian vibration at mesh frequency.
+/// Features in the angle domain use it, so that no feature reads the crack from the exact
+/// shaft angle, which no rig measures (with the vibrating angle, the windowed-average coverage
+/// differed between healthy and cracked runs in the 7th digit, enough for a linear classifier).
+pub fn nominal_angles(
+    gb: &Gearbox,
+    op: &Operating,
+    sim: &Simulation,
+    t0: f64,
+    fs: f64,
+    n: usize,
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    let nom = Nominal::new(gb, op, sim)?;
+    let t = |i: usize| t0 + i as f64 / fs;
+    Ok((
+        (0..n).map(|i| nom.theta_c(t(i))).collect(),
+        (0..n).map(|i| nom.theta_s(t(i))).collect(),
+    ))
+}
+
 impl Nominal {
     fn new(gb: &Gearbox, op: &Operating, sim: &Simulation) -> Result<Self> {
         let prof = SpeedProfile::from_operating(op, sim.duration_s)?;

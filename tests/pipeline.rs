@@ -152,3 +152,44 @@ fn physics_labels_agree_with_the_physics() {
     let audit = gearsynth::dataset::inspect::inspect(&out).unwrap();
     assert!(audit.audit_ok(), "split audit failed");
 }
+
+/// Angle-domain features read the rigid-body angles a tachometer resolves, not the vibrating
+/// shaft angle: the bookkeeping columns of the `angle` group (coverage of the windowed averages,
+/// points per revolution, revolutions) are bit-identical between a healthy and a cracked run at
+/// the same operating condition. With the vibrating angle the coverage differed between the
+/// two in the 7th digit, and a logistic regression separated healthy from incipient runs of
+/// the benchmark-v2 incipient tier through it (balanced accuracy 0.82, a leak).
+#[test]
+fn angle_bookkeeping_features_do_not_depend_on_the_label() {
+    let text = include_str!("../datasets/benchmark-v2-easy.toml")
+        .replacen("runs = 750", "runs = 12", 1)
+        .replacen("window_length = 16384", "window_length = 8192", 1)
+        .replacen("settle_s = 0.1", "settle_s = 0.05", 1);
+    let recipe = Recipe::parse(&text, "easy-small.toml").unwrap();
+    let source = physics_source(&recipe).unwrap();
+    let cases: Vec<_> = (0..12).map(|r| recipe.sample_run(r).unwrap()).collect();
+    let healthy = cases.iter().find(|c| c.fault.is_none()).unwrap();
+    let cracked = cases.iter().find(|c| c.fault.is_some()).unwrap();
+    let book = |case| {
+        let out = source.run(case).unwrap();
+        let g = out.windows[0]
+            .features
+            .iter()
+            .find(|g| g.name == "angle")
+            .unwrap()
+            .clone();
+        g.names
+            .iter()
+            .zip(&g.values)
+            .filter(|(n, _)| {
+                n.ends_with(".coverage")
+                    || n.ends_with("points_per_rev")
+                    || n.ends_with("revolutions")
+            })
+            .map(|(n, v)| (n.clone(), v.to_bits()))
+            .collect::<Vec<_>>()
+    };
+    let (h, c) = (book(healthy), book(cracked));
+    assert!(h.len() >= 10, "{h:?}");
+    assert_eq!(h, c);
+}
