@@ -361,14 +361,17 @@ fn card_is_rendered_from_the_file_and_refuses_foreign_baselines() {
                      "roc_auc": 0.9, "recall": {"healthy": {"recall": 0.75, "runs": 4}}}]
     });
     let json = d.join("good.json");
-    std::fs::write(&json, good.to_string()).unwrap();
-    let o = gearsynth(&[
-        "inspect",
-        file,
-        "--card",
-        "--baselines",
-        json.to_str().unwrap(),
-    ]);
+    let card_with = |doc: &serde_json::Value| {
+        std::fs::write(&json, doc.to_string()).unwrap();
+        gearsynth(&[
+            "inspect",
+            file,
+            "--card",
+            "--baselines",
+            json.to_str().unwrap(),
+        ])
+    };
+    let o = card_with(&good);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let card = String::from_utf8_lossy(&o.stdout).to_string();
     // The test part's runs per severity class, as inspect counts them.
@@ -397,14 +400,7 @@ fn card_is_rendered_from_the_file_and_refuses_foreign_baselines() {
     // Another file's results are refused.
     let mut foreign = good.clone();
     foreign["file"]["recipe_sha256"] = serde_json::json!("0000");
-    std::fs::write(&json, foreign.to_string()).unwrap();
-    let o = gearsynth(&[
-        "inspect",
-        file,
-        "--card",
-        "--baselines",
-        json.to_str().unwrap(),
-    ]);
+    let o = card_with(&foreign);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("--baselines") && stderr(&o).contains("another file"),

@@ -32,7 +32,10 @@ pub const MODEL_LIMITATIONS: &[&str] = &[
      the model computes, and the severity classes are bins of it (incipient < 0.03, \
      severe >= 0.12).",
     "Spectral and sideband features use the mean speed of the window and smear under ramps \
-     and fluctuations; the angle-domain features use the tachometer angles.",
+     and fluctuations; the angle-domain features use the rigid-body angles of the speed \
+     profile (what a tachometer resolves), not the vibrating shaft angle.",
+    "The `severity` feature group compares each run with its own healthy twin (same unit and \
+     operating condition, independent noise): a best case for a healthy reference recording.",
 ];
 
 /// Everything the card needs from a baselines JSON file.

@@ -18,7 +18,7 @@
 //! | `angle` | TSA grid per domain; FM0, FM4, M6A, M8A, NA4, NB4, ER per channel and domain | [`tsa`], [`indicators`] |
 //!
 //! Frequencies: the characteristic frequencies are those of the record's **mean** sun speed,
-//! measured from the model angles (f_s = Δθ_s / 2πT), so ramps and fluctuations use their average;
+//! measured from the input angles (f_s = Δθ_s / 2πT; the pipeline passes the rigid-body angles), so ramps and fluctuations use their average;
 //! the angle-domain features are exact for any speed profile.
 //!
 //! Entry points: [`compute`] (the pipeline contract: a sensor [`Measurement`] plus the
@@ -223,9 +223,11 @@ pub struct FeatureInput<'a> {
     pub units: &'a [String],
     /// Channels `[ch][sample]`, all of the same length n.
     pub channels: &'a [Vec<f32>],
-    /// Carrier angle θ_c (rad, fixed frame) at each of the n samples.
+    /// Carrier angle θ_c (rad, fixed frame) at each of the n samples. The pipeline passes the
+    /// rigid-body angle of the speed profile (`crate::simulate::nominal_angles`), which a
+    /// tachometer resolves; the vibrating shaft angle would leak the label.
     pub carrier_angle: &'a [f64],
-    /// Sun angle θ_s (rad, fixed frame) at each of the n samples.
+    /// Sun angle θ_s (rad, fixed frame) at each of the n samples (rigid-body, as above).
     pub sun_angle: &'a [f64],
     /// Number of planets N (equally spaced).
     pub planets: usize,

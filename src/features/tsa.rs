@@ -1,7 +1,8 @@
-//! Time-synchronous averaging (TSA) on the model's exact angles.
+//! Time-synchronous averaging (TSA) on known angles.
 //!
-//! The simulation knows the sun and carrier angles θ_s(t), θ_c(t) at every sample, so no
-//! tachometer or order tracking is needed: each channel is resampled onto a uniform grid of the
+//! The pipeline passes the rigid-body sun and carrier angles θ_s(t), θ_c(t) of the speed profile
+//! at every sample (`crate::simulate::nominal_angles`: what a tachometer resolves, not the
+//! vibrating shaft angle), so no order tracking is needed: each channel is resampled onto a uniform grid of the
 //! relevant angle φ and averaged over whole revolutions (Braun 1975; McFadden 1987):
 //!
 //! x̄(φ_j) = (1/R) Σ_{r=0}^{R−1} x(t(φ_0 + 2π r + 2π j/P)),  j = 0..P−1.
