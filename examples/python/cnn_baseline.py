@@ -11,9 +11,12 @@ between classes anyway), then four blocks of Conv1d → BatchNorm → ReLU → M
 8/8, the first with stride 4), global average and max pooling, dropout 0.3 and a linear layer.
 Training: AdamW (lr 2e-3, weight decay 1e-3), class-weighted cross-entropy, random crops of
 `--crop` samples (default: half the window) as augmentation, `--epochs` epochs; the epoch with
-the best validation balanced accuracy is kept. Evaluation: the class probabilities of 4 evenly
-spaced crops of each test window are averaged, then (as in the feature baseline) those of the
-windows of one run, so everything is counted by runs: balanced accuracy with its standard
+the best validation balanced accuracy is kept. Small CNNs on this data sometimes never leave
+chance from a given initialisation (seen for 1 of 3 seeds on the easy tier); an initialisation
+still at chance on validation after `--give-up-epoch` epochs is replaced by a new one, at most
+`--restarts` times, and the number used is reported (selection on validation, never on test).
+Evaluation: the class probabilities of 4 evenly spaced crops of each test window are averaged,
+then (as in the feature baseline) those of the windows of one run, so everything is counted by runs: balanced accuracy with its standard
 error sqrt(Σ r(1−r)/n_c)/k, per-class recall and, for two classes, ROC AUC.
 
 Tasks (same definitions as the feature baseline):
@@ -92,7 +95,7 @@ class TaskPart(torch.utils.data.Dataset):
         self.sample = ds.index[keep]
         self.y = y_task[self.sample]
         self.run = runs[self.sample]
-        x = np.stack([ds[i][0].numpy() for i in keep]) if keep else np.zeros((0, 1, 1), np.float32)
+        x = np.stack([ds[i][0].numpy() for i in keep]) if keep else np.zeros((0, 1, 2), np.float32)
         x = x - x.mean(axis=2, keepdims=True)
         x /= np.sqrt((x ** 2).mean(axis=2, keepdims=True)) + 1e-12
         self.x = torch.from_numpy(x.astype(np.float32))
@@ -167,15 +170,18 @@ def balanced_accuracy(part, proba):
     return float(np.mean([np.mean(pred[part.y == c] == c) for c in np.unique(part.y)]))
 
 
-def train_one(tr, va, n_classes, a, seed):
+def train_attempt(tr, va, n_classes, a, seed, give_up_epoch):
+    """One training run from initialisation `seed`. Returns (net, best val balanced accuracy,
+    completed) where completed is False when validation was still at chance (< 1/k + 0.05) at
+    epoch `give_up_epoch` and the run was abandoned."""
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     net = Net(tr.x.shape[1], n_classes)
-    opt = torch.optim.AdamW(net.parameters(), lr=2e-3, weight_decay=1e-3)
+    opt = torch.optim.AdamW(net.parameters(), lr=a.lr, weight_decay=1e-3)
     counts = np.bincount(tr.y, minlength=n_classes).astype(np.float64)
     w = torch.tensor(counts.sum() / np.maximum(counts, 1) / n_classes, dtype=torch.float32)
     loss_fn = torch.nn.CrossEntropyLoss(weight=w)
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=2e-3, total_steps=a.epochs *
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=a.lr, total_steps=a.epochs *
                                                 ((len(tr) + a.batch - 1) // a.batch))
     best, best_state, L = -1.0, None, tr.x.shape[-1]
     for epoch in range(a.epochs):
@@ -192,11 +198,29 @@ def train_one(tr, va, n_classes, a, seed):
             sched.step()
         if len(va) > 0:
             ba = balanced_accuracy(va, predict(net, va, a.crop))
+            if a.verbose:
+                print(f"    epoch {epoch:3d}: val balanced accuracy {ba:.3f}")
             if ba >= best:
                 best, best_state = ba, {k: v.clone() for k, v in net.state_dict().items()}
+            if epoch + 1 == give_up_epoch and best < 1.0 / n_classes + 0.05:
+                return net, best, False
     if best_state is not None:
         net.load_state_dict(best_state)
-    return net, best
+    return net, best, True
+
+
+def train_one(tr, va, n_classes, a, seed):
+    """Train for the reported `seed`: initialisations seed, seed + 1000, ... (at most
+    1 + --restarts); an initialisation whose validation score is still at chance after
+    --give-up-epoch epochs is abandoned for the next (selection on validation only, never on
+    test). Returns (net, best val balanced accuracy, initialisations used)."""
+    for attempt in range(a.restarts + 1):
+        last = attempt == a.restarts
+        net, best, done = train_attempt(tr, va, n_classes, a, seed + 1000 * attempt,
+                                        a.epochs if last else a.give_up_epoch)
+        if done or last:
+            return net, best, attempt + 1
+    raise AssertionError("unreachable")
 
 
 def main():
@@ -205,6 +229,12 @@ def main():
     ap.add_argument("--tasks", default="detect,severity")
     ap.add_argument("--epochs", type=int, default=30)
     ap.add_argument("--batch", type=int, default=32)
+    ap.add_argument("--lr", type=float, default=2e-3, help="peak learning rate (one-cycle)")
+    ap.add_argument("--verbose", action="store_true", help="print the validation score per epoch")
+    ap.add_argument("--restarts", type=int, default=2,
+                    help="new initialisations when validation stays at chance (see train_one)")
+    ap.add_argument("--give-up-epoch", type=int, default=12,
+                    help="epoch after which an initialisation still at chance on validation is abandoned")
     ap.add_argument("--crop", type=int, default=0, help="training crop length (0: half the window)")
     ap.add_argument("--seeds", default="0", help="comma-separated training seeds")
     ap.add_argument("--strategies", default="", help="comma-separated split strategies (default all)")
@@ -239,10 +269,11 @@ def main():
                 continue
             for seed in seeds:
                 t0 = time.time()
-                net, best = train_one(tr, va, len(names), a, seed)
+                net, best, inits = train_one(tr, va, len(names), a, seed)
                 line, d = score(te, predict(net, te, a.crop), names)
+                d["initialisations"] = inits
                 print(f"  {strategy:22s} cnn1d seed {seed} test runs {d['runs']:4d}: {line} "
-                      f"(val {best:.3f}, {time.time() - t0:.0f} s)")
+                      f"(val {best:.3f}, {inits} initialisation(s), {time.time() - t0:.0f} s)")
                 results.append({"task": task, "evaluation": strategy, "model": f"cnn1d seed {seed}",
                                 **d})
     if a.json:
