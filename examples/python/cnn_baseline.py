@@ -12,9 +12,11 @@ between classes anyway), then four blocks of Conv1d → BatchNorm → ReLU → M
 Training: AdamW (lr 2e-3, weight decay 1e-3), class-weighted cross-entropy, random crops of
 `--crop` samples (default: half the window) as augmentation, `--epochs` epochs; the epoch with
 the best validation balanced accuracy is kept. Small CNNs on this data sometimes never leave
-chance from a given initialisation (seen for 1 of 3 seeds on the easy tier); an initialisation
-still at chance on validation after `--give-up-epoch` epochs is replaced by a new one, at most
-`--restarts` times, and the number used is reported (selection on validation, never on test).
+chance from a given initialisation (1 of 3 seeds on the easy tier), so report several seeds.
+With `--restarts R` an initialisation still at chance on validation after `--give-up-epoch`
+epochs is replaced by a new one, at most R times, and the number used is reported (selection on
+validation, never on test). It is off by default: on the easy tier it abandoned an
+initialisation that would have learned after epoch 12.
 Evaluation: the class probabilities of 4 evenly spaced crops of each test window are averaged,
 then (as in the feature baseline) those of the windows of one run, so everything is counted by runs: balanced accuracy with its standard
 error sqrt(Σ r(1−r)/n_c)/k, per-class recall and, for two classes, ROC AUC.
@@ -231,7 +233,7 @@ def main():
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--lr", type=float, default=2e-3, help="peak learning rate (one-cycle)")
     ap.add_argument("--verbose", action="store_true", help="print the validation score per epoch")
-    ap.add_argument("--restarts", type=int, default=2,
+    ap.add_argument("--restarts", type=int, default=0,
                     help="new initialisations when validation stays at chance (see train_one)")
     ap.add_argument("--give-up-epoch", type=int, default=12,
                     help="epoch after which an initialisation still at chance on validation is abandoned")
