@@ -211,12 +211,16 @@ def main():
             r_ids, first = np.unique(runs[rows], return_index=True)
             idx_rows = np.flatnonzero(rows)
             y_run = y[idx_rows[first]]
+            if len(np.unique(y_run)) < 2:
+                print(f"  {'cv' + str(a.cv):22s} skipped (one class only)")
+                continue
             skf = StratifiedKFold(n_splits=a.cv, shuffle=True, random_state=a.seed)
             pooled = {}
             for f_tr, f_te in skf.split(r_ids, sev[idx_rows[first]]):
                 tr = idx_rows[np.isin(runs[idx_rows], r_ids[f_tr])]
                 te = idx_rows[np.isin(runs[idx_rows], r_ids[f_te])]
-                for name, yr, p, cl, sr in evaluate(x, y, rows, runs, sev, tr, te, names, a.trees, a.seed):
+                for name, yr, p, cl, sr in (evaluate(x, y, rows, runs, sev, tr, te, names, a.trees,
+                                                     a.seed) or []):
                     full = np.zeros((len(yr), len(np.unique(y_run))))
                     for j, c in enumerate(cl):
                         full[:, np.searchsorted(np.unique(y_run), c)] = p[:, j]
