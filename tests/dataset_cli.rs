@@ -244,7 +244,15 @@ fn inspect_and_merge_command_lines() {
     std::fs::write(&junk, b"not hdf5").unwrap();
     let o = gearsynth(&["inspect", junk.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    // A tampered file fails the audit with a nonzero exit.
+    // A tampered file fails the audit with a nonzero exit. The tampering goes to a fresh copy:
+    // this process read `full` above through HDF5 (no O_CLOEXEC), and a `gearsynth` child that
+    // another test spawned meanwhile may still hold that descriptor and its lock (seen in CI
+    // once the card test spawned children in parallel). `std::fs::copy` opens with O_CLOEXEC.
+    let full = {
+        let t = d.join("tampered.h5");
+        std::fs::copy(&full, &t).unwrap();
+        t.display().to_string()
+    };
     {
         let f = hdf5::File::open_rw(&full).unwrap();
         let g = f.group("splits/held_out_unit").unwrap();
