@@ -255,6 +255,10 @@ def main():
     if a.strategies:
         strategies = [s for s in strategies if s in a.strategies.split(",")]
     a.crop = a.crop or L // 2
+    if not 256 <= a.crop <= L:
+        raise SystemExit(f"--crop must be in [256, {L}] (the window length), got {a.crop}")
+    if a.epochs < 1 or a.batch < 2:
+        raise SystemExit(f"--epochs must be >= 1 and --batch >= 2, got {a.epochs} and {a.batch}")
     seeds = [int(s) for s in a.seeds.split(",")]
     print(f"{a.file}: {len(comp)} samples, window {L}, crop {a.crop}, torch {torch.__version__}, "
           f"{torch.get_num_threads()} threads")
