@@ -557,3 +557,79 @@ fn exact_balance_fixes_class_counts_per_unit_speed_bin_and_split() {
     let e = err(&recipe_with("[faults]", "[faults]\nbalance = \"perfect\""));
     assert!(e.contains("perfect") || e.contains("balance"), "{e}");
 }
+
+/// With severity by design a crack draw that would go through its tooth is a rejected draw,
+/// not a refusal: deep planet cracks at steep angles (about 40 % of the draws go through the
+/// 1.49 mm root half-thickness) all land severe and inside their tooth, and the same
+/// distributions without the table are refused naming the draw.
+#[test]
+fn severity_classes_redraw_cracks_that_go_through_the_tooth() {
+    use gearsynth::dataset::schema::{LabelSchema, SeverityClass};
+    use gearsynth::stiffness::fault_tables;
+    let base = recipe_with("runs = 24", "runs = 30")
+        .replacen(
+            "q0_mm = { type = \"uniform\", min = 0.1, max = 1.5 }",
+            "q0_mm = { type = \"uniform\", min = 1.6, max = 1.95 }",
+            1,
+        )
+        .replacen(
+            "location_weights = { sun = 1.0, planet = 1.0 }",
+            "location_weights = { sun = 0.0, planet = 1.0 }",
+            1,
+        )
+        .replacen(
+            "angle_deg = { type = \"normal\", mean = 50.0, sd = 10.0, min = 20.0, max = 70.0 }",
+            "angle_deg = { type = \"uniform\", min = 35.0, max = 70.0 }",
+            1,
+        )
+        .replacen(
+            "q2_mm = { type = \"uniform\", min = 0.0, max = 1.0 }",
+            "q2_mm = 3.0",
+            1,
+        )
+        .replacen(
+            "wc_ratio = { type = \"choice\", values = [0.5, 1.0] }",
+            "wc_ratio = 1.0",
+            1,
+        );
+    let plain = Recipe::parse(&base, "plain.toml").unwrap();
+    let e = (0..30)
+        .find_map(|run| plain.sample_run(run).err())
+        .expect("some draw goes through the tooth")
+        .to_string();
+    assert!(e.contains("goes through the tooth"), "{e}");
+    let text = base.replacen(
+        "[faults]",
+        "[faults]\nseverity_classes = { severe = 1.0 }",
+        1,
+    );
+    let r = Recipe::parse(&text, "severe.toml").unwrap();
+    let bins = LabelSchema::builtin().severity_classes;
+    let mut faulted = 0;
+    for run in 0..30 {
+        let c = r
+            .sample_run(run)
+            .unwrap_or_else(|e| panic!("run {run}: {e}"));
+        let Some(f) = &c.fault else { continue };
+        faulted += 1;
+        let [q0, _, _, angle] = c.crack_mm_deg;
+        // Root half-thickness of this gearbox: 1.61 mm (sun), 1.49 mm (planet).
+        let half = match f.site {
+            CrackSite::Sun { .. } => 1.61,
+            CrackSite::Planet { .. } => 1.49,
+        };
+        assert!(
+            q0 * angle.to_radians().sin() < half,
+            "run {run}: {q0} mm at {angle}°"
+        );
+        let h = fault_tables(&c.gearbox, None).unwrap();
+        let t = fault_tables(&c.gearbox, Some(f)).unwrap();
+        let s = gearsynth::pipeline::severity(&h, &t, Some(f));
+        assert_eq!(
+            bins.classify(true, s),
+            SeverityClass::Severe,
+            "run {run}: {s}"
+        );
+    }
+    assert!(faulted >= 10, "{faulted}");
+}

@@ -217,7 +217,8 @@ pub enum Balance {
 /// angle_deg) if its severity s = 1 − K_min,cracked/K_min,healthy falls in the class's bin;
 /// otherwise it redraws the four crack parameters from their distributions until one does, at
 /// most [`SEVERITY_MAX_DRAWS`] times (then the recipe is refused, naming the class and the
-/// run). The result is the crack distributions conditioned on the class, mixed with the
+/// run). A draw whose crack would go through its tooth counts as rejected too (without
+/// `severity_classes` such a draw refuses the recipe). The result is the crack distributions conditioned on the class, mixed with the
 /// target weights, so each faulted run's class is the target class exactly and the class
 /// shares over the runs are the weights in expectation. Each draw costs one stiffness table of
 /// the new crack (≈ 3 ms).
@@ -1251,17 +1252,22 @@ impl Recipe {
         let healthy = stiffness::fault_tables(gearbox, None)?;
         let mut params = first;
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut through = 0;
         for _ in 0..SEVERITY_MAX_DRAWS {
-            let tables = stiffness::fault_tables(gearbox, Some(fault))?;
-            let s = crate::pipeline::severity(&healthy, &tables, Some(fault));
-            if bins.classify(true, s) == target {
-                return Ok(params);
+            // A crack through its tooth is a rejected draw here, like one of the wrong class.
+            if check_crack_on_tooth(gearbox, fault).is_ok() {
+                let tables = stiffness::fault_tables(gearbox, Some(fault))?;
+                let s = crate::pipeline::severity(&healthy, &tables, Some(fault));
+                if bins.classify(true, s) == target {
+                    return Ok(params);
+                }
+                (lo, hi) = (lo.min(s), hi.max(s));
+            } else {
+                through += 1;
             }
-            (lo, hi) = (lo.min(s), hi.max(s));
             params = draw(&mut rng);
             let [q0, wc, q2, angle] = params;
             fault.crack = Crack::from_mm_deg("faults", q0, wc, q2, angle)?;
-            check_crack_on_tooth(gearbox, fault)?;
         }
         let schema = LabelSchema::builtin();
         let name = &schema.class_names("severity_class")[target as usize];
@@ -1270,8 +1276,9 @@ impl Recipe {
             format!(
                 "no crack of class {name} (severity bins: incipient < {}, severe ≥ {}) in \
                  {SEVERITY_MAX_DRAWS} draws of faults.q0_mm, wc_ratio, q2_mm and angle_deg at \
-                 this run's fault location (severities drawn: {lo:.4}..{hi:.4}): widen those \
-                 distributions or give {name} weight 0",
+                 this run's fault location (severities drawn: {lo:.4}..{hi:.4}; {through} \
+                 draws went through the tooth): widen those distributions or give {name} \
+                 weight 0",
                 bins.incipient_below, bins.severe_from
             ),
         ))
@@ -1402,7 +1409,11 @@ impl Recipe {
         let (gearbox_section, gearbox) = self.unit_gearbox(unit_id).map_err(ctx)?;
         let mut fault = fault;
         if let Some(flt) = fault.as_mut() {
-            check_crack_on_tooth(&gearbox, flt).map_err(ctx)?;
+            // With severity by design a crack through its tooth is redrawn (crack_in_class);
+            // without it the recipe is refused, naming the draw.
+            if f.severity_classes.is_none() {
+                check_crack_on_tooth(&gearbox, flt).map_err(ctx)?;
+            }
             if let Some(sw) = &f.severity_classes {
                 crack_mm_deg = self
                     .crack_in_class(
