@@ -51,18 +51,31 @@ pub fn report_json(path: &Path, verify: bool) -> Result<(serde_json::Value, Vec<
     Ok((v, problems))
 }
 
+/// `problems` plus, with `--verify`, those of reading every chunk; the
+/// verification text goes to stdout, or to stderr when stdout carries a card.
+fn with_verify(
+    args: &InspectArgs,
+    mut problems: Vec<String>,
+    to_stderr: bool,
+) -> Result<Vec<String>> {
+    if args.verify {
+        let r = crate::dataset::inspect::verify(&args.file)?;
+        if to_stderr {
+            eprint!("{}", r.text());
+        } else {
+            print!("{}", r.text());
+        }
+        problems.extend(r.problems.iter().cloned());
+    }
+    Ok(problems)
+}
+
 /// Run `gearsynth inspect`.
 pub fn run(args: &InspectArgs) -> Result<()> {
     let problems = if args.card {
         let (card, report) = crate::dataset::card::render_card(&args.file, &args.baselines)?;
         print!("{card}");
-        let mut problems = report.problems.clone();
-        if args.verify {
-            let r = crate::dataset::inspect::verify(&args.file)?;
-            eprint!("{}", r.text());
-            problems.extend(r.problems.iter().cloned());
-        }
-        problems
+        with_verify(args, report.problems, true)?
     } else if args.json {
         let (v, problems) = report_json(&args.file, args.verify)?;
         println!(
@@ -73,13 +86,7 @@ pub fn run(args: &InspectArgs) -> Result<()> {
     } else {
         let report = crate::dataset::inspect::inspect(&args.file)?;
         print!("{}", report.text());
-        let mut problems = report.problems.clone();
-        if args.verify {
-            let r = crate::dataset::inspect::verify(&args.file)?;
-            print!("{}", r.text());
-            problems.extend(r.problems.iter().cloned());
-        }
-        problems
+        with_verify(args, report.problems, false)?
     };
     if problems.is_empty() {
         Ok(())
