@@ -115,7 +115,8 @@ impl PhysicsSource {
         sim: &SimResult,
         meas: &Measurement,
         baselines: Option<&[Baseline]>,
-    ) -> Result<Vec<(Vec<FeatureGroup>, usize)>> {
+        as_baseline: bool,
+    ) -> Result<Vec<WindowFeatures>> {
         let len = case.window_length;
         // Angle-domain features read the rigid-body angles, as a tachometer gives them
         // ([`crate::simulate::nominal_angles`]), never the vibrating shaft angle.
@@ -167,12 +168,29 @@ impl PhysicsSource {
                     planet_teeth: case.gearbox.planet.teeth,
                 };
                 let groups = engine.compute(&input, baselines.map(|b| &b[w]))?;
-                out.push((groups, start));
+                let baseline = if as_baseline {
+                    Some(engine.baseline(&groups)?)
+                } else {
+                    None
+                };
+                out.push(WindowFeatures {
+                    groups,
+                    start,
+                    baseline,
+                });
             }
             Ok(())
         })?;
         Ok(out)
     }
+}
+
+/// The features of one window of a run, its first sample, and (for the healthy twin) the
+/// [`Baseline`] that the run's own window is compared with.
+struct WindowFeatures {
+    groups: Vec<FeatureGroup>,
+    start: usize,
+    baseline: Option<Baseline>,
 }
 
 /// A numerical failure prefixed with the run it happened in (other errors unchanged).
@@ -236,15 +254,15 @@ impl SampleSource for PhysicsSource {
         let (hmeas, hreport) = self.measure(case, hsim, base_seed, None)?;
         let (meas, _) = self.measure(case, &sim, case.noise_seed, Some(&hreport.clean_rms))?;
         let baselines: Vec<Baseline> = self
-            .window_features(case, hsim, &hmeas, None)?
-            .iter()
-            .map(|(g, _)| Baseline::new(g))
-            .collect::<Result<_>>()?;
-        let feats = self.window_features(case, &sim, &meas, Some(&baselines))?;
+            .window_features(case, hsim, &hmeas, None, true)?
+            .into_iter()
+            .filter_map(|w| w.baseline)
+            .collect();
+        let feats = self.window_features(case, &sim, &meas, Some(&baselines), false)?;
         let len = case.window_length;
         let windows = feats
             .into_iter()
-            .map(|(groups, start)| {
+            .map(|WindowFeatures { groups, start, .. }| {
                 let mut vibration = Vec::with_capacity(meas.channels.len() * len);
                 for ch in &meas.channels {
                     vibration.extend_from_slice(&ch[start..start + len]);

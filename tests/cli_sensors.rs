@@ -65,11 +65,23 @@ fn simulate_emits_sensor_channels_and_features() {
             > 1.0
     );
     // The healthy twin is the baseline, as in a dataset: every Eq. 25 relative severity is a
-    // number (NaN without a baseline), and the cracked run's RMS is above its twin's.
+    // number (NaN without a baseline), and the cracked run's RMS is above its twin's. 8
+    // statistics, 7 octaves, 3 residual variances, 5 windowed differences: NaN exactly where
+    // the compared quantity is (this 0.2 s record holds less than one carrier revolution, and
+    // its windowed averages do not cover the teeth).
     let sev = j["sensors"]["features"]["severity"].as_object().unwrap();
-    assert_eq!(sev.len(), 8);
+    let angle = j["sensors"]["features"]["angle"].as_object().unwrap();
+    assert_eq!(sev.len(), 23);
     for (name, v) in sev {
-        assert!(v.as_f64().is_some_and(f64::is_finite), "{name} = {v}");
+        let compared = match name.strip_suffix(".relative_severity") {
+            Some(base) if base.ends_with("residual_variance") => angle[base].as_f64().is_some(),
+            Some(_) => true,
+            None => {
+                let avg = name.replace(".baseline_difference", ".coverage");
+                angle[&avg].as_f64().is_some_and(|c| c >= 0.1)
+            }
+        };
+        assert_eq!(v.as_f64().is_some_and(f64::is_finite), compared, "{name} = {v}");
     }
     assert!(sev["acc1.rms.relative_severity"].as_f64().unwrap() > 0.0);
     let f = hdf5::File::open(&out).unwrap();

@@ -403,14 +403,30 @@ fn engine_end_to_end() {
     assert_eq!(angle.get("carrier.revolutions"), Some(4.0));
     assert!(angle.values.iter().all(|v| v.is_finite()));
 
-    let base = Baseline::new(&g0).unwrap();
+    // A sample against itself: every baseline comparison is zero (windowed averages included,
+    // which only an engine-made baseline carries).
+    let base = eng.baseline(&g0).unwrap();
     let self_rel = eng.compute(&input(&healthy), Some(&base)).unwrap();
     let sev = group(&self_rel, "severity").unwrap();
+    // 8 Eq. 25 statistics, 7 octave bands, 3 residual variances, sun and 4 planet windowed
+    // differences per channel
+    assert_eq!(sev.values.len(), 4 * (8 + 7 + 3 + 5));
     assert!(
         sev.values.iter().all(|&v| v.abs() < 1e-6),
         "{:?}",
-        sev.values
+        sev.names
+            .iter()
+            .zip(&sev.values)
+            .filter(|(_, v)| v.is_nan() || v.abs() >= 1e-6)
+            .collect::<Vec<_>>()
     );
+    // A baseline made from the groups alone has no averages: those differences are NaN.
+    let bare = Baseline::new(&g0).unwrap();
+    let g_bare = eng.compute(&input(&healthy), Some(&bare)).unwrap();
+    let sev = group(&g_bare, "severity").unwrap();
+    for (n, v) in sev.names.iter().zip(&sev.values) {
+        assert_eq!(n.ends_with(".baseline_difference"), v.is_nan(), "{n} = {v}");
+    }
 
     let faulty = sample(3.0, 1);
     let g1 = eng.compute(&input(&faulty), Some(&base)).unwrap();
@@ -575,7 +591,8 @@ fn measure_then_compute_end_to_end() {
         assert_eq!(time.names[10 * c], format!("{ch}.mean"));
         assert_eq!(time.units[10 * c + 1], meas.units[c]);
     }
-    assert_eq!(group(&g0, "severity").unwrap().values.len(), 8 * nch);
+    // Eq. 25 on 8 statistics and 7 octave bands, 3 residual variances, 5 windowed differences
+    assert_eq!(group(&g0, "severity").unwrap().values.len(), 23 * nch);
     // `env` (around f_m) and `envhf` (structural band), 8 targets each
     assert_eq!(group(&g0, "envelope").unwrap().values.len(), 16 * nch);
     // 3 domains × 9 indicators, and coverage and 9 indicators for the windowed sun average and
@@ -613,7 +630,7 @@ fn measure_then_compute_end_to_end() {
     }
 
     // Faulty run of the same seed against the healthy baseline.
-    let base = Baseline::new(&g0).unwrap();
+    let base = gearsynth::features::baseline(&meas, &healthy_sim, &gb).unwrap();
     let faulty_sim = pipeline_sim(&gb, 1.0);
     let meas1 = measure(&faulty_sim, &gb, &cfg, 7).unwrap();
     let g1 = compute(&meas1, &faulty_sim, &gb, Some(&base)).unwrap();

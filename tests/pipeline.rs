@@ -193,3 +193,66 @@ fn angle_bookkeeping_features_do_not_depend_on_the_label() {
     assert!(h.len() >= 10, "{h:?}");
     assert_eq!(h, c);
 }
+
+/// The baseline comparisons of the `severity` group (octave bands, residual variances and
+/// McFadden windowed averages against the healthy twin) carry a sun crack on the housing
+/// channels, and a healthy run is compared with a twin of independent noise, never with itself
+/// (a zero difference would reveal the label).
+#[test]
+fn baseline_comparisons_carry_a_sun_crack_and_never_reveal_a_healthy_run() {
+    let text = include_str!("../datasets/benchmark-v2-easy.toml")
+        .replacen("runs = 750", "runs = 24", 1)
+        .replacen("settle_s = 0.1", "settle_s = 0.05", 1);
+    let recipe = Recipe::parse(&text, "easy-small.toml").unwrap();
+    let source = physics_source(&recipe).unwrap();
+    let cases: Vec<_> = (0..24).map(|r| recipe.sample_run(r).unwrap()).collect();
+    let healthy = cases.iter().find(|c| c.fault.is_none()).unwrap();
+    let sun = cases
+        .iter()
+        .find(|c| {
+            matches!(
+                c.fault.as_ref().map(|f| &f.site),
+                Some(gearsynth::config::CrackSite::Sun { .. })
+            )
+        })
+        .unwrap();
+    let sev = |case| {
+        let out = source.run(case).unwrap();
+        out.windows[0]
+            .features
+            .iter()
+            .find(|g| g.name == "severity")
+            .unwrap()
+            .clone()
+    };
+    let (h, s) = (sev(healthy), sev(sun));
+    for ch in ["acc_ring_0deg", "acc_ring_90deg"] {
+        let d = |g: &gearsynth::features::FeatureGroup| {
+            g.get(&format!("{ch}.sun_windowed.baseline_difference"))
+                .unwrap()
+        };
+        let b = |g: &gearsynth::features::FeatureGroup| {
+            g.get(&format!("{ch}.band_rms.oct4000.relative_severity"))
+                .unwrap()
+        };
+        // Measured: D 0.044 healthy (the twin's independent noise at 30 dB) and 0.12 with
+        // the sun crack; oct4000 −0.003 and +0.09.
+        assert!(
+            d(&h) > 0.02,
+            "{ch}: healthy D {} (compared with itself?)",
+            d(&h)
+        );
+        assert!(
+            d(&s) > 2.0 * d(&h),
+            "{ch}: D {} vs healthy {}",
+            d(&s),
+            d(&h)
+        );
+        assert!(
+            b(&h).abs() < 0.02 && b(&s) > 0.05,
+            "{ch}: {} / {}",
+            b(&h),
+            b(&s)
+        );
+    }
+}

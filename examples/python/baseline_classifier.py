@@ -21,6 +21,8 @@ which scores every run once and so gives the tightest numbers on a small file.
 Usage:  python3 examples/python/baseline_classifier.py out/quickstart.h5 [--cv 5] [--trees 300]
         [--channels acc_ring_0deg,acc_ring_90deg]   (only features of these channels)
         [--exclude-channels planet1_radial_virtual]
+        [--exclude-groups severity]   (leave out feature groups: `severity` holds every feature
+                                       that compares the sample with its healthy baseline)
         [--json out/X.features.json]   (results for `gearsynth inspect --card --baselines`)
 Needs:  numpy, h5py, scikit-learn.
 
@@ -50,12 +52,14 @@ def channel_of(name):
     return col.split(".", 1)[0] if "." in col else None
 
 
-def load(path, keep, drop):
+def load(path, keep, drop, drop_groups=()):
     f = h5py.File(path, "r")
     if not f.attrs.get("complete", 0):
         sys.exit(f"{path}: the file is not marked complete")
     xs, names = [], []
     for g in sorted(f["features"].keys()):
+        if g in drop_groups:
+            continue
         d = f["features"][g]
         cols = [c.decode() if isinstance(c, bytes) else str(c) for c in d.attrs["names"]]
         xs.append(d[()].astype(np.float64))
@@ -177,6 +181,9 @@ def main():
     ap.add_argument("--cv", type=int, default=0, help="K-fold cross-validation over runs (0: off)")
     ap.add_argument("--channels", default="", help="comma-separated channels whose features to use")
     ap.add_argument("--exclude-channels", default="", help="comma-separated channels to leave out")
+    ap.add_argument("--exclude-groups", default="",
+                    help="comma-separated feature groups to leave out (e.g. severity: the features "
+                    "that need a healthy baseline recording)")
     ap.add_argument("--tasks", default="detect,healthy_severe,locate,severity")
     ap.add_argument("--json", default="", help="also write the results to this JSON file "
                     "(rendered into the dataset card by `gearsynth inspect --card --baselines`)")
@@ -184,7 +191,8 @@ def main():
     results = []
     keep = set(filter(None, a.channels.split(",")))
     drop = set(filter(None, a.exclude_channels.split(",")))
-    x, names, labels, splits = load(a.file, keep, drop)
+    drop_groups = set(filter(None, a.exclude_groups.split(",")))
+    x, names, labels, splits = load(a.file, keep, drop, drop_groups)
     x[~np.isfinite(x)] = np.nan
     runs = labels["run_id"].astype(np.int64)
     sev = labels["severity_class"].astype(int)
@@ -242,7 +250,12 @@ def main():
                   + ", ".join(f"{names[i]} ({imp[i]:.3f})" for i in top))
     if a.json:
         command = "python examples/python/baseline_classifier.py " + " ".join(sys.argv[1:])
-        write_json(a.json, a.file, "features", command, results)
+        kind = "features"
+        if drop_groups:
+            kind += " without the groups " + ", ".join(sorted(drop_groups))
+            if "severity" in drop_groups:
+                kind += " (no healthy baseline)"
+        write_json(a.json, a.file, kind, command, results)
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@ use std::path::Path;
 use plotters::prelude::*;
 use serde::Serialize;
 
-use crate::config::Gearbox;
+use crate::config::{Gearbox, Operating, Simulation};
 use crate::dataset::h5::{attr_num, attr_nums, attr_str, attr_strs};
 use crate::error::{Error, Result};
 use crate::features::{self, FeatureEngine, FeatureGroup};
@@ -26,6 +26,34 @@ pub struct SensorRun {
     pub twin: Option<Measurement>,
 }
 
+/// The angles the features read: `res`'s grid with the rigid-body carrier and sun angles of
+/// the speed profile ([`crate::simulate::nominal_angles`]) and no series.
+fn tach_angles(
+    res: &SimResult,
+    gb: &Gearbox,
+    op: &Operating,
+    sim: &Simulation,
+) -> Result<SimResult> {
+    let (carrier_angle, sun_angle) =
+        crate::simulate::nominal_angles(gb, op, sim, res.t0, res.sampling_rate_hz, res.len())?;
+    Ok(SimResult {
+        sampling_rate_hz: res.sampling_rate_hz,
+        t0: res.t0,
+        dof_names: Vec::new(),
+        displacement: Vec::new(),
+        velocity: Vec::new(),
+        acceleration: Vec::new(),
+        mesh_names: Vec::new(),
+        mesh_force: Vec::new(),
+        mesh_stiffness: Vec::new(),
+        carrier_angle,
+        sun_angle,
+        planet_angles: res.planet_angles.clone(),
+        kinematics: res.kinematics,
+        stats: res.stats,
+    })
+}
+
 /// Measure `res` with `cfg` (noise seed `seed`) and compute every feature of the record, the
 /// way a dataset does for a run: the healthy reference (`twin`, the healthy twin of the run,
 /// periodic or full as [`crate::pipeline`] makes it; `res` itself when `None`) is measured
@@ -40,6 +68,7 @@ pub fn measure(
     seed: u64,
     twin: Option<&SimResult>,
     keep_twin: bool,
+    (op, sim): (&Operating, &Simulation),
 ) -> Result<SensorRun> {
     let base_sim = twin.unwrap_or(res);
     let (base_m, base_r) = sensor::measure_with_report(
@@ -49,8 +78,11 @@ pub fn measure(
         crate::pipeline::baseline_noise_seed(seed),
     )?;
     let (measurement, _) = sensor::measure_referenced(res, gb, cfg, seed, Some(&base_r.clean_rms))?;
-    let baseline = features::Baseline::new(&features::compute(&base_m, base_sim, gb, None)?)?;
-    let features = features::compute(&measurement, res, gb, Some(&baseline))?;
+    // Features read the rigid-body angles, as a dataset's do (a tachometer's angle, not the
+    // vibrating shaft angle of the simulation).
+    let tach = tach_angles(res, gb, op, sim)?;
+    let baseline = features::baseline(&base_m, &tach, gb)?;
+    let features = features::compute(&measurement, &tach, gb, Some(&baseline))?;
     Ok(SensorRun {
         measurement,
         features,

@@ -263,6 +263,7 @@ impl PreparedSimulation {
                     self.request.seed,
                     twin.as_ref(),
                     self.fault.is_some(),
+                    (op, sim),
                 )?)
             }
             None => None,

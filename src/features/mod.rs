@@ -349,11 +349,16 @@ impl FeatureInput<'_> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Baseline {
     time: FeatureGroup,
+    spectrum: FeatureGroup,
     angle: FeatureGroup,
+    /// McFadden's windowed averages of the healthy run (sun, then planet 1…N, per channel;
+    /// empty where none was formed), for the `baseline_difference` features; empty when made
+    /// by [`Baseline::new`].
+    averages: Vec<Vec<f64>>,
 }
 
 impl Baseline {
-    /// Keep the `time` and `angle` groups of the healthy run's features.
+    /// Keep the `time`, `spectrum` and `angle` groups of the healthy run's features.
     pub fn new(groups: &[FeatureGroup]) -> Result<Self> {
         let get = |name: &str| {
             group(groups, name).cloned().ok_or_else(|| {
@@ -365,13 +370,20 @@ impl Baseline {
         };
         Ok(Self {
             time: get("time")?,
+            spectrum: get("spectrum")?,
             angle: get("angle")?,
+            averages: Vec::new(),
         })
     }
 
     /// The healthy `time` group.
     pub fn time(&self) -> &FeatureGroup {
         &self.time
+    }
+
+    /// The healthy `spectrum` group.
+    pub fn spectrum(&self) -> &FeatureGroup {
+        &self.spectrum
     }
 
     /// The healthy `angle` group.
@@ -413,6 +425,8 @@ fn structural_band(f_m: f64, orders: f64, fs: f64) -> (f64, f64) {
 }
 
 const REF_SEVERITY: &str = "Chen & Shao 2013, J. Vib. Acoust. 135:031004, Eq. 25";
+const REF_BASELINE_DIFFERENCE: &str = "McFadden 1991/1994 windowed signal average compared with the same average of a healthy baseline (baseline as for NA4: Zakrajsek, Townsend & Decker 1994)";
+const REF_SEVERITY_BAND: &str = "Chen & Shao 2013 Eq. 25 applied to a baseline-referenced quantity (healthy baseline as for NA4: Zakrajsek, Townsend & Decker 1994)";
 
 struct Meta {
     name: String,
@@ -499,6 +513,9 @@ pub struct FeatureEngine {
     tsa_bufs: [Vec<f64>; 3],
     tsa_scratch: Vec<f64>,
     win_buf: Vec<f64>,
+    /// The windowed averages of the last [`FeatureEngine::compute`] (sun, then planet 1…N, per
+    /// channel; empty where none was formed), kept for [`FeatureEngine::baseline`].
+    averages: Vec<Vec<f64>>,
     indicators: IndicatorEngine,
     template: Option<(TemplateKey, Vec<FeatureGroup>)>,
 }
@@ -531,6 +548,7 @@ impl FeatureEngine {
             tsa_bufs: Default::default(),
             tsa_scratch: Vec::new(),
             win_buf: Vec::new(),
+            averages: Vec::new(),
             indicators: IndicatorEngine::new(),
             template: None,
         })
@@ -539,6 +557,15 @@ impl FeatureEngine {
     /// The configuration.
     pub fn config(&self) -> &FeatureConfig {
         &self.config
+    }
+
+    /// The [`Baseline`] of a healthy sample whose features `groups` this engine has just
+    /// computed (without a baseline): its `time`, `spectrum` and `angle` groups and its windowed
+    /// averages, which the `baseline_difference` features compare against.
+    pub fn baseline(&self, groups: &[FeatureGroup]) -> Result<Baseline> {
+        let mut b = Baseline::new(groups)?;
+        b.averages = self.averages.clone();
+        Ok(b)
     }
 
     /// Hann amplitude spectrum of one channel (mean removed), left in `self.amp`; the raw FFT of
@@ -744,6 +771,11 @@ impl FeatureEngine {
         ];
         let env_max = env_targets.iter().map(|t| t.1).fold(0.0, f64::max);
 
+        let kinds = 1 + np;
+        self.averages
+            .resize_with(input.channels.len() * kinds, Vec::new);
+        self.averages.truncate(input.channels.len() * kinds);
+
         // TSAs of every channel, one pass over each domain's plan.
         let mut tsa_ok = [false; 3];
         for (d, ok) in tsa_ok.iter_mut().enumerate() {
@@ -885,18 +917,42 @@ impl FeatureEngine {
             }
 
             // --- band energies (octaves): where the structural path puts the crack
-            for &fc in &OCTAVE_CENTRES_HZ {
+            let mut bands_now = [f64::NAN; OCTAVE_CENTRES_HZ.len()];
+            for (o_idx, &fc) in OCTAVE_CENTRES_HZ.iter().enumerate() {
                 let fcf = fc as f64;
                 let (lo, hi) = (
                     fcf / std::f64::consts::SQRT_2,
                     fcf * std::f64::consts::SQRT_2,
                 );
-                out.push(G_SPEC, band_rms(&self.amp, lo, hi, 0.5 * fs), || {
+                let band = band_rms(&self.amp, lo, hi, 0.5 * fs);
+                bands_now[o_idx] = band;
+                out.push(G_SPEC, band, || {
                     meta(
                         format!("{ch}.band_rms.oct{fc}"),
                         unit,
                         format!("RMS in the octave [{lo:.1}, {hi:.1}] Hz (cut at Nyquist) = √(Σ_k A_k²/2 / 1.5) over the Hann amplitude spectrum (1.5 = Hann ENBW in bins); NaN when the octave starts above Nyquist"),
                         REF_BAND,
+                    )
+                });
+            }
+
+            // --- Eq. 25 applied to the octave bands: the change of each band's RMS against the
+            // healthy baseline of the same unit and operating condition
+            for (o, &fc) in OCTAVE_CENTRES_HZ.iter().enumerate() {
+                let r = match &baseline_idx {
+                    Some(idx) => {
+                        relative_severity(bands_now[o], idx.bands[c * OCTAVE_CENTRES_HZ.len() + o])
+                    }
+                    None => f64::NAN,
+                };
+                out.push(G_SEV, r, || {
+                    meta(
+                        format!("{ch}.band_rms.oct{fc}.relative_severity"),
+                        "1",
+                        format!(
+                            "R = (X − X0)/X0, X = band_rms.oct{fc} of this sample, X0 = same of the healthy baseline (Eq. 25 applied to an octave band); NaN without baseline or above Nyquist"
+                        ),
+                        REF_SEVERITY_BAND,
                     )
                 });
             }
@@ -941,7 +997,7 @@ impl FeatureEngine {
             for (d, dom) in Domain::ALL.iter().enumerate() {
                 let p = self.resamplers[d].points_per_rev();
                 let ind = if tsa_ok[d] {
-                    let reference = baseline_idx.as_ref().map(|idx| idx[c * 3 + d]);
+                    let reference = baseline_idx.as_ref().map(|idx| idx.angle[c * 3 + d]);
                     self.indicators.analyze(
                         &self.tsa_bufs[d][c * p..(c + 1) * p],
                         dom.mesh_order(zs, zr, zp),
@@ -952,6 +1008,20 @@ impl FeatureEngine {
                     AngleIndicators::NAN
                 };
                 let dn = dom.name();
+                let r = match &baseline_idx {
+                    Some(idx) => relative_severity(ind.residual_variance, idx.angle[c * 3 + d].0),
+                    None => f64::NAN,
+                };
+                out.push(G_SEV, r, || {
+                    meta(
+                        format!("{ch}.{dn}.residual_variance.relative_severity"),
+                        "1",
+                        format!(
+                            "R = (m2(r) − m2_0(r))/m2_0(r), r = residual of the TSA over the {dn} angle, m2_0 = same of the healthy baseline (Eq. 25 applied to the NA4 reference variance); NaN without baseline"
+                        ),
+                        REF_SEVERITY_BAND,
+                    )
+                });
                 for (i, &v) in ind.to_array().iter().enumerate() {
                     out.push(G_ANGLE, v, || Meta {
                         name: format!("{ch}.{dn}.{}", INDICATOR_NAMES[i]),
@@ -974,7 +1044,10 @@ impl FeatureEngine {
                 Some(win) if tsa_ok[0] => self.windowed_indicators(win, None, sun_order, &sets[0]),
                 _ => (AngleIndicators::NAN, f64::NAN),
             };
+            self.keep_average(c * kinds, coverage);
             self.push_windowed(&mut out, ch, unit, "sun_windowed", wind, coverage);
+            let d = self.baseline_difference(c * kinds, baseline);
+            push_baseline_difference(&mut out, ch, "sun_windowed", d);
             // --- McFadden's windowed average of each planet
             let planet_order = Domain::PlanetSpin.mesh_order(zs, zr, zp);
             for k in 0..np {
@@ -985,7 +1058,10 @@ impl FeatureEngine {
                     _ => (AngleIndicators::NAN, f64::NAN),
                 };
                 let dn = format!("planet{}_windowed", k + 1);
+                self.keep_average(c * kinds + 1 + k, coverage);
                 self.push_windowed(&mut out, ch, unit, &dn, wind, coverage);
+                let d = self.baseline_difference(c * kinds + 1 + k, baseline);
+                push_baseline_difference(&mut out, ch, &dn, d);
             }
         }
 
@@ -1046,6 +1122,43 @@ impl FeatureEngine {
         }
     }
 
+    /// Keep the windowed average just formed in `win_buf` as average `slot` (for
+    /// [`FeatureEngine::baseline`]); an average below [`MIN_WINDOWED_COVERAGE`] or without a
+    /// whole revolution is kept as empty.
+    fn keep_average(&mut self, slot: usize, coverage: f64) {
+        let dst = &mut self.averages[slot];
+        dst.clear();
+        if coverage >= MIN_WINDOWED_COVERAGE {
+            dst.extend_from_slice(&self.win_buf);
+        }
+    }
+
+    /// D = RMS(a − a₀) / RMS(a₀ − mean a₀) of average `slot` against the baseline's same
+    /// average (a, a₀ on the same angle grid: the baseline is the same unit at the same
+    /// operating condition, so both runs share the rigid-body angles); NaN without a baseline
+    /// average of the same length.
+    fn baseline_difference(&self, slot: usize, baseline: Option<&Baseline>) -> f64 {
+        let a = &self.averages[slot];
+        let Some(a0) = baseline.and_then(|b| b.averages.get(slot)) else {
+            return f64::NAN;
+        };
+        if a.is_empty() || a.len() != a0.len() {
+            return f64::NAN;
+        }
+        let n = a0.len() as f64;
+        let mean0 = a0.iter().sum::<f64>() / n;
+        let (mut num, mut den) = (0.0, 0.0);
+        for (x, x0) in a.iter().zip(a0) {
+            num += (x - x0) * (x - x0);
+            den += (x0 - mean0) * (x0 - mean0);
+        }
+        if den > 0.0 {
+            (num / den).sqrt()
+        } else {
+            f64::NAN
+        }
+    }
+
     /// Push a windowed average's coverage and indicators (`<ch>.<dn>.*`).
     fn push_windowed(
         &self,
@@ -1079,14 +1192,14 @@ impl FeatureEngine {
         }
     }
 
-    /// Check that a baseline matches this sample's layout; return (m2_0(r), m2_0(e)) per
-    /// channel × domain.
+    /// Check that a baseline matches this sample's layout; return its (m2_0(r), m2_0(e)) per
+    /// channel × domain and its octave band RMS per channel × octave.
     fn check_baseline(
         &mut self,
         b: &Baseline,
         out: &Out,
         input: &FeatureInput,
-    ) -> Result<Vec<(f64, f64)>> {
+    ) -> Result<BaselineRefs> {
         let nch = input.channels.len();
         let time_ok = b.time.values.len() == nch * TIME_STAT_NAMES.len()
             && (0..nch).all(|c| {
@@ -1119,8 +1232,44 @@ impl FeatureEngine {
                 }
             }
         }
-        Ok(idx)
+        let mut bands = Vec::with_capacity(nch * OCTAVE_CENTRES_HZ.len());
+        for ch in input.channel_names {
+            for fc in OCTAVE_CENTRES_HZ {
+                let name = format!("{ch}.band_rms.oct{fc}");
+                match b.spectrum.get(&name) {
+                    Some(v) => bands.push(v as f64),
+                    None => {
+                        return Err(Error::input(
+                            "baseline",
+                            format!("the healthy features lack {name}"),
+                        ))
+                    }
+                }
+            }
+        }
+        Ok(BaselineRefs { angle: idx, bands })
     }
+}
+
+/// Push `<ch>.<dn>.baseline_difference` into the `severity` group.
+fn push_baseline_difference(out: &mut Out, ch: &str, dn: &str, d: f64) {
+    out.push(G_SEV, d, || {
+        meta(
+            format!("{ch}.{dn}.baseline_difference"),
+            "1",
+            format!(
+                "D = RMS(a − a0) / RMS(a0 − mean a0), a = McFadden windowed average ({dn}) of this sample, a0 = same of the healthy baseline on the same angle grid; NaN without baseline or below coverage 0.1"
+            ),
+            REF_BASELINE_DIFFERENCE,
+        )
+    });
+}
+
+/// What a sample reads from its [`Baseline`]: (m2_0(r), m2_0(e)) per channel × angle domain
+/// (NA4, NB4) and the octave band RMS per channel × octave (their Eq. 25 change).
+struct BaselineRefs {
+    angle: Vec<(f64, f64)>,
+    bands: Vec<f64>,
 }
 
 /// Carrier and sun angles on the channel grid, borrowed or interpolated.
@@ -1281,12 +1430,26 @@ pub fn compute(
     gb: &Gearbox,
     baseline: Option<&Baseline>,
 ) -> Result<Vec<FeatureGroup>> {
+    with_engine(|engine| compute_with(engine, meas, sim, gb, baseline))
+}
+
+/// The healthy [`Baseline`] of a measured healthy sample (its features computed without a
+/// baseline, and its windowed averages), on the same engine as [`compute`].
+pub fn baseline(meas: &Measurement, sim: &SimResult, gb: &Gearbox) -> Result<Baseline> {
+    with_engine(|engine| {
+        let groups = compute_with(engine, meas, sim, gb, None)?;
+        engine.baseline(&groups)
+    })
+}
+
+/// Run `f` on this thread's default-configured engine.
+fn with_engine<T>(f: impl FnOnce(&mut FeatureEngine) -> Result<T>) -> Result<T> {
     ENGINE.with(|cell| {
         let mut slot = cell.borrow_mut();
         let engine = match slot.as_mut() {
             Some(e) => e,
             None => slot.insert(FeatureEngine::new(FeatureConfig::default())?),
         };
-        compute_with(engine, meas, sim, gb, baseline)
+        f(engine)
     })
 }
