@@ -81,7 +81,11 @@ fn simulate_emits_sensor_channels_and_features() {
                 angle[&avg].as_f64().is_some_and(|c| c >= 0.1)
             }
         };
-        assert_eq!(v.as_f64().is_some_and(f64::is_finite), compared, "{name} = {v}");
+        assert_eq!(
+            v.as_f64().is_some_and(f64::is_finite),
+            compared,
+            "{name} = {v}"
+        );
     }
     assert!(sev["acc1.rms.relative_severity"].as_f64().unwrap() > 0.0);
     let f = hdf5::File::open(&out).unwrap();

@@ -14,25 +14,9 @@ use std::process::Command;
 use dataset_support::*;
 use gearsynth::dataset::{generate, GenerateOptions};
 
-fn python_ready() -> Result<(), String> {
-    let out = Command::new(python())
-        .args(["-c", "import h5py, numpy"])
-        .output()
-        .map_err(|e| format!("{} not runnable: {e}", python()))?;
-    if out.status.success() {
-        Ok(())
-    } else {
-        Err(format!(
-            "{} lacks h5py/numpy: {}",
-            python(),
-            String::from_utf8_lossy(&out.stderr).trim()
-        ))
-    }
-}
-
 #[test]
 fn h5py_reads_the_dataset() {
-    if let Err(why) = python_ready() {
+    if let Err(why) = python_imports("h5py, numpy") {
         skip_python_test("h5py reading test", &why);
         return;
     }

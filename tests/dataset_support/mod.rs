@@ -255,6 +255,24 @@ pub fn python() -> String {
     }
 }
 
+/// Whether the test interpreter ([`python`]) imports `modules` (e.g. "h5py, numpy"); the
+/// reason when it does not.
+pub fn python_imports(modules: &str) -> std::result::Result<(), String> {
+    let out = std::process::Command::new(python())
+        .args(["-c", &format!("import {modules}")])
+        .output()
+        .map_err(|e| format!("{} not runnable: {e}", python()))?;
+    if out.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "{} lacks {modules}: {}",
+            python(),
+            String::from_utf8_lossy(&out.stderr).trim()
+        ))
+    }
+}
+
 /// A Python test that cannot run here (`why`): a loud SKIPPED, or a failure when the
 /// environment variable CI is set (CI installs what these tests need).
 pub fn skip_python_test(what: &str, why: &str) {
