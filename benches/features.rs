@@ -54,6 +54,16 @@ fn bench_features(c: &mut Criterion) {
     c.bench_function("features_1s_20kHz_4ch", |b| {
         b.iter(|| eng.compute(std::hint::black_box(&input), None).unwrap())
     });
+    // With a healthy baseline (the sample itself): Eq. 25, the octave and residual-variance
+    // changes and the windowed-average differences are computed too, as for every dataset row.
+    let groups = eng.compute(&input, None).unwrap();
+    let base = eng.baseline(&groups).unwrap();
+    c.bench_function("features_1s_20kHz_4ch_with_baseline", |b| {
+        b.iter(|| {
+            eng.compute(std::hint::black_box(&input), Some(&base))
+                .unwrap()
+        })
+    });
     if thread_cpu_ns().is_some() {
         c.bench_function("features_1s_20kHz_4ch_cpu", |b| {
             b.iter_custom(|iters| {

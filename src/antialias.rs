@@ -213,16 +213,38 @@ fn bessel_i0(x: f64) -> f64 {
 }
 
 /// Decimate one fine signal: y[k] = Σ_j h_j x[kR + half − j + half_offset] for k < n.
+///
+/// Each output is summed over j in order (so the result is the same to the bit as the plain
+/// loop); [`FIR_LANES`] outputs are summed side by side, so that their additions, which do not
+/// depend on each other, overlap instead of waiting for one accumulator (the plain loop is
+/// bound by the latency of one floating-point addition per tap).
 fn fir_decimate(x: &[f64], h: &[f64], r: usize, start: usize, n: usize) -> Vec<f64> {
     let half = h.len() / 2;
-    (0..n)
-        .map(|k| {
-            let c = start + k * r; // centre sample in the fine record
-            let w = &x[c - half..=c + half];
-            w.iter().zip(h).map(|(a, b)| a * b).sum()
-        })
-        .collect()
+    let window = |k: usize| {
+        let c = start + k * r; // centre sample in the fine record
+        &x[c - half..=c + half]
+    };
+    let mut y = Vec::with_capacity(n);
+    let blocks = n / FIR_LANES;
+    for b in 0..blocks {
+        let w: [&[f64]; FIR_LANES] = std::array::from_fn(|l| window(b * FIR_LANES + l));
+        // −0.0, the neutral element that `Iterator::sum` of f64 starts from.
+        let mut acc = [-0.0f64; FIR_LANES];
+        for (j, &hj) in h.iter().enumerate() {
+            for l in 0..FIR_LANES {
+                acc[l] += w[l][j] * hj;
+            }
+        }
+        y.extend_from_slice(&acc);
+    }
+    for k in blocks * FIR_LANES..n {
+        y.push(window(k).iter().zip(h).map(|(a, b)| a * b).sum());
+    }
+    y
 }
+
+/// Outputs of [`fir_decimate`] summed side by side.
+const FIR_LANES: usize = 8;
 
 /// Simulate one run with band-limited output (see the module doc): the same contract as
 /// [`simulate::simulate`], but every displacement, velocity, acceleration and mesh-force signal
@@ -358,6 +380,30 @@ pub fn simulate_outputs(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The side-by-side sums give the plain per-output sums to the bit, for every remainder of
+    /// the output count.
+    #[test]
+    fn fir_decimate_is_the_plain_sum_to_the_bit() {
+        let h = AntiAlias::default().taps();
+        let x: Vec<f64> = (0..2000)
+            .map(|i| ((i as f64 * 0.37).sin() * 1e3 + (i as f64 * 1.91).cos()) * 1e-6)
+            .collect();
+        let half = h.len() / 2;
+        for n in [1, 7, 8, 9, 250, 333] {
+            let y = fir_decimate(&x, &h, 4, half, n);
+            assert_eq!(y.len(), n);
+            for (k, v) in y.iter().enumerate() {
+                let c = half + 4 * k;
+                let plain: f64 = x[c - half..=c + half]
+                    .iter()
+                    .zip(&h)
+                    .map(|(a, b)| a * b)
+                    .sum();
+                assert_eq!(v.to_bits(), plain.to_bits(), "n = {n}, k = {k}");
+            }
+        }
+    }
 
     #[test]
     fn fir_passes_the_band_and_stops_the_high_modes() {
