@@ -528,14 +528,12 @@ fn exact_balance_fixes_class_counts_per_unit_speed_bin_and_split() {
             );
         }
     }
-    // The same plan from any parse; runs beyond dataset.runs are refused, naming the field.
+    // The same plan from any parse.
     let again = Recipe::parse(&text, "exact.toml").unwrap();
     assert_eq!(
         again.sample_run(77).unwrap().fault,
         r.sample_run(77).unwrap().fault
     );
-    let e = r.sample_run(120).unwrap_err().to_string();
-    assert!(e.contains("faults.balance") && e.contains("run 120"), "{e}");
     // Independent balance (the default) draws exactly as before the field existed.
     let plain = Recipe::parse(&recipe_with("runs = 24", "runs = 120"), "p.toml").unwrap();
     let indep = Recipe::parse(
@@ -632,4 +630,57 @@ fn severity_classes_redraw_cracks_that_go_through_the_tooth() {
         );
     }
     assert!(faulted >= 10, "{faulted}");
+}
+
+/// Runs past `dataset.runs` of an exact-balance recipe (a stream's later epochs) come in blocks
+/// of `dataset.runs`, each balanced exactly like the file: the same class counts, every unit
+/// within one run of its share (also when the block does not start at unit 0: 40 runs over 3
+/// units, so that a block starts at unit 1), and a shuffle of its own.
+#[test]
+fn exact_balance_extends_in_balanced_blocks_past_dataset_runs() {
+    use gearsynth::dataset::schema::LabelSchema;
+    use gearsynth::stiffness::fault_tables;
+    let text = recipe_with("runs = 24", "runs = 40").replacen(
+        "location_weights = { sun = 1.0, planet = 1.0 }",
+        "location_weights = { sun = 0.0, planet = 1.0 }\nbalance = \"exact\"\n\
+         severity_classes = { incipient = 1.0, moderate = 1.0, severe = 2.0 }",
+        1,
+    );
+    let r = Recipe::parse(&text, "exact.toml").unwrap();
+    assert_eq!(r.units.len(), 3);
+    let bins = LabelSchema::builtin().severity_classes;
+    // healthy 0.3, planet incipient/moderate/severe 0.175/0.175/0.35 of 40 runs.
+    let want = [12usize, 7, 7, 14];
+    let mut blocks = Vec::new();
+    for b in 0..3u64 {
+        let mut count = [0usize; 4];
+        let mut per_unit = [[0usize; 4]; 3];
+        let mut classes = Vec::new();
+        for run in b * 40..(b + 1) * 40 {
+            let c = r.sample_run(run).unwrap();
+            assert_eq!(c.unit_id, (run % 3) as usize);
+            let class = match &c.fault {
+                None => 0,
+                Some(f) => {
+                    let h = fault_tables(&c.gearbox, None).unwrap();
+                    let t = fault_tables(&c.gearbox, Some(f)).unwrap();
+                    bins.classify(true, gearsynth::pipeline::severity(&h, &t, Some(f))) as usize
+                }
+            };
+            count[class] += 1;
+            per_unit[c.unit_id][class] += 1;
+            classes.push(class);
+        }
+        assert_eq!(count, want, "block {b}");
+        for (u, row) in per_unit.iter().enumerate() {
+            // Unit u holds ⌊n/3⌋ or ⌈n/3⌉ of each class (its 13 or 14 runs of the block).
+            for k in 0..4 {
+                let d = row[k] as f64 - want[k] as f64 / 3.0;
+                assert!(d.abs() < 1.0, "block {b} unit {u} class {k}: {per_unit:?}");
+            }
+        }
+        blocks.push(classes);
+    }
+    assert_ne!(blocks[0], blocks[1]);
+    assert_ne!(blocks[1], blocks[2]);
 }

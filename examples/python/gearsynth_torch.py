@@ -6,9 +6,8 @@ workers never overlap and together yield every run of the epoch exactly once. `s
 moves to the next block of runs: epoch e covers runs [e·runs_per_epoch, (e+1)·runs_per_epoch),
 fresh draws from the recipe's distributions, so no sample is seen twice across epochs. Epoch 0
 of a recipe with `dataset.runs = runs_per_epoch` is exactly the file that
-`gearsynth generate` writes (same samples, same values).  A recipe with `faults.balance = "exact"` plans
-runs 0..dataset.runs only, so later epochs are refused (naming `faults.balance`): stream such a
-recipe for one epoch, or use `balance = "independent"` for fresh epochs.
+`gearsynth generate` writes (same samples, same values). With `faults.balance = "exact"` every
+epoch of `dataset.runs` runs is exactly balanced (each a block of its own plan).
 
     from gearsynth_torch import GearsynthStream
     ds = GearsynthStream("datasets/quickstart.toml", label="fault_component")

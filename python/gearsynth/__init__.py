@@ -335,7 +335,8 @@ class Stream:
     Runs ``start_run <= r < stop_run`` are produced (``stop_run`` defaults to the recipe's
     ``dataset.runs``); runs past it are fresh draws from the same distributions, so
     ``Stream(recipe, start_run=epoch * runs, stop_run=(epoch + 1) * runs)`` gives every epoch
-    samples never seen before. ``shard=(I, N)`` keeps only runs r ≡ I (mod N): the disjoint
+    samples never seen before (with ``faults.balance = "exact"``, each block of
+    ``dataset.runs`` runs is exactly balanced like the file). ``shard=(I, N)`` keeps only runs r ≡ I (mod N): the disjoint
     parts of DataLoader workers.
 
     From the first item on, ``threads`` background threads of the crate compute the next

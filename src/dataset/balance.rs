@@ -48,6 +48,8 @@ pub struct Cell {
 /// The per-run classes and speed strata of a recipe with `faults.balance = "exact"`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BalancePlan {
+    /// What the plan was built from (for [`BalancePlan::block`]).
+    spec: Spec,
     /// The classes, in class order (healthy first).
     pub cells: Vec<Cell>,
     /// Runs per class (Σ = runs).
@@ -56,6 +58,17 @@ pub struct BalancePlan {
     run_cell: Vec<u32>,
     /// Speed stratum of each run within its class.
     run_stratum: Vec<u32>,
+}
+
+/// The inputs of a plan: master seed, runs per block R, units U and the class weights.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Spec {
+    seed: u64,
+    runs: u64,
+    units: usize,
+    healthy: f64,
+    location: [f64; 2],
+    severity: Option<[f64; 3]>,
 }
 
 /// Largest-remainder (Hamilton) apportionment of `total` items to `weights` (≥ 0, positive
@@ -94,6 +107,35 @@ impl BalancePlan {
         location: [f64; 2],
         severity: Option<[f64; 3]>,
     ) -> Self {
+        let spec = Spec {
+            seed,
+            runs,
+            units,
+            healthy,
+            location,
+            severity,
+        };
+        Self::for_block(spec, 0)
+    }
+
+    /// The plan of block `block`: runs block·R … block·R + R − 1 (R = [`Self::runs`]), each
+    /// block balanced exactly like the first, with its own shuffles (streams offset by
+    /// block · 2⁴⁰). Block 0 is the plan itself. Streams and sharded generation past `dataset.runs` read the
+    /// following blocks.
+    pub fn block(&self, block: u64) -> Self {
+        Self::for_block(self.spec, block)
+    }
+
+    fn for_block(spec: Spec, block: u64) -> Self {
+        let Spec {
+            seed,
+            runs,
+            units,
+            healthy,
+            location,
+            severity,
+        } = spec;
+        let tag = block << 40;
         let mut cells = Vec::new();
         let mut weights = Vec::new();
         if healthy > 0.0 {
@@ -146,13 +188,15 @@ impl BalancePlan {
             .flat_map(|(c, &n)| std::iter::repeat_n(c as u32, n as usize))
             .collect();
         let units = units.max(1) as u64;
+        // Positions p ≡ u (mod U) hold the runs of one unit (of unit (block·R + u) mod U in a
+        // later block: the same set of runs, so the same balance).
         let mut run_cell = vec![0u32; runs as usize];
         for u in 0..units.min(runs) {
             let mut dealt: Vec<u32> = (u..runs)
                 .step_by(units as usize)
                 .map(|p| list[p as usize])
                 .collect();
-            dealt.shuffle(&mut stream_rng(seed, BALANCE_STREAM_BASE + u));
+            dealt.shuffle(&mut stream_rng(seed, BALANCE_STREAM_BASE + tag + u));
             for (j, c) in dealt.into_iter().enumerate() {
                 run_cell[(u + j as u64 * units) as usize] = c;
             }
@@ -163,7 +207,7 @@ impl BalancePlan {
             let mut strata: Vec<u32> = (0..n as u32).collect();
             strata.shuffle(&mut stream_rng(
                 seed,
-                BALANCE_STREAM_BASE + (1 << 32) + c as u64,
+                BALANCE_STREAM_BASE + tag + (1 << 32) + c as u64,
             ));
             let mut k = 0;
             for (r, &rc) in run_cell.iter().enumerate() {
@@ -174,6 +218,7 @@ impl BalancePlan {
             }
         }
         Self {
+            spec,
             cells,
             counts,
             run_cell,

@@ -1289,21 +1289,18 @@ impl Recipe {
         let mut rng = run_rng(self.file.dataset.seed, run);
         let f = &self.file.faults;
         let o = &self.file.operating;
-        let plan = match &self.balance {
+        // Runs past dataset.runs belong to further blocks of R runs, each balanced like the
+        // first ([`BalancePlan::block`]); (plan, index of the run in its block).
+        let block_plan;
+        let balance = match &self.balance {
             Some(p) if run >= p.runs() => {
-                return Err(Error::input(
-                    "faults.balance",
-                    format!(
-                        "\"exact\" plans runs 0..{} (dataset.runs) only; run {run} is outside \
-                         (use balance = \"independent\" to draw runs beyond dataset.runs)",
-                        p.runs()
-                    ),
-                )
-                .in_file(&self.source_name))
+                block_plan = p.block(run / p.runs());
+                Some((&block_plan, run % p.runs()))
             }
-            Some(p) => Some(p.cell(run)),
+            Some(p) => Some((p.as_ref(), run)),
             None => None,
         };
+        let plan = balance.map(|(p, i)| p.cell(i));
         let noise_seed: u64 = rng.gen();
         let mut healthy = rng.gen::<f64>() < f.healthy_fraction;
         let lw = &f.location_weights;
@@ -1347,9 +1344,9 @@ impl Recipe {
             SpeedProfileKind::Ramp,
             SpeedProfileKind::Sinusoidal,
         ][choose_weighted(&mut rng, &[pw.constant, pw.ramp, pw.sinusoidal])];
-        let speed = match &self.balance {
-            Some(p) => {
-                let u = p.speed_probability(run, &mut rng);
+        let speed = match balance {
+            Some((p, i)) => {
+                let u = p.speed_probability(i, &mut rng);
                 o.speed_rpm
                     .quantile(u)
                     .unwrap_or_else(|| o.speed_rpm.sample(&mut rng))
