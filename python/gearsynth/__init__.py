@@ -41,6 +41,7 @@ from ._gearsynth import AuditError, __version__
 __all__ = [
     "AuditError",
     "Stream",
+    "card",
     "cases",
     "__version__",
     "fault_spec",
@@ -285,6 +286,25 @@ def inspect(path: Union[str, "os.PathLike[str]"], verify: bool = False, *, check
     if check and problems:
         raise AuditError(f"{os.fspath(path)}: " + "; ".join(problems))
     return json.loads(doc)
+
+
+def card(
+    path: Union[str, "os.PathLike[str]"],
+    baselines: Sequence[Union[str, "os.PathLike[str]"]] = (),
+    *,
+    check: bool = False,
+) -> str:
+    """The Markdown dataset card of a file (``gearsynth inspect FILE --card --baselines ...``).
+
+    ``baselines`` are results files written by ``examples/python/baseline_classifier.py --json``
+    or ``cnn_baseline.py --json``; one measured on another file (recipe hash, generator or
+    sample count differ) raises ``ValueError``. The card prints the audit; with ``check`` a
+    failed audit raises :class:`AuditError` instead.
+    """
+    text, problems = _core.card(os.fspath(path), [os.fspath(b) for b in baselines])
+    if check and problems:
+        raise AuditError(f"{os.fspath(path)}: " + "; ".join(problems))
+    return str(text)
 
 
 def cases(

@@ -438,6 +438,17 @@ fn inspect(py: Python<'_>, path: &str, verify: bool) -> PyResult<(String, Vec<St
     Ok((to_json(&v)?, problems))
 }
 
+/// `card(path, baselines)` → (Markdown, problems): the dataset card of `gearsynth inspect
+/// --card --baselines ...` and the audit's problems (empty when the audit passes).
+#[pyfunction]
+fn card(py: Python<'_>, path: &str, baselines: Vec<String>) -> PyResult<(String, Vec<String>)> {
+    let baselines: Vec<std::path::PathBuf> = baselines.into_iter().map(Into::into).collect();
+    let (text, report) = py
+        .detach(|| gearsynth::dataset::card::render_card(Path::new(path), &baselines))
+        .map_err(py_err)?;
+    Ok((text, report.problems))
+}
+
 /// `cases(kind, text, seed, runs)` → {label: array over `runs`}: the labels of those runs of
 /// the recipe (schema order, `window_index` left out) without simulating them. The severity
 /// comes from the mesh-stiffness tables alone, exactly as in the file.
@@ -868,6 +879,7 @@ fn _gearsynth(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(generate, m)?)?;
     m.add_function(wrap_pyfunction!(inspect, m)?)?;
+    m.add_function(wrap_pyfunction!(card, m)?)?;
     m.add_function(wrap_pyfunction!(cases, m)?)?;
     m.add_class::<Stream>()?;
     Ok(())

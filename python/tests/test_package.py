@@ -202,6 +202,19 @@ def test_inspect_equals_cli(small_file):
     assert doc["samples"] == 12 and doc["audit_ok"] and doc["verify_ok"]
 
 
+def test_card_equals_cli_and_refuses_foreign_baselines(small_file, tmp_path):
+    text = gs.card(small_file, check=True)
+    assert text == run_cli("inspect", str(small_file), "--card").stdout
+    assert text.startswith("# Dataset card: ") and "audit | OK" in text
+    # A baseline measured on another file (other sample count) is refused, naming --baselines.
+    foreign = tmp_path / "foreign.json"
+    ident = {"recipe_sha256": "0" * 64, "generator": "gearsynth 0.0.0", "seed": "1", "samples": 1}
+    foreign.write_text(json.dumps({"format": "gearsynth-baselines/1", "kind": "features",
+                                   "command": "x", "file": ident, "results": []}))
+    with pytest.raises(ValueError, match="--baselines"):
+        gs.card(small_file, [foreign])
+
+
 def cli_error(*args: str) -> str:
     p = run_cli(*args, ok=False)
     assert p.returncode == 2, (p.returncode, p.stderr)
