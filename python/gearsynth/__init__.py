@@ -215,7 +215,7 @@ def _progress_callable(progress: ProgressLike) -> Tuple[Optional[Callable[[int, 
         return None, None
     if progress is True:
         try:
-            from tqdm.auto import tqdm  # type: ignore[import-not-found]
+            from tqdm.auto import tqdm  # type: ignore[import-not-found, import-untyped]
         except ImportError:
             return _TextProgress(), None
         progress = tqdm(unit="sample")
