@@ -56,6 +56,11 @@ def load(path, keep, drop, drop_groups=()):
     f = h5py.File(path, "r")
     if not f.attrs.get("complete", 0):
         sys.exit(f"{path}: the file is not marked complete")
+    unknown = sorted(set(drop_groups) - set(f["features"].keys()))
+    if unknown:
+        print(f"--exclude-groups: no feature group {', '.join(unknown)} in {path} "
+              f"(groups: {', '.join(sorted(f['features'].keys()))})", file=sys.stderr)
+        sys.exit(2)
     xs, names = [], []
     for g in sorted(f["features"].keys()):
         if g in drop_groups:

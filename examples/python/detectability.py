@@ -36,25 +36,40 @@ def config(path, speed, torque, duration, fs, settle):
 
 
 def crack(spec):
-    site, rest = spec.split(":")
-    q0, wc, q2, ang = (float(v) for v in rest.split(","))
+    """`site:q0_mm,wc_ratio,q2_mm,angle_deg` as a fault mapping (argparse type)."""
+    try:
+        site, rest = spec.split(":")
+        q0, wc, q2, ang = (float(v) for v in rest.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--crack {spec!r}: expected site:q0_mm,wc_ratio,q2_mm,angle_deg, "
+            "e.g. sun:0.3,1,0.3,60 or planet1:0.6,1,0.6,45")
     return {"site": site, "q0_mm": q0, "wc_ratio": wc, "q2_mm": q2, "angle_deg": ang}
+
+
+def positive(v):
+    x = float(v)
+    if not x > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {v}")
+    return x
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("recipe")
-    ap.add_argument("--speed", type=float, default=1000.0, help="sun speed (rpm)")
-    ap.add_argument("--torque", type=float, default=300.0, help="sun torque (N·m)")
-    ap.add_argument("--duration", type=float, default=0.8192, help="record length (s)")
-    ap.add_argument("--fs", type=float, default=20000.0)
+    ap.add_argument("--speed", type=positive, default=1000.0, help="sun speed (rpm)")
+    ap.add_argument("--torque", type=positive, default=300.0, help="sun torque (N·m)")
+    ap.add_argument("--duration", type=positive, default=0.8192, help="record length (s)")
+    ap.add_argument("--fs", type=positive, default=20000.0)
     ap.add_argument("--settle", type=float, default=0.1)
     ap.add_argument("--snr", type=float, default=30.0, help="SNR of the bound (dB)")
-    ap.add_argument("--crack", action="append", default=[],
+    ap.add_argument("--crack", action="append", default=[], type=crack,
                     help="site:q0_mm,wc_ratio,q2_mm,angle_deg (repeatable)")
     a = ap.parse_args()
     if not a.crack:
-        a.crack = [f"{s}:{q},1,{q},60" for s in ("sun", "planet1") for q in (0.15, 0.3, 0.6, 1.2)]
+        a.crack = [crack(f"{s}:{q},1,{q},60") for s in ("sun", "planet1") for q in (0.15, 0.3, 0.6, 1.2)]
+    # The simulation checks every other input (speed range, crack inside its tooth, ...) and
+    # raises ValueError with the field and its range.
     cfg = config(a.recipe, a.speed, a.torque, a.duration, a.fs, a.settle)
 
     def acc(fault):
@@ -67,8 +82,9 @@ def main():
     print(f"{a.recipe}: {a.speed} rpm, {a.torque} N·m, {a.duration} s, SNR {a.snr} dB; "
           f"channels {', '.join(names)}")
     print(f"{'crack':34s} " + " ".join(f"{'fault part %':>13s} {'d′ bound':>9s}" for _ in names))
-    for spec in a.crack:
-        d = acc(crack(spec))[0] - h
+    for c in a.crack:
+        spec = f"{c['site']}:{c['q0_mm']:g},{c['wc_ratio']:g},{c['q2_mm']:g},{c['angle_deg']:g}"
+        d = acc(c)[0] - h
         part = np.sqrt((d ** 2).mean(axis=1) / p)
         dprime = np.sqrt((d ** 2).sum(axis=1)) / sigma
         print(f"{spec:34s} " + " ".join(f"{100 * fp:13.3f} {dp:9.1f}" for fp, dp in zip(part, dprime)))
