@@ -281,12 +281,14 @@ def test_gil_is_released_during_a_long_call():
     t.start()
     time.sleep(0.05)
     t0 = time.monotonic()
-    gs.simulate(CHEN, "sun:crack2.H", 0.5, sensors=True)
+    gs.simulate(CHEN, "sun:crack2.H", 2.0, sensors=True)
     t1 = time.monotonic()
     stop.set()
     t.join()
     during = [x for x in ticks if t0 < x < t1]
-    # The call lasts about a second; a thread that holds the GIL would leave 0 ticks.
+    # The call lasts about 0.6 s on the build machine (0.5 s of signal took 0.26 s with
+    # gearsynth 0.7.0, too close to the 0.2 s this needs); a thread that holds the GIL would
+    # leave 0 ticks.
     assert t1 - t0 > 0.2
     assert len(during) > 0.25 * (t1 - t0) / 0.002, (len(during), t1 - t0)
 
