@@ -256,3 +256,66 @@ fn baseline_comparisons_carry_a_sun_crack_and_never_reveal_a_healthy_run() {
         );
     }
 }
+
+/// Longer records sharpen the windowed-average difference: its healthy floor (the noise of the
+/// run's and the twin's averages) falls as 1/√(revolutions averaged), while a sun crack's part
+/// of it, √(D² − D_healthy²), stays. The README's record-length table rests on this.
+#[test]
+fn windowed_difference_floor_falls_with_the_record_and_the_crack_part_stays() {
+    let base = include_str!("../datasets/benchmark-v2-easy.toml")
+        .replacen("runs = 750", "runs = 24", 1)
+        .replacen("settle_s = 0.1", "settle_s = 0.05", 1);
+    let d_of = |window: usize| {
+        let text = base.replacen(
+            "window_length = 16384",
+            &format!("window_length = {window}"),
+            1,
+        );
+        let recipe = Recipe::parse(&text, "easy-record.toml").unwrap();
+        let source = physics_source(&recipe).unwrap();
+        let cases: Vec<_> = (0..24).map(|r| recipe.sample_run(r).unwrap()).collect();
+        let healthy = cases.iter().find(|c| c.fault.is_none()).unwrap();
+        let sun = cases
+            .iter()
+            .find(|c| {
+                matches!(
+                    c.fault.as_ref().map(|f| &f.site),
+                    Some(gearsynth::config::CrackSite::Sun { .. })
+                )
+            })
+            .unwrap();
+        let d = |case| {
+            let out = source.run(case).unwrap();
+            let g = out.windows[0]
+                .features
+                .iter()
+                .find(|g| g.name == "severity")
+                .unwrap()
+                .clone();
+            ["acc_ring_0deg", "acc_ring_90deg"].map(|ch| {
+                g.get(&format!("{ch}.sun_windowed.baseline_difference"))
+                    .unwrap() as f64
+            })
+        };
+        (d(healthy), d(sun))
+    };
+    let (h1, s1) = d_of(8192);
+    let (h4, s4) = d_of(32768);
+    for c in 0..2 {
+        // Four times the record: the floor falls by √4 (measured 0.065 → 0.033, ×1.95 and ×1.98
+        // on the two channels); the crack part stays (0.108 → 0.116, ×1.07 and ×1.06).
+        let fall = h1[c] / h4[c];
+        assert!(
+            (1.7..2.3).contains(&fall),
+            "channel {c}: healthy D {} at 0.41 s, {} at 1.64 s (ratio {fall})",
+            h1[c],
+            h4[c]
+        );
+        let part = |s: f64, h: f64| (s * s - h * h).max(0.0).sqrt();
+        let (p1, p4) = (part(s1[c], h1[c]), part(s4[c], h4[c]));
+        assert!(
+            (0.85..1.2).contains(&(p4 / p1)),
+            "channel {c}: crack part of D {p1} at 0.41 s, {p4} at 1.64 s"
+        );
+    }
+}
