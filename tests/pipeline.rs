@@ -194,15 +194,17 @@ fn angle_bookkeeping_features_do_not_depend_on_the_label() {
     assert_eq!(h, c);
 }
 
-/// The baseline comparisons of the `severity` group (octave bands, residual variances and
-/// McFadden windowed averages against the healthy twin) carry a sun crack on the housing
-/// channels, and a healthy run is compared with a twin of independent noise, never with itself
-/// (a zero difference would reveal the label).
-#[test]
-fn baseline_comparisons_carry_a_sun_crack_and_never_reveal_a_healthy_run() {
+/// The `severity` group of the first healthy run and of the first sun-cracked run among the 24
+/// first runs of a cut of the easy tier with `window` samples per record.
+fn easy_healthy_and_sun(window: usize) -> [gearsynth::features::FeatureGroup; 2] {
     let text = include_str!("../datasets/benchmark-v2-easy.toml")
         .replacen("runs = 750", "runs = 24", 1)
-        .replacen("settle_s = 0.1", "settle_s = 0.05", 1);
+        .replacen("settle_s = 0.1", "settle_s = 0.05", 1)
+        .replacen(
+            "window_length = 16384",
+            &format!("window_length = {window}"),
+            1,
+        );
     let recipe = Recipe::parse(&text, "easy-small.toml").unwrap();
     let source = physics_source(&recipe).unwrap();
     let cases: Vec<_> = (0..24).map(|r| recipe.sample_run(r).unwrap()).collect();
@@ -216,7 +218,7 @@ fn baseline_comparisons_carry_a_sun_crack_and_never_reveal_a_healthy_run() {
             )
         })
         .unwrap();
-    let sev = |case| {
+    [healthy, sun].map(|case| {
         let out = source.run(case).unwrap();
         out.windows[0]
             .features
@@ -224,8 +226,16 @@ fn baseline_comparisons_carry_a_sun_crack_and_never_reveal_a_healthy_run() {
             .find(|g| g.name == "severity")
             .unwrap()
             .clone()
-    };
-    let (h, s) = (sev(healthy), sev(sun));
+    })
+}
+
+/// The baseline comparisons of the `severity` group (octave bands, residual variances and
+/// McFadden windowed averages against the healthy twin) carry a sun crack on the housing
+/// channels, and a healthy run is compared with a twin of independent noise, never with itself
+/// (a zero difference would reveal the label).
+#[test]
+fn baseline_comparisons_carry_a_sun_crack_and_never_reveal_a_healthy_run() {
+    let [h, s] = easy_healthy_and_sun(16384);
     for ch in ["acc_ring_0deg", "acc_ring_90deg"] {
         let d = |g: &gearsynth::features::FeatureGroup| {
             g.get(&format!("{ch}.sun_windowed.baseline_difference"))
@@ -262,45 +272,16 @@ fn baseline_comparisons_carry_a_sun_crack_and_never_reveal_a_healthy_run() {
 /// of it, √(D² − D_healthy²), stays. The README's record-length table rests on this.
 #[test]
 fn windowed_difference_floor_falls_with_the_record_and_the_crack_part_stays() {
-    let base = include_str!("../datasets/benchmark-v2-easy.toml")
-        .replacen("runs = 750", "runs = 24", 1)
-        .replacen("settle_s = 0.1", "settle_s = 0.05", 1);
-    let d_of = |window: usize| {
-        let text = base.replacen(
-            "window_length = 16384",
-            &format!("window_length = {window}"),
-            1,
-        );
-        let recipe = Recipe::parse(&text, "easy-record.toml").unwrap();
-        let source = physics_source(&recipe).unwrap();
-        let cases: Vec<_> = (0..24).map(|r| recipe.sample_run(r).unwrap()).collect();
-        let healthy = cases.iter().find(|c| c.fault.is_none()).unwrap();
-        let sun = cases
-            .iter()
-            .find(|c| {
-                matches!(
-                    c.fault.as_ref().map(|f| &f.site),
-                    Some(gearsynth::config::CrackSite::Sun { .. })
-                )
-            })
-            .unwrap();
-        let d = |case| {
-            let out = source.run(case).unwrap();
-            let g = out.windows[0]
-                .features
-                .iter()
-                .find(|g| g.name == "severity")
-                .unwrap()
-                .clone();
+    let d = |window: usize| {
+        easy_healthy_and_sun(window).map(|g| {
             ["acc_ring_0deg", "acc_ring_90deg"].map(|ch| {
                 g.get(&format!("{ch}.sun_windowed.baseline_difference"))
                     .unwrap() as f64
             })
-        };
-        (d(healthy), d(sun))
+        })
     };
-    let (h1, s1) = d_of(8192);
-    let (h4, s4) = d_of(32768);
+    let [h1, s1] = d(8192);
+    let [h4, s4] = d(32768);
     for c in 0..2 {
         // Four times the record: the floor falls by √4 (measured 0.065 → 0.033, ×1.95 and ×1.98
         // on the two channels); the crack part stays (0.108 → 0.116, ×1.07 and ×1.06).
