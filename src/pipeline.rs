@@ -29,7 +29,7 @@
 use std::cell::RefCell;
 
 use crate::antialias::{self, AntiAlias};
-use crate::config::{CrackSite, Fault};
+use crate::config::{CrackSite, Fault, Operating};
 use crate::dataset::recipe::{Recipe, RunCase};
 use crate::dataset::source::{RunOutput, SampleSource, Window};
 use crate::error::{Error, Result};
@@ -60,12 +60,13 @@ impl PhysicsSource {
         Ok(Self { sensors, features })
     }
 
-    fn simulate(&self, case: &RunCase, tables: &FaultTables) -> Result<SimResult> {
+    /// Simulate the run's gearbox with `tables` at `op` (the run's condition, or its twin's).
+    fn simulate(&self, case: &RunCase, tables: &FaultTables, op: &Operating) -> Result<SimResult> {
         let outputs = sensor::required_outputs(&self.sensors, case.gearbox.planets);
         let sim = antialias::simulate_outputs(
             &case.gearbox,
             tables,
-            &case.operating,
+            op,
             &case.simulation,
             &AntiAlias::default(),
             Some(&outputs),
@@ -85,7 +86,7 @@ impl PhysicsSource {
         let r = periodic::simulate_periodic(
             &case.gearbox,
             healthy,
-            &case.operating,
+            &case.baseline_operating,
             &case.simulation,
             &AntiAlias::default(),
             Some(&outputs),
@@ -112,6 +113,7 @@ impl PhysicsSource {
     fn window_features(
         &self,
         case: &RunCase,
+        op: &Operating,
         sim: &SimResult,
         meas: &Measurement,
         baselines: Option<&[Baseline]>,
@@ -122,7 +124,7 @@ impl PhysicsSource {
         // ([`crate::simulate::nominal_angles`]), never the vibrating shaft angle.
         let (carrier_angle, sun_angle) = crate::simulate::nominal_angles(
             &case.gearbox,
-            &case.operating,
+            op,
             &case.simulation,
             sim.t0,
             sim.sampling_rate_hz,
@@ -229,7 +231,7 @@ impl SampleSource for PhysicsSource {
         let healthy = stiffness::fault_tables(&case.gearbox, None)?;
         let tables = stiffness::fault_tables(&case.gearbox, case.fault.as_ref())?;
         let severity = severity(&healthy, &tables, case.fault.as_ref());
-        let sim = self.simulate(case, &tables)?;
+        let sim = self.simulate(case, &tables, &case.operating)?;
         // The healthy twin (same unit and condition): the Eq. 25 / NA4 baseline, measured with
         // independent noise, and the reference power of the SNR, so that the noise level of a
         // sample does not depend on its label.
@@ -245,8 +247,10 @@ impl SampleSource for PhysicsSource {
                 hsim_owned = twin;
                 &hsim_owned
             }
-            None if case.fault.is_some() => {
-                hsim_owned = self.simulate(case, &healthy)?;
+            // A healthy run is its own twin's simulation only when the twin shares its exact
+            // condition (no `[baseline]` spread).
+            None if case.fault.is_some() || case.baseline_operating != case.operating => {
+                hsim_owned = self.simulate(case, &healthy, &case.baseline_operating)?;
                 &hsim_owned
             }
             None => &sim,
@@ -254,11 +258,12 @@ impl SampleSource for PhysicsSource {
         let (hmeas, hreport) = self.measure(case, hsim, base_seed, None)?;
         let (meas, _) = self.measure(case, &sim, case.noise_seed, Some(&hreport.clean_rms))?;
         let baselines: Vec<Baseline> = self
-            .window_features(case, hsim, &hmeas, None, true)?
+            .window_features(case, &case.baseline_operating, hsim, &hmeas, None, true)?
             .into_iter()
             .filter_map(|w| w.baseline)
             .collect();
-        let feats = self.window_features(case, &sim, &meas, Some(&baselines), false)?;
+        let feats =
+            self.window_features(case, &case.operating, &sim, &meas, Some(&baselines), false)?;
         let len = case.window_length;
         let windows = feats
             .into_iter()
@@ -290,6 +295,11 @@ impl SampleSource for PhysicsSource {
             ),
             ("baseline_fit_residual".to_string(), baseline_residual),
         ];
+        if case.baseline_operating != case.operating {
+            let (rs, rt) = case.baseline_ratios;
+            meta.push(("baseline_speed_ratio".to_string(), rs));
+            meta.push(("baseline_torque_ratio".to_string(), rt));
+        }
         for (name, snr) in meas.channel_names.iter().zip(&meas.snr_db) {
             meta.push((format!("snr_db_{name}"), *snr));
         }

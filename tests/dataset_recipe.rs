@@ -684,3 +684,46 @@ fn exact_balance_extends_in_balanced_blocks_past_dataset_runs() {
     assert_ne!(blocks[0], blocks[1]);
     assert_ne!(blocks[1], blocks[2]);
 }
+
+/// `[baseline]`: the twin's speed and torque spread moves only the twin (every label and the
+/// run's own condition as without it), stays within ±3σ, differs from run to run, is exactly
+/// the run's condition without the table, and out-of-range values are refused naming the field.
+#[test]
+fn baseline_spread_moves_only_the_twin() {
+    let plain = Recipe::parse(RECIPE, "plain.toml").unwrap();
+    let text = format!("{RECIPE}\n[baseline]\nspeed_rel_sd = 0.01\ntorque_rel_sd = 0.05\n");
+    let spread = Recipe::parse(&text, "spread.toml").unwrap();
+    let mut speed_ratios = Vec::new();
+    for run in 0..40 {
+        let a = plain.sample_run(run).unwrap();
+        let b = spread.sample_run(run).unwrap();
+        assert_eq!(a.baseline_operating, a.operating);
+        assert_eq!(a.baseline_ratios, (1.0, 1.0));
+        assert_eq!(
+            a.operating, b.operating,
+            "run {run}: the run's own condition moved"
+        );
+        assert_eq!(a.fault, b.fault);
+        assert_eq!(a.noise_seed, b.noise_seed);
+        let (rs, rt) = b.baseline_ratios;
+        assert!((rs - 1.0).abs() <= 0.03 + 1e-12 && (rt - 1.0).abs() <= 0.15 + 1e-12);
+        assert!(
+            (b.baseline_operating.speed_rpm / b.operating.speed_rpm - rs).abs() < 1e-12
+                && (b.baseline_operating.torque_nm / b.operating.torque_nm - rt).abs() < 1e-12
+        );
+        speed_ratios.push(rs);
+    }
+    let mean = speed_ratios.iter().sum::<f64>() / 40.0;
+    let sd = (speed_ratios.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / 39.0).sqrt();
+    // 40 draws of σ = 0.01: the sample sd is within ±35 % of it with probability > 0.99.
+    assert!((0.0065..0.0135).contains(&sd), "speed ratio sd {sd}");
+    for (body, field) in [
+        ("speed_rel_sd = 0.06", "baseline.speed_rel_sd"),
+        ("torque_rel_sd = -0.01", "baseline.torque_rel_sd"),
+    ] {
+        let e = err(&format!("{RECIPE}\n[baseline]\n{body}\n"));
+        assert!(e.contains(field) && e.contains("must be in"), "{e}");
+    }
+    let e = err(&format!("{RECIPE}\n[baseline]\ndrift = 1\n"));
+    assert!(e.contains("unknown field `drift`"), "{e}");
+}

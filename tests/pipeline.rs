@@ -197,6 +197,14 @@ fn angle_bookkeeping_features_do_not_depend_on_the_label() {
 /// The `severity` group of the first healthy run and of the first sun-cracked run among the 24
 /// first runs of a cut of the easy tier with `window` samples per record.
 fn easy_healthy_and_sun(window: usize) -> [gearsynth::features::FeatureGroup; 2] {
+    easy_cut(window, "").map(|(g, _)| g)
+}
+
+/// [`easy_healthy_and_sun`] with `extra` appended to the recipe, and each run's meta.
+fn easy_cut(
+    window: usize,
+    extra: &str,
+) -> [(gearsynth::features::FeatureGroup, Vec<(String, f64)>); 2] {
     let text = include_str!("../datasets/benchmark-v2-easy.toml")
         .replacen("runs = 750", "runs = 24", 1)
         .replacen("settle_s = 0.1", "settle_s = 0.05", 1)
@@ -204,7 +212,8 @@ fn easy_healthy_and_sun(window: usize) -> [gearsynth::features::FeatureGroup; 2]
             "window_length = 16384",
             &format!("window_length = {window}"),
             1,
-        );
+        )
+        + extra;
     let recipe = Recipe::parse(&text, "easy-small.toml").unwrap();
     let source = physics_source(&recipe).unwrap();
     let cases: Vec<_> = (0..24).map(|r| recipe.sample_run(r).unwrap()).collect();
@@ -220,12 +229,13 @@ fn easy_healthy_and_sun(window: usize) -> [gearsynth::features::FeatureGroup; 2]
         .unwrap();
     [healthy, sun].map(|case| {
         let out = source.run(case).unwrap();
-        out.windows[0]
+        let g = out.windows[0]
             .features
             .iter()
             .find(|g| g.name == "severity")
             .unwrap()
-            .clone()
+            .clone();
+        (g, out.meta)
     })
 }
 
@@ -299,4 +309,28 @@ fn windowed_difference_floor_falls_with_the_record_and_the_crack_part_stays() {
             "channel {c}: crack part of D {p1} at 0.41 s, {p4} at 1.64 s"
         );
     }
+}
+
+/// A `[baseline]` spread (the twin at a slightly different speed and load, as a rig's earlier
+/// baseline recording) raises a healthy run's baseline differences above the exact twin's
+/// noise floor, and the ratios are stored in the run's meta.
+#[test]
+fn a_baseline_spread_raises_the_healthy_floor_of_the_comparisons() {
+    let extra = "\n[baseline]\nspeed_rel_sd = 0.005\ntorque_rel_sd = 0.05\n";
+    let [(exact, meta0), _] = easy_cut(16384, "");
+    let [(moved, meta1), _] = easy_cut(16384, extra);
+    let get = |m: &[(String, f64)], k: &str| m.iter().find(|(n, _)| n == k).map(|(_, v)| *v);
+    assert_eq!(get(&meta0, "baseline_speed_ratio"), None);
+    let rs = get(&meta1, "baseline_speed_ratio").unwrap();
+    let rt = get(&meta1, "baseline_torque_ratio").unwrap();
+    assert!(rs != 1.0 && rt != 1.0, "{rs} {rt}");
+    let f = |g: &gearsynth::features::FeatureGroup, k: &str| g.get(k).unwrap() as f64;
+    let d0 = f(&exact, "acc_ring_0deg.sun_windowed.baseline_difference");
+    let d1 = f(&moved, "acc_ring_0deg.sun_windowed.baseline_difference");
+    let r0 = f(&exact, "acc_ring_0deg.rms.relative_severity").abs();
+    let r1 = f(&moved, "acc_ring_0deg.rms.relative_severity").abs();
+    eprintln!(
+        "speed ×{rs:.4}, torque ×{rt:.4}: D {d0:.4} → {d1:.4}, |Eq. 25 RMS| {r0:.4} → {r1:.4}"
+    );
+    assert!(d1 > 1.2 * d0, "D {d0} → {d1}");
 }

@@ -502,6 +502,52 @@ fn default_bins() -> usize {
     4
 }
 
+/// `[baseline]`: how the healthy baseline recording differs from the run's condition.
+///
+/// Every run's baseline comparisons (the `severity` features) and its SNR reference come from
+/// its healthy twin: the same unit, by default at exactly the run's speed profile and load. A
+/// rig's baseline was recorded at the same *nominal* condition, some time before: its speed and
+/// load differ a little. With these fields each run's twin runs at speed × (1 + σ_s z_s) and
+/// torque × (1 + σ_t z_t), z standard normal truncated at ±3, drawn per run from a stream of its
+/// own (so the other labels and draws of the recipe do not change).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct BaselineSection {
+    /// Relative standard deviation σ_s of the twin's speed (ramp ends and fluctuation centre
+    /// alike), in [0, 0.05]. Default 0 (the run's exact speed).
+    #[serde(default)]
+    pub speed_rel_sd: f64,
+    /// Relative standard deviation σ_t of the twin's torque, in [0, 0.2]. Default 0.
+    #[serde(default)]
+    pub torque_rel_sd: f64,
+}
+
+impl BaselineSection {
+    /// True when the twin is the run's exact condition.
+    pub fn is_exact(&self) -> bool {
+        self.speed_rel_sd == 0.0 && self.torque_rel_sd == 0.0
+    }
+
+    /// (speed ratio, torque ratio) of run `run`'s twin: exactly (1, 1) when both σ are 0.
+    pub fn ratios(&self, seed: u64, run: u64) -> (f64, f64) {
+        if self.is_exact() {
+            return (1.0, 1.0);
+        }
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
+            seed ^ 0xBA5E_11AE_D41F_7000 ^ run.wrapping_mul(0x9E37_79B9_7F4A_7C15),
+        );
+        let mut z = || loop {
+            let v: f64 = rng.sample(rand_distr::StandardNormal);
+            if v.abs() <= 3.0 {
+                return v;
+            }
+        };
+        let (zs, zt) = (z(), z());
+        (1.0 + self.speed_rel_sd * zs, 1.0 + self.torque_rel_sd * zt)
+    }
+}
+
 /// `[splits]`: fractions and strategies.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -570,6 +616,9 @@ pub struct RecipeFile {
     /// `[splits]`.
     #[serde(default)]
     pub splits: SplitsSection,
+    /// `[baseline]`.
+    #[serde(default)]
+    pub baseline: BaselineSection,
 }
 
 fn empty_table() -> toml::Value {
@@ -665,6 +714,11 @@ pub struct RunCase {
     pub window_hop: usize,
     /// The `[sensors]` table, for `SensorConfig`.
     pub sensors: toml::Value,
+    /// The healthy twin's condition (`[baseline]`): `operating` itself unless the recipe
+    /// gives the baseline a spread.
+    pub baseline_operating: Operating,
+    /// (speed, torque) of the twin over the run's: (1, 1) without a `[baseline]` spread.
+    pub baseline_ratios: (f64, f64),
 }
 
 impl RunCase {
@@ -998,6 +1052,12 @@ impl Recipe {
             } else {
                 0.0
             };
+        // [baseline]
+        let b = &file.baseline;
+        check_range("baseline.speed_rel_sd", b.speed_rel_sd, 0.0, 0.05, "")?;
+        check_range("baseline.torque_rel_sd", b.torque_rel_sd, 0.0, 0.2, "")?;
+        // The twin may run up to 3 σ_s faster; its features must stay below Nyquist too.
+        let fastest = fastest * (1.0 + 3.0 * b.speed_rel_sd);
         check_nyquist(&gearbox, fastest, s.sampling_rate_hz)?;
         // [dataset]
         let d = &file.dataset;
@@ -1425,6 +1485,27 @@ impl Recipe {
                     .map_err(ctx)?;
             }
         }
+        let baseline_ratios = self.file.baseline.ratios(self.file.dataset.seed, run);
+        let baseline_operating = if self.file.baseline.is_exact() {
+            operating
+        } else {
+            let (rs, rt) = baseline_ratios;
+            let b = OperatingSection {
+                speed_rpm: operating_section.speed_rpm * rs,
+                speed_end_rpm: operating_section.speed_end_rpm.map(|v| v * rs),
+                torque_nm: operating_section.torque_nm * rt,
+                ..operating_section
+            };
+            Operating::from_section(&b).map_err(|e| {
+                ctx(match e {
+                    Error::Input(mut ie) => {
+                        ie.problem = format!("{} (the healthy baseline's, [baseline])", ie.problem);
+                        Error::Input(ie)
+                    }
+                    other => other,
+                })
+            })?
+        };
         let s = &self.file.signal;
         Ok(RunCase {
             run_id: run,
@@ -1442,6 +1523,8 @@ impl Recipe {
             windows_per_run: s.windows_per_run,
             window_hop: self.window_hop,
             sensors: self.file.sensors.clone(),
+            baseline_operating,
+            baseline_ratios,
         })
     }
 }
