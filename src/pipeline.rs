@@ -18,9 +18,11 @@
 //!    periods instead of the whole record, within 0.5 % of the full simulation; its worst fit
 //!    residual is stored as `meta/baseline_fit_residual`, −1 where the twin was not periodic).
 //!    Otherwise (ramps, fluctuations, a fit that does not hold) a faulted run's twin is a
-//!    second full simulation and a healthy run is measured again. (With the run's own
-//!    noise seed a healthy run would be its own baseline, R = 0 to rounding, and any R ≠ 0
-//!    would reveal the fault label: an oracle, not a feature.)
+//!    second full simulation and a healthy run is measured again. A recipe's `[baseline]`
+//!    table runs the twin at a slightly different speed and load
+//!    ([`crate::dataset::recipe::BaselineSection`]); a healthy run is then simulated twice
+//!    too. (With the run's own noise seed a healthy run would be its own baseline, R = 0 to
+//!    rounding, and any R ≠ 0 would reveal the fault label: an oracle, not a feature.)
 //! 5. the windows and their features, with one [`FeatureEngine`] per thread.
 //!
 //! Severity label: 1 − K_min,cracked / K_min,healthy of the faulted mesh (0 when healthy), the

@@ -508,8 +508,9 @@ fn default_bins() -> usize {
 /// its healthy twin: the same unit, by default at exactly the run's speed profile and load. A
 /// rig's baseline was recorded at the same *nominal* condition, some time before: its speed and
 /// load differ a little. With these fields each run's twin runs at speed × (1 + σ_s z_s) and
-/// torque × (1 + σ_t z_t), z standard normal truncated at ±3, drawn per run from a stream of its
-/// own (so the other labels and draws of the recipe do not change).
+/// mean torque × (1 + σ_t z_t) (a speed or torque fluctuation keeps its amplitude), z standard
+/// normal truncated at ±3, drawn per run from a stream of its own (so the other labels and
+/// draws of the recipe do not change).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct BaselineSection {
