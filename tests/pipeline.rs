@@ -334,3 +334,30 @@ fn a_baseline_spread_raises_the_healthy_floor_of_the_comparisons() {
     );
     assert!(d1 > 1.2 * d0, "D {d0} → {d1}");
 }
+
+/// On the easy tier (one unit, one operating point) a healthy and a cracked run differ only in
+/// their label: every stored run parameter and numerical diagnostic (integration steps, the
+/// twin's fit residual, characteristic frequencies, unit values) must be equal, so that none of
+/// them is a label oracle. The exceptions are the noise seed (random per run) and the realised
+/// SNR (a crack adds vibration power at a noise level fixed by the healthy twin). A diagnostic
+/// computed on the run itself can be one without meaning to: a periodicity residual of the run
+/// (tried for constant-speed runs) was ≈ 8e-10 for every healthy run and ≈ 3e-12 for every
+/// cracked one, from the translations that symmetry keeps at rest.
+#[test]
+fn run_diagnostics_in_meta_do_not_reveal_the_label() {
+    let [(_, h), (_, s)] = easy_cut(4096, "");
+    assert_eq!(
+        h.iter().map(|(k, _)| k).collect::<Vec<_>>(),
+        s.iter().map(|(k, _)| k).collect::<Vec<_>>(),
+        "healthy and cracked runs store different fields"
+    );
+    for ((k, a), (_, b)) in h.iter().zip(&s) {
+        if k == "noise_seed" || k.starts_with("snr_db_") {
+            continue;
+        }
+        assert!(
+            a == b || (a - b).abs() <= 1e-12 * a.abs().max(b.abs()),
+            "meta/{k}: healthy {a:e}, cracked {b:e}"
+        );
+    }
+}
