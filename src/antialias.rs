@@ -199,6 +199,27 @@ fn second_derivative_taps(h: &[f64], f_in: f64) -> Vec<f64> {
     stencil_taps(h, &DIFF8_2, f_in * f_in)
 }
 
+/// The three output filters of a run sampled at R·`fs_hz` (R = `aa.oversampling`), each centred
+/// (odd length, tap `len/2` at zero delay) as [`fir_decimate`] applies them: the low-pass
+/// (displacements), the low-pass then d/dt (velocities, mesh forces from impulses; 1/s) and the
+/// low-pass then d²/dt² (accelerations; 1/s²). [`crate::periodic`] applies the same filters in
+/// the frequency domain.
+pub(crate) fn output_taps(aa: &AntiAlias, fs_hz: f64) -> [Vec<f64>; 3] {
+    let f_in = fs_hz * aa.oversampling as f64;
+    let h = aa.taps();
+    let g = derivative_taps(&h, f_in);
+    let g2 = second_derivative_taps(&h, f_in);
+    let pad = |v: Vec<f64>| -> Vec<f64> {
+        // The low-pass is 8 taps shorter than the differentiated filters: pad it with zeros
+        // so that all three share one centre.
+        let mut out = vec![0.0; DIFF_HALF];
+        out.extend(v);
+        out.extend(std::iter::repeat_n(0.0, DIFF_HALF));
+        out
+    };
+    [pad(h), g, g2]
+}
+
 /// Modified Bessel function of the first kind, order 0 (power series; |x| ≤ 20 here).
 fn bessel_i0(x: f64) -> f64 {
     let (mut sum, mut term, y) = (1.0, 1.0, 0.25 * x * x);

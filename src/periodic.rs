@@ -1,100 +1,164 @@
-//! Healthy baselines from the periodic steady state (cheaper healthy twins).
+//! Runs at constant speed and torque from one period of their steady state.
 //!
-//! At constant speed and torque a healthy gearbox is a linear system with coefficients periodic
-//! in the mesh cycle: every mesh stiffness and every transmission error is a function of the
-//! mesh phase, and all meshes share the mesh period T_m = 1/f_m (Eq. 5). Its settled response is
-//! then T_m-periodic, and so is every band-limited output of [`antialias::simulate`] (the FIR is
-//! time-invariant). A faulted run of a dataset needs its healthy twin over the whole record
-//! (the Eq. 25 / NA4 baseline and the SNR reference); instead of a second full simulation the
-//! twin is simulated over the same settling interval and [`FIT_PERIODS`] mesh periods, and each
-//! output series x is written as a function of the mesh phase φ_n = frac(n f_m / f_s):
+//! At constant speed and torque the lumped model is a linear system whose coefficients and
+//! inputs are periodic: every mesh stiffness is a function of the mesh phase with the period of
+//! its table (one mesh cycle healthy, Z mesh cycles with a crack on a gear of Z teeth: the
+//! cracked tooth meets the same mesh again after one revolution relative to the carrier), every
+//! transmission error repeats each mesh cycle, planet position errors are constant, and a sun
+//! run-out turns once per revolution of the sun relative to the carrier (Z_s mesh cycles). After
+//! the settling transient has decayed the response is periodic with P = L / f_m for any L that
+//! is a multiple of all these periods, and so is every band-limited output of
+//! [`antialias::simulate`], whose filters are time-invariant.
+//!
+//! [`simulate_periodic`] therefore integrates the settling interval and **one period** P, on a
+//! fine grid of N points per period chosen commensurate with it (N the smallest 2ᵃ3ᵇ5ᶜ with
+//! N ≥ P · R f_s, so its spacing is at most that of the oversampled grid of
+//! [`antialias::simulate`]). For each series x(t) the sampled period gives the Fourier
+//! coefficients X_k of x at f_k = k / P, k = 0 … N/2 (one real FFT). The anti-alias chain of a
+//! full run — point samples on the grid of spacing Δ = 1/(R f_s), the linear-phase FIR t_j of
+//! the series' family (the low-pass, or the low-pass followed by the first or second derivative
+//! stencil, [`antialias::output_taps`]) centred on the output instant, decimation — acts on each
+//! harmonic as its frequency response:
 //!
 //! ```text
-//! x_n = X(φ_n),   X(φ) = a₀ + Σ_{k=1..K} (a_k cos 2πkφ + b_k sin 2πkφ)
+//! y(t) = Σ_k X_k H(f_k) e^{2πi f_k (t − t_s)},   H(f) = Σ_j t_j e^{2πi f (j − c) Δ}
 //! ```
 //!
-//! fitted by least squares over the fit interval (minimum norm, through the pseudo-inverse).
-//! X is the FIR-filtered continuous output, so K reaches the stop band of the anti-alias filter
-//! (harmonics up to 1.25× the frequency where |H| falls below 1e-3, ≈ 13 kHz at f_s = 20 kHz),
-//! beyond the output Nyquist frequency: the decimated record holds those harmonics as aliases
-//! at frequencies that are not mesh harmonics (on chen2013 the 29th, 10 150 Hz, appears at
-//! 9 850 Hz with 0.4 % of the planet acceleration's power), and in the phase domain they stay
-//! apart. X is evaluated over the full record through a table of one mesh period (inverse FFT
-//! on ≥ 64 (K + 1) points) and four-point Lagrange interpolation (relative error ≈ 2e-6 at the
-//! highest harmonic, (2πK/L)⁴/24 · 9/16). Angles are their nominal ramp 2π f t plus a periodic
-//! part; they are point samples, not filtered, so their vibratory part above the fitted
-//! harmonics is lost (chen2013: ≤ 4e-5 rad, 2e-4 of a sun tooth pitch).
+//! (c the centre tap). y is tabulated over one period by an inverse real FFT on 4N points and
+//! read at the output instants t_n = t_s + n / f_s by four-point Lagrange interpolation
+//! (relative error (2π f/(4 N/P))⁴ · 9/384 ≈ 2e-6 at 8 kHz). Mesh forces come from the mesh
+//! impulses J_j = ∫F_j dt, which grow by F̄_j P per period: the periodic part J_j − F̄_j (t − t_s)
+//! is transformed and F̄_j (the derivative filter passes a ramp exactly) added back. Angles,
+//! which are point samples and not filtered, are their nominal ramp 2π f t plus a periodic
+//! part read from the fine grid by the same interpolation.
 //!
-//! **Where it holds** is measured on every run, not assumed: the reconstruction error on the
-//! fit interval, RMS of (x − x̂) over the standard deviation of x (floored at 1e-6 of the
-//! largest in its family, for series that vanish by symmetry), is computed for every
-//! displacement, velocity, acceleration and mesh-force series, and when the worst exceeds
-//! [`RESIDUAL_TOL`] (an unsettled transient, a non-periodic input) the caller gets `None` and
-//! simulates in full. Ramps, speed and torque fluctuations and cracked tables (period Z mesh
-//! cycles) and a sun run-out are never periodic in T_m and are always simulated in full. Measured on the
-//! paper's case (chen2013, 1000 rpm, 1 s) against the full twin: see
-//! `tests/periodic_baseline.rs`.
+//! This is exact up to the aliasing of the full run's own 80 kHz grid (content above R f_s / 2,
+//! folded differently by the commensurate grid of slightly different spacing) and the
+//! interpolation above: against the full simulation the worst series differs by ≈ 5e-3 relative
+//! RMS, the full run's own alias floor (`tests/periodic_baseline.rs`).
 //!
-//! The periodic twin has no `mesh_stiffness` series (point samples of a jump function cannot be
-//! moved by a fraction of a sample); nothing downstream of the pipeline's twin reads them.
+//! **Where it holds** is checked on every run, not assumed: the fine record runs N/32 points
+//! (at least 8) past the period, and the RMS difference x(t + P) − x(t) of every displacement
+//! series over them, relative to the series' standard deviation over the period (floored at
+//! 1e-6 of the largest displacement series, for series that vanish by symmetry), must stay
+//! below [`RESIDUAL_TOL`]: an undecayed transient or an input that is not P-periodic shows there.
+//! Otherwise the caller gets [`Periodic::Rejected`] and simulates in full. Ramps, speed and
+//! torque fluctuations are never periodic and are [`Periodic::NotApplicable`], as is a period
+//! that saves too little (settle + P > [`MAX_SHARE`] of settle + record).
+//!
+//! The dataset pipeline uses it for both simulations of a constant-speed run, with periods that
+//! do not depend on the run's label: the run itself with L = lcm(Z_s, Z_p) ([`record_cycles`],
+//! a multiple of every crack's period and of the run-out's) and its always-healthy twin with
+//! the healthy period ([`period_cycles`]: 1, or Z_s with a run-out). A healthy and a faulted run
+//! are thus computed the same way, and their numerical floors cannot tell their labels apart.
+//!
+//! The result has no `mesh_stiffness` series (point samples of a jump function cannot be moved
+//! by a fraction of a sample); nothing downstream of the pipeline reads them.
 
 use std::f64::consts::PI;
 
-use nalgebra::{DMatrix, DVector};
+use realfft::RealFftPlanner;
 use rustfft::num_complex::Complex;
-use rustfft::FftPlanner;
 
 use crate::antialias::{self, AntiAlias};
 use crate::config::{Gearbox, Operating, Simulation, SpeedProfileKind};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::signals::{OutputSet, SimResult};
+use crate::simulate::{self, StiffnessSamples};
 use crate::stiffness::FaultTables;
 
-/// Mesh periods simulated after the settling interval for the harmonic fit.
-pub const FIT_PERIODS: f64 = 16.0;
+/// Largest accepted periodicity residual (relative RMS of x(t + P) − x(t), worst displacement).
+pub const RESIDUAL_TOL: f64 = 1e-3;
 
-/// Largest fit size (unknowns 2K + 1); slower runs (more harmonics below the anti-alias stop
-/// band) are simulated in full.
-pub const MAX_UNKNOWNS: usize = 301;
+/// The periodic form is used only where settle + P is at most this share of settle + record.
+pub const MAX_SHARE: f64 = 0.75;
 
-/// Largest accepted reconstruction error on the fit interval (relative RMS, worst series).
-pub const RESIDUAL_TOL: f64 = 1e-2;
+/// Largest number of fine points per period (memory: a few series of this length at a time).
+pub const MAX_POINTS: usize = 1 << 22;
 
-/// True when the run is periodic in the mesh cycle: constant speed, constant torque, every
-/// mesh table of period one mesh cycle (healthy), and no sun run-out (which turns once per sun
-/// revolution relative to the carrier; planet position errors are constant and keep it).
-pub fn mesh_periodic(gb: &Gearbox, tables: &FaultTables, op: &Operating) -> bool {
-    gb.sun_runout == 0.0
-        && op.speed_profile == SpeedProfileKind::Constant
-        && op.torque_fluctuation_nm == 0.0
-        && tables
-            .sun_planet
-            .iter()
-            .chain(&tables.ring_planet)
-            .all(|t| t.period_cycles() == 1)
+/// Fine points per period over points of the oversampled grid of a full run.
+const FINE_FACTOR: usize = 2;
+
+/// Table points per fine point of the period (the interpolation table is this many times
+/// denser than the fine grid).
+const TABLE_OVERSAMPLING: usize = 2;
+
+/// Mesh cycles after which a run at constant speed and torque repeats (module doc): the least
+/// common multiple of its mesh tables' periods, with Z_s for a sun run-out. `None` at varying
+/// speed or torque.
+pub fn period_cycles(gb: &Gearbox, tables: &FaultTables, op: &Operating) -> Option<u64> {
+    if op.speed_profile != SpeedProfileKind::Constant || op.torque_fluctuation_nm != 0.0 {
+        return None;
+    }
+    let mut l = 1u64;
+    for t in tables.sun_planet.iter().chain(&tables.ring_planet) {
+        l = lcm(l, u64::from(t.period_cycles()));
+    }
+    if gb.sun_runout != 0.0 {
+        l = lcm(l, u64::from(gb.sun.teeth));
+    }
+    Some(l)
+}
+
+/// The period (mesh cycles) of any run of the gearbox whatever its fault: lcm(Z_s, Z_p), a
+/// multiple of a sun crack's period (Z_s), a planet crack's (Z_p), the run-out's (Z_s) and the
+/// healthy one (1).
+pub fn record_cycles(gb: &Gearbox) -> u64 {
+    lcm(u64::from(gb.sun.teeth), u64::from(gb.planet.teeth))
+}
+
+fn lcm(a: u64, b: u64) -> u64 {
+    fn gcd(a: u64, b: u64) -> u64 {
+        if b == 0 {
+            a
+        } else {
+            gcd(b, a % b)
+        }
+    }
+    a / gcd(a, b) * b
+}
+
+/// Smallest 2ᵃ3ᵇ5ᶜ ≥ n (FFT-friendly sizes).
+fn smooth_at_least(n: usize) -> usize {
+    let mut m = n.max(1);
+    loop {
+        let mut r = m;
+        for p in [2, 3, 5] {
+            while r % p == 0 {
+                r /= p;
+            }
+        }
+        if r == 1 {
+            return m;
+        }
+        m += 1;
+    }
 }
 
 /// What [`simulate_periodic`] found.
 #[derive(Debug, Clone)]
 pub enum Periodic {
-    /// Not periodic in the mesh cycle, or too short a record for a saving: simulate in full.
+    /// Not periodic with the requested period, or too short a record for a saving: simulate
+    /// in full.
     NotApplicable,
-    /// Periodic in principle, but the worst relative fit residual exceeds [`RESIDUAL_TOL`].
+    /// Periodic in principle, but the periodicity residual exceeds [`RESIDUAL_TOL`].
     Rejected {
-        /// Worst relative fit residual.
+        /// Worst periodicity residual.
         residual: f64,
     },
-    /// The run rebuilt from its periodic steady state.
+    /// The run rebuilt from one period of its steady state.
     Accepted {
         /// The band-limited run over the full record (no `mesh_stiffness`).
         sim: Box<SimResult>,
-        /// Worst relative fit residual.
+        /// Worst periodicity residual.
         residual: f64,
     },
 }
 
-/// A band-limited run from its periodic steady state (module doc), with the series of
-/// `outputs` (all when `None`, [`antialias::simulate_outputs`]).
+/// A band-limited run from one period of `cycles` mesh cycles of its steady state (module
+/// doc), with the series of `outputs` (all when `None`, as [`antialias::simulate_outputs`]).
+/// `cycles` (`None`: the run's own [`period_cycles`]) must be a multiple of [`period_cycles`],
+/// else the run is not applicable.
 pub fn simulate_periodic(
     gb: &Gearbox,
     tables: &FaultTables,
@@ -102,194 +166,257 @@ pub fn simulate_periodic(
     sim: &Simulation,
     aa: &AntiAlias,
     outputs: Option<&OutputSet>,
+    cycles: Option<u64>,
 ) -> Result<Periodic> {
-    if !mesh_periodic(gb, tables, op) {
+    aa.validate()?;
+    let Some(base) = period_cycles(gb, tables, op) else {
+        return Ok(Periodic::NotApplicable);
+    };
+    let cycles = cycles.unwrap_or(base);
+    if cycles == 0 || cycles % base != 0 || aa.oversampling < 2 {
         return Ok(Periodic::NotApplicable);
     }
     let fs = sim.sampling_rate_hz;
+    let f_in = fs * aa.oversampling as f64;
     let n_full = ((sim.duration_s * fs).round() as usize).max(1);
     let kin = gb.kinematics(op.speed_rpm);
-    let fm = kin.f_m;
-    let n_fit = (FIT_PERIODS * fs / fm).ceil() as usize;
-    if 2 * n_fit > n_full {
+    let period = cycles as f64 / kin.f_m;
+    if sim.settle_s + period > MAX_SHARE * (sim.settle_s + sim.duration_s) {
         return Ok(Periodic::NotApplicable);
     }
-    let short = Simulation {
-        duration_s: n_fit as f64 / fs,
+    let np = smooth_at_least((FINE_FACTOR as f64 * period * f_in).ceil() as usize);
+    if np > MAX_POINTS {
+        return Ok(Periodic::NotApplicable);
+    }
+    let extra = (np / 32).max(8);
+    let rate = np as f64 / period;
+    let fine_sim = Simulation {
+        sampling_rate_hz: rate,
+        duration_s: (np + extra) as f64 / rate,
         ..*sim
     };
-    // The fit interval is short: all series are filtered and checked, whatever `outputs` asks
-    // for, so that whether the twin is accepted does not depend on the sensor configuration.
-    let fit = antialias::simulate(gb, tables, op, &short, aa)?;
-    if fit.len() != n_fit {
-        return Ok(Periodic::NotApplicable);
+    let (fine, impulse) = simulate::simulate_with_impulse(
+        gb,
+        tables,
+        op,
+        &fine_sim,
+        StiffnessSamples {
+            first: 0,
+            stride: np + extra,
+        },
+        outputs,
+    )?;
+    if fine.len() < np + extra {
+        return Err(Error::Numerical(format!(
+            "periodic run: simulation returned {} samples, {} needed",
+            fine.len(),
+            np + extra
+        )));
     }
-    // Harmonics up to where the anti-alias FIR has reached its stop band; above f_s/2 they
-    // alias at the output rate, and the fit in the mesh-phase domain keeps them apart.
-    let f_in = fs * aa.oversampling as f64;
-    let mut f_lim = aa.cutoff_fraction * fs;
-    while f_lim < 0.5 * f_in && aa.magnitude(f_lim, fs) > 1e-3 {
-        f_lim += 0.01 * fs;
-    }
-    let k_max = ((1.25 * f_lim).min(0.5 * f_in) / fm).floor() as usize;
-    let Some(model) = HarmonicModel::new(fm, fs, n_fit, k_max) else {
-        return Ok(Periodic::NotApplicable);
-    };
-    let masks = outputs.map(|o| o.masks(&fit.dof_names, &fit.mesh_names));
+    // Periodicity residual over the displacement series that were computed.
+    let scale = fine
+        .displacement
+        .iter()
+        .filter(|x| !x.is_empty())
+        .map(|x| sd(&x[..np]))
+        .fold(0.0, f64::max);
     let mut worst = 0.0f64;
-    // Residuals relative to the series' own variation, floored at 1e-6 of the largest of its
-    // family (a series that is zero by symmetry has only rounding noise); wanted series are
-    // evaluated over the full record, the others left empty.
-    let mut extend = |series: &[Vec<f64>], family: usize| -> Vec<Vec<f64>> {
-        let scale = series.iter().map(|x| sd(x)).fold(0.0, f64::max);
-        series
-            .iter()
-            .enumerate()
-            .map(|(i, x)| {
-                let (table, r) = model.fit(x);
-                let rel = r / sd(x).max(1e-6 * scale).max(f64::MIN_POSITIVE);
-                worst = worst.max(rel);
-                if masks.as_ref().is_none_or(|m| m[family][i]) {
-                    (0..n_full).map(|n| model.eval(&table, n)).collect()
-                } else {
-                    Vec::new()
-                }
-            })
-            .collect()
-    };
-    let displacement = extend(&fit.displacement, 0);
-    let velocity = extend(&fit.velocity, 1);
-    let acceleration = extend(&fit.acceleration, 2);
-    let mesh_force = extend(&fit.mesh_force, 3);
+    for x in fine.displacement.iter().filter(|x| !x.is_empty()) {
+        let d2: f64 = (0..extra).map(|i| (x[np + i] - x[i]).powi(2)).sum();
+        let rel =
+            (d2 / extra as f64).sqrt() / sd(&x[..np]).max(1e-6 * scale).max(f64::MIN_POSITIVE);
+        worst = worst.max(rel);
+    }
     if worst.is_nan() || worst > RESIDUAL_TOL {
         return Ok(Periodic::Rejected { residual: worst });
     }
-    // Angles: nominal ramp (slope 2π f) plus a periodic part.
+    let chain = Chain::new(aa, fs, period, np, n_full);
+    let masks = outputs.map(|o| o.masks(&fine.dof_names, &fine.mesh_names));
+    let want = |family: usize, i: usize| masks.as_ref().is_none_or(|m| m[family][i]);
+    let n_dof = fine.dof_names.len();
+    let mut displacement = vec![Vec::new(); n_dof];
+    let mut velocity = vec![Vec::new(); n_dof];
+    let mut acceleration = vec![Vec::new(); n_dof];
+    for (i, x) in fine.displacement.iter().enumerate() {
+        let wanted = [want(0, i), want(1, i), want(2, i)];
+        if x.is_empty() || !wanted.iter().any(|&w| w) {
+            continue;
+        }
+        let spec = chain.spectrum(&x[..np]);
+        for (family, out) in [&mut displacement, &mut velocity, &mut acceleration]
+            .into_iter()
+            .enumerate()
+        {
+            if wanted[family] {
+                out[i] = chain.output(&spec, family, 0.0);
+            }
+        }
+    }
+    let mut mesh_force = vec![Vec::new(); fine.mesh_names.len()];
+    for (j, jx) in impulse.iter().enumerate() {
+        if !want(3, j) || jx.len() < np + 1 {
+            continue;
+        }
+        // J = F̄ (t − t_s) + periodic part.
+        let mean = (jx[np] - jx[0]) / period;
+        let p: Vec<f64> = (0..np).map(|i| jx[i] - mean * i as f64 / rate).collect();
+        mesh_force[j] = chain.output(&chain.spectrum(&p), 1, mean);
+    }
+    // Angles: nominal ramp plus a periodic part, interpolated on the fine grid.
     let angle = |a: &[f64], f: f64| -> Vec<f64> {
-        let w = 2.0 * PI * f / fs;
-        let p: Vec<f64> = a
-            .iter()
-            .enumerate()
-            .map(|(n, v)| v - w * n as f64)
-            .collect();
-        let (y, _) = model.extend(&p, n_full);
-        y.iter()
-            .enumerate()
-            .map(|(n, v)| v + w * n as f64)
+        let w = 2.0 * PI * f / rate;
+        let p: Vec<f64> = (0..np).map(|i| a[i] - w * i as f64).collect();
+        (0..n_full)
+            .map(|n| lagrange4(&p, chain.phase(n) * np as f64) + 2.0 * PI * f * n as f64 / fs)
             .collect()
     };
-    let carrier_angle = angle(&fit.carrier_angle, kin.f_c);
-    let sun_angle = angle(&fit.sun_angle, kin.f_s);
+    let carrier_angle = angle(&fine.carrier_angle, kin.f_c);
+    let sun_angle = angle(&fine.sun_angle, kin.f_s);
     Ok(Periodic::Accepted {
         sim: Box::new(SimResult {
             sampling_rate_hz: fs,
-            t0: fit.t0,
-            dof_names: fit.dof_names,
+            t0: fine.t0,
+            dof_names: fine.dof_names,
             displacement,
             velocity,
             acceleration,
-            mesh_names: fit.mesh_names,
+            mesh_names: fine.mesh_names,
             mesh_force,
             mesh_stiffness: Vec::new(),
             carrier_angle,
             sun_angle,
-            planet_angles: fit.planet_angles,
-            kinematics: fit.kinematics,
-            stats: fit.stats,
+            planet_angles: fine.planet_angles,
+            kinematics: fine.kinematics,
+            stats: fine.stats,
         }),
         residual: worst,
     })
 }
 
-/// The fit and evaluation operators of one run (shared by all its series).
-struct HarmonicModel {
-    /// Least-squares fit operator (2K + 1) × n_fit: [a₀, a₁, b₁, …] = P x.
-    pinv: DMatrix<f64>,
-    /// Harmonics 0..=k_max.
-    k_max: usize,
-    /// Mesh cycles per output sample, f_m / f_s.
-    cycles_per_sample: f64,
-    /// Table points per mesh period.
+/// The anti-alias chain of one run in the frequency domain (module doc): the responses of
+/// its three filters at the harmonics of 1/P and the transforms of the period and the table.
+struct Chain {
+    np: usize,
     table_len: usize,
-    fft: std::sync::Arc<dyn rustfft::Fft<f64>>,
+    /// Output samples of the record.
+    n_out: usize,
+    /// Periods per output sample, 1/(f_s P).
+    periods_per_sample: f64,
+    /// H(f_k) of the low-pass, d/dt and d²/dt² filters, k = 0..=N/2.
+    response: [Vec<Complex<f64>>; 3],
+    forward: std::sync::Arc<dyn realfft::RealToComplex<f64>>,
+    inverse: std::sync::Arc<dyn realfft::ComplexToReal<f64>>,
 }
 
-impl HarmonicModel {
-    /// `k_max` harmonics fitted on `n_fit` samples at f_m / f_s mesh cycles per sample; `None`
-    /// when the system is too large for the fit to save time.
-    fn new(fm: f64, fs: f64, n_fit: usize, k_max: usize) -> Option<Self> {
-        let cols = 2 * k_max + 1;
-        if cols > MAX_UNKNOWNS || n_fit < 2 * cols {
-            return None;
+impl Chain {
+    fn new(aa: &AntiAlias, fs: f64, period: f64, np: usize, n_out: usize) -> Self {
+        let f_in = fs * aa.oversampling as f64;
+        let taps = antialias::output_taps(aa, fs);
+        let c = taps[0].len() / 2;
+        let bins = np / 2 + 1;
+        // Every filter is symmetric (low-pass, d²/dt²: H real) or antisymmetric (d/dt: H
+        // imaginary) about its centre: H = t_c + Σ_m (t_{c+m} e^{iθm} + t_{c−m} e^{−iθm}).
+        let mut response: [Vec<Complex<f64>>; 3] = std::array::from_fn(|_| vec![]);
+        for r in &mut response {
+            r.reserve(bins);
         }
-        let cps = fm / fs;
-        let a = DMatrix::from_fn(n_fit, cols, |n, c| {
-            if c == 0 {
-                return 1.0;
+        for k in 0..bins {
+            if k as f64 / period > 0.5 * f_in {
+                // No images: the continuous chain that the FIR stands for passes nothing
+                // above half the oversampled rate (module doc).
+                for r in &mut response {
+                    r.push(Complex::new(0.0, 0.0));
+                }
+                continue;
             }
-            let k = c.div_ceil(2);
-            let ph = 2.0 * PI * ((k as f64 * cps * n as f64) % 1.0);
-            if c % 2 == 1 {
-                ph.cos()
-            } else {
-                ph.sin()
+            let theta = 2.0 * PI * k as f64 / (period * f_in);
+            let rot = Complex::new(theta.cos(), theta.sin());
+            let mut w = Complex::new(1.0, 0.0);
+            let mut acc = [Complex::new(0.0, 0.0); 3];
+            for (a, t) in acc.iter_mut().zip(&taps) {
+                *a = Complex::new(t[c], 0.0);
             }
-        });
-        // Pseudo-inverse: harmonics that alias onto each other at f_s (a rational f_m / f_s
-        // with a small denominator) are not separable; the minimum-norm fit still reproduces
-        // every sample, since later samples repeat the same phases.
-        let pinv = a.svd(true, true).pseudo_inverse(1e-9 * n_fit as f64).ok()?;
-        let table_len = (64 * (k_max + 1)).next_power_of_two();
-        let fft = FftPlanner::new().plan_fft_inverse(table_len);
-        Some(Self {
-            pinv,
-            k_max,
-            cycles_per_sample: cps,
+            for m in 1..=c {
+                w *= rot;
+                for (a, t) in acc.iter_mut().zip(&taps) {
+                    let (p, q) = (t[c + m], t[c - m]);
+                    *a += Complex::new((p + q) * w.re, (p - q) * w.im);
+                }
+            }
+            for (r, a) in response.iter_mut().zip(acc) {
+                r.push(a);
+            }
+        }
+        let table_len = TABLE_OVERSAMPLING * np;
+        let mut planner = RealFftPlanner::<f64>::new();
+        Self {
+            np,
             table_len,
-            fft,
-        })
-    }
-
-    /// Fit x (the n_fit samples of the fit interval): the table of X over one mesh period and
-    /// the RMS fit residual on the fit interval.
-    fn fit(&self, x: &[f64]) -> (Vec<f64>, f64) {
-        let l = self.table_len;
-        let coef = &self.pinv * DVector::from_column_slice(x);
-        let mut spec = vec![Complex::new(0.0, 0.0); l];
-        spec[0] = Complex::new(coef[0], 0.0);
-        for k in 1..=self.k_max {
-            // a cos θ + b sin θ = Re((a − i b) e^{iθ}).
-            spec[k] = Complex::new(coef[2 * k - 1], -coef[2 * k]);
+            n_out,
+            periods_per_sample: 1.0 / (fs * period),
+            response,
+            forward: planner.plan_fft_forward(np),
+            inverse: planner.plan_fft_inverse(table_len),
         }
-        self.fft.process(&mut spec);
-        let table: Vec<f64> = spec.iter().map(|c| c.re).collect();
-        let e2: f64 = x
-            .iter()
-            .enumerate()
-            .map(|(n, &v)| (v - self.eval(&table, n)).powi(2))
-            .sum();
-        (table, (e2 / x.len() as f64).sqrt())
     }
 
-    /// X(φ_n) from its table, four-point Lagrange interpolation on nodes −1, 0, 1, 2.
-    #[inline]
-    fn eval(&self, table: &[f64], n: usize) -> f64 {
-        let l = self.table_len;
-        let pos = (self.cycles_per_sample * n as f64).fract() * l as f64;
-        let i = pos.floor() as usize;
-        let s = pos - i as f64;
-        let at = |j: isize| table[(i as isize + j).rem_euclid(l as isize) as usize];
-        let (ym, y0, y1, y2) = (at(-1), at(0), at(1), at(2));
-        -s * (s - 1.0) * (s - 2.0) / 6.0 * ym + (s + 1.0) * (s - 1.0) * (s - 2.0) / 2.0 * y0
-            - (s + 1.0) * s * (s - 2.0) / 2.0 * y1
-            + (s + 1.0) * s * (s - 1.0) / 6.0 * y2
+    /// Phase of output sample n in the period, in [0, 1).
+    fn phase(&self, n: usize) -> f64 {
+        (self.periods_per_sample * n as f64).fract()
     }
 
-    /// Fit x and evaluate the series at n = 0..n_out; also the RMS fit residual.
-    fn extend(&self, x: &[f64], n_out: usize) -> (Vec<f64>, f64) {
-        let (table, r) = self.fit(x);
-        ((0..n_out).map(|n| self.eval(&table, n)).collect(), r)
+    /// Fourier coefficients X_k (k = 0..=N/2) of one period of N fine samples.
+    fn spectrum(&self, x: &[f64]) -> Vec<Complex<f64>> {
+        let mut input = x.to_vec();
+        let mut spec = self.forward.make_output_vec();
+        self.forward
+            .process(&mut input, &mut spec)
+            .expect("realfft forward: buffer sizes come from the plan");
+        let s = 1.0 / self.np as f64;
+        for v in &mut spec {
+            *v *= s;
+        }
+        spec
     }
+
+    /// The output series of filter `family` (0 low-pass, 1 d/dt, 2 d²/dt²) of the series with
+    /// coefficients `spec`, plus `offset`, at the record's output instants.
+    fn output(&self, spec: &[Complex<f64>], family: usize, offset: f64) -> Vec<f64> {
+        let mut full = self.inverse.make_input_vec();
+        for (k, (x, h)) in spec.iter().zip(&self.response[family]).enumerate() {
+            full[k] = x * h;
+            if 2 * k == self.np {
+                // The Nyquist bin of the period is shared by ± N/2.
+                full[k] *= 0.5;
+            }
+        }
+        // A real inverse transform needs real DC (and last) bins.
+        full[0].im = 0.0;
+        let last = full.len() - 1;
+        full[last].im = 0.0;
+        let mut table = self.inverse.make_output_vec();
+        self.inverse
+            .process(&mut full, &mut table)
+            .expect("realfft inverse: buffer sizes come from the plan");
+        let l = self.table_len as f64;
+        (0..self.n_out)
+            .map(|n| offset + lagrange4(&table, self.phase(n) * l))
+            .collect()
+    }
+}
+
+/// A periodic table read at fractional index `pos` ∈ [0, len): four-point Lagrange
+/// interpolation on nodes −1, 0, 1, 2 around ⌊pos⌋, indices taken modulo the length.
+#[inline]
+fn lagrange4(table: &[f64], pos: f64) -> f64 {
+    let l = table.len();
+    let i = pos.floor() as usize;
+    let s = pos - i as f64;
+    let at = |j: isize| table[(i as isize + j).rem_euclid(l as isize) as usize];
+    let (ym, y0, y1, y2) = (at(-1), at(0), at(1), at(2));
+    -s * (s - 1.0) * (s - 2.0) / 6.0 * ym + (s + 1.0) * (s - 1.0) * (s - 2.0) / 2.0 * y0
+        - (s + 1.0) * s * (s - 2.0) / 2.0 * y1
+        + (s + 1.0) * s * (s - 1.0) / 6.0 * y2
 }
 
 /// Standard deviation of a series.
@@ -302,43 +429,65 @@ fn sd(x: &[f64]) -> f64 {
 mod tests {
     use super::*;
 
-    fn model(fm: f64, fs: f64, k_max: usize) -> (HarmonicModel, usize) {
-        let n_fit = (FIT_PERIODS * fs / fm).ceil() as usize;
-        (HarmonicModel::new(fm, fs, n_fit, k_max).unwrap(), n_fit)
+    #[test]
+    fn sizes_and_periods() {
+        assert_eq!(smooth_at_least(1), 1);
+        assert_eq!(smooth_at_least(7), 8);
+        assert_eq!(smooth_at_least(13_721), 13_824);
+        assert_eq!(lcm(30, 20), 60);
+        assert_eq!(lcm(1, 30), 30);
     }
 
     #[test]
-    fn harmonic_series_is_fitted_and_extended_exactly_with_aliased_harmonics() {
-        let (fm, fs) = (351.3, 20_000.0);
-        let (m, n_fit) = model(fm, fs, 40);
-        // Harmonic 31 (10.9 kHz) lies above the output Nyquist frequency.
-        let f = |n: usize| {
-            let t = n as f64 / fs;
-            1.5 + (2.0 * PI * fm * t).sin() + 0.3 * (2.0 * PI * 7.0 * fm * t + 0.4).cos()
-                - 0.01 * (2.0 * PI * 25.0 * fm * t).sin()
-                + 0.02 * (2.0 * PI * 31.0 * fm * t).cos()
-        };
-        let x: Vec<f64> = (0..n_fit).map(f).collect();
-        let (y, r) = m.extend(&x, 20_000);
-        assert!(r < 1e-6, "fit residual {r}");
-        let err = (0..20_000).map(|n| (y[n] - f(n)).abs()).fold(0.0, f64::max);
-        assert!(err < 1e-5, "max extension error {err}");
+    fn lagrange_is_exact_for_cubics_and_wraps() {
+        let t: Vec<f64> = (0..16)
+            .map(|i| (i as f64).powi(3) - 2.0 * i as f64)
+            .collect();
+        let f = |x: f64| x.powi(3) - 2.0 * x;
+        for pos in [1.0, 3.25, 7.5, 12.9] {
+            assert!((lagrange4(&t, pos) - f(pos)).abs() < 1e-9);
+        }
+        let c: Vec<f64> = (0..64)
+            .map(|i| (2.0 * PI * i as f64 / 64.0).cos())
+            .collect();
+        let e = lagrange4(&c, 63.5) - (2.0 * PI * 63.5 / 64.0).cos();
+        assert!(e.abs() < 1e-5, "{e}");
     }
 
     #[test]
-    fn a_decaying_transient_is_reported_as_residual() {
-        let (fm, fs) = (351.3, 20_000.0);
-        let (m, n_fit) = model(fm, fs, 40);
-        let x: Vec<f64> = (0..n_fit)
-            .map(|n| {
-                let t = n as f64 / fs;
-                (2.0 * PI * fm * t).sin() + 0.05 * (-t / 0.02).exp() * (2.0 * PI * 913.0 * t).sin()
+    fn the_chain_reproduces_filtered_harmonics() {
+        // One period of a series with harmonics below and above the output Nyquist frequency:
+        // the low-pass output must equal the harmonics times the filter's gain, and the
+        // derivative the analytic derivative in the pass band.
+        let aa = AntiAlias::default();
+        let (fs, period) = (20_000.0f64, 0.05f64);
+        let np = smooth_at_least((period * fs * 4.0).ceil() as usize);
+        let n_out = 3000;
+        let chain = Chain::new(&aa, fs, period, np, n_out);
+        let f1 = 3.0 / period; // 60 Hz
+        let f2 = 150.0 / period; // 3 kHz
+        let x: Vec<f64> = (0..np)
+            .map(|i| {
+                let t = i as f64 * period / np as f64;
+                0.7 + (2.0 * PI * f1 * t).sin() + 0.1 * (2.0 * PI * f2 * t + 0.3).cos()
             })
             .collect();
-        let (_, r) = m.extend(&x, 100);
-        assert!(
-            r / sd(&x) > RESIDUAL_TOL,
-            "residual {r} should flag the transient"
-        );
+        let spec = chain.spectrum(&x);
+        let y = chain.output(&spec, 0, 0.0);
+        let dy = chain.output(&spec, 1, 0.0);
+        let g2 = aa.magnitude(f2, fs);
+        for n in (0..n_out).step_by(37) {
+            let t = n as f64 / fs;
+            let want = 0.7
+                + aa.magnitude(f1, fs) * (2.0 * PI * f1 * t).sin()
+                + 0.1 * g2 * (2.0 * PI * f2 * t + 0.3).cos();
+            assert!((y[n] - want).abs() < 1e-6, "n = {n}: {} vs {want}", y[n]);
+            let dwant = 2.0 * PI * f1 * aa.magnitude(f1, fs) * (2.0 * PI * f1 * t).cos()
+                - 0.1 * g2 * 2.0 * PI * f2 * (2.0 * PI * f2 * t + 0.3).sin();
+            assert!(
+                (dy[n] - dwant).abs() < 1e-3 * 2.0 * PI * f2 * 0.1,
+                "n = {n}"
+            );
+        }
     }
 }

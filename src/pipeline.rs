@@ -7,16 +7,19 @@
 //! 1. mesh-stiffness tables of the unit's gearbox for its fault ([`stiffness::fault_tables`],
 //!    cached per gearbox × crack), and the healthy ones for the severity label;
 //! 2. one simulation covering every window, band-limited before decimation to the output
-//!    rate ([`antialias::simulate`]: 4× oversampled integration output, linear-phase FIR);
+//!    rate ([`antialias::simulate`]: 4× oversampled integration output, linear-phase FIR); at
+//!    constant speed and torque from one period of lcm(Z_s, Z_p) mesh cycles of its steady
+//!    state instead ([`periodic`], the same period for every label; its periodicity residual
+//!    is stored as `meta/record_periodic_residual`, −1 where the run was simulated in full);
 //! 3. the sensor model with the run's noise seed ([`sensor::measure`]);
 //! 4. the healthy reference of the relative-severity and NA4/NB4 features (docs/features.md,
 //!    Chen & Shao 2013 Eq. 25): the healthy run of the same unit and operating condition,
 //!    measured with an independent noise seed ([`baseline_noise_seed`]) — like a baseline
 //!    recording of the same machine when it was healthy. At constant speed and torque the
 //!    healthy twin is periodic in the mesh cycle and comes, for every run whatever its label,
-//!    from a short simulation of its periodic steady state ([`periodic`]: settling plus 16 mesh
-//!    periods instead of the whole record, within 0.5 % of the full simulation; its worst fit
-//!    residual is stored as `meta/baseline_fit_residual`, −1 where the twin was not periodic).
+//!    from one period of its steady state ([`periodic`]: settling plus one mesh period instead
+//!    of the whole record; its periodicity residual is stored as
+//!    `meta/baseline_periodic_residual`, −1 where the twin was not periodic).
 //!    Otherwise (ramps, fluctuations, a fit that does not hold) a faulted run's twin is a
 //!    second full simulation and a healthy run is measured again. A recipe's `[baseline]`
 //!    table runs the twin at a slightly different speed and load
@@ -77,23 +80,28 @@ impl PhysicsSource {
         Ok(sim)
     }
 
-    /// The healthy twin from its periodic steady state and its fit residual, or `None` where
-    /// that does not hold ([`periodic::simulate_periodic`]).
-    fn periodic_twin(
+    /// A simulation of the run's gearbox with `tables` at `op` from one period of `cycles` mesh
+    /// cycles (`None`: the run's own period) of its steady state, and its periodicity
+    /// residual, or `None` where that does not hold ([`periodic::simulate_periodic`]).
+    fn periodic(
         &self,
         case: &RunCase,
-        healthy: &FaultTables,
+        tables: &FaultTables,
+        op: &Operating,
+        cycles: Option<u64>,
+        what: &str,
     ) -> Result<Option<(SimResult, f64)>> {
         let outputs = sensor::required_outputs(&self.sensors, case.gearbox.planets);
         let r = periodic::simulate_periodic(
             &case.gearbox,
-            healthy,
-            &case.baseline_operating,
+            tables,
+            op,
             &case.simulation,
             &AntiAlias::default(),
             Some(&outputs),
+            cycles,
         )
-        .map_err(|e| in_run(e, &format!("run {} (healthy twin)", case.run_id)))?;
+        .map_err(|e| in_run(e, &format!("run {}{what}", case.run_id)))?;
         Ok(match r {
             Periodic::Accepted { sim, residual } => Some((*sim, residual)),
             Periodic::NotApplicable | Periodic::Rejected { .. } => None,
@@ -233,7 +241,22 @@ impl SampleSource for PhysicsSource {
         let healthy = stiffness::fault_tables(&case.gearbox, None)?;
         let tables = stiffness::fault_tables(&case.gearbox, case.fault.as_ref())?;
         let severity = severity(&healthy, &tables, case.fault.as_ref());
-        let sim = self.simulate(case, &tables, &case.operating)?;
+        // At constant speed and torque the run comes from one period of its steady state, of
+        // lcm(Z_s, Z_p) mesh cycles whatever its label ([`periodic`]), else in full.
+        let mut record_residual = -1.0;
+        let sim = match self.periodic(
+            case,
+            &tables,
+            &case.operating,
+            Some(periodic::record_cycles(&case.gearbox)),
+            "",
+        )? {
+            Some((s, r)) => {
+                record_residual = r;
+                s
+            }
+            None => self.simulate(case, &tables, &case.operating)?,
+        };
         // The healthy twin (same unit and condition): the Eq. 25 / NA4 baseline, measured with
         // independent noise, and the reference power of the SNR, so that the noise level of a
         // sample does not depend on its label.
@@ -243,7 +266,13 @@ impl SampleSource for PhysicsSource {
         let base_seed = baseline_noise_seed(case.noise_seed);
         let hsim_owned;
         let mut baseline_residual = -1.0;
-        let hsim = match self.periodic_twin(case, &healthy)? {
+        let hsim = match self.periodic(
+            case,
+            &healthy,
+            &case.baseline_operating,
+            None,
+            " (healthy twin)",
+        )? {
             Some((twin, residual)) => {
                 baseline_residual = residual;
                 hsim_owned = twin;
@@ -295,7 +324,8 @@ impl SampleSource for PhysicsSource {
                 "integrator_rhs_evals".to_string(),
                 sim.stats.rhs_evals as f64,
             ),
-            ("baseline_fit_residual".to_string(), baseline_residual),
+            ("record_periodic_residual".to_string(), record_residual),
+            ("baseline_periodic_residual".to_string(), baseline_residual),
         ];
         if case.baseline_operating != case.operating {
             let (rs, rt) = case.baseline_ratios;

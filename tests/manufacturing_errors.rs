@@ -161,10 +161,13 @@ fn a_sun_runout_modulates_the_sun_meshes_at_the_relative_sun_rotation() {
         (a20 / a10 - 2.0).abs() < 0.1,
         "not linear: {a10:e} → {a20:e}"
     );
-    // A run-out is not periodic in the mesh cycle: no periodic twin.
+    // A run-out turns once per sun revolution relative to the carrier: the run repeats after
+    // Z_s = 30 mesh cycles, not after one.
     let g20 = Gearbox::from_section(&with(20.0)).unwrap();
     let cfg = config();
     let tables = fault_tables(&g20, None).unwrap();
+    let op = cfg.operating().unwrap();
+    assert_eq!(periodic::period_cycles(&g20, &tables, &op), Some(30));
     let sim = Simulation {
         duration_s: 1.0,
         ..cfg.simulation().unwrap()
@@ -172,10 +175,11 @@ fn a_sun_runout_modulates_the_sun_meshes_at_the_relative_sun_rotation() {
     let p = periodic::simulate_periodic(
         &g20,
         &tables,
-        &cfg.operating().unwrap(),
+        &op,
         &sim,
         &AntiAlias::default(),
         None,
+        Some(1),
     )
     .unwrap();
     assert!(matches!(p, Periodic::NotApplicable));

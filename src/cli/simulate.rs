@@ -246,11 +246,12 @@ impl PreparedSimulation {
                 // that holds (constant speed and torque, healthy and faulted runs alike), else
                 // a full simulation for a faulted run and the run itself for a healthy one.
                 let healthy = crate::stiffness::fault_tables(gb, None)?;
-                let periodic =
-                    match crate::periodic::simulate_periodic(gb, &healthy, op, sim, aa, None)? {
-                        crate::periodic::Periodic::Accepted { sim, .. } => Some(*sim),
-                        _ => None,
-                    };
+                let periodic = match crate::periodic::simulate_periodic(
+                    gb, &healthy, op, sim, aa, None, None,
+                )? {
+                    crate::periodic::Periodic::Accepted { sim, .. } => Some(*sim),
+                    _ => None,
+                };
                 let twin = match (periodic, &self.fault) {
                     (Some(p), _) => Some(p),
                     (None, Some(_)) => Some(crate::antialias::simulate(gb, &healthy, op, sim, aa)?),
