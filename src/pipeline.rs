@@ -9,8 +9,7 @@
 //! 2. one simulation covering every window, band-limited before decimation to the output
 //!    rate ([`antialias::simulate`]: 4× oversampled integration output, linear-phase FIR); at
 //!    constant speed and torque from one period of lcm(Z_s, Z_p) mesh cycles of its steady
-//!    state instead ([`periodic`], the same period for every label; its periodicity residual
-//!    is stored as `meta/record_periodic_residual`, −1 where the run was simulated in full);
+//!    state instead ([`periodic`], the same period for every label);
 //! 3. the sensor model with the run's noise seed ([`sensor::measure`]);
 //! 4. the healthy reference of the relative-severity and NA4/NB4 features (docs/features.md,
 //!    Chen & Shao 2013 Eq. 25): the healthy run of the same unit and operating condition,
@@ -243,7 +242,9 @@ impl SampleSource for PhysicsSource {
         let severity = severity(&healthy, &tables, case.fault.as_ref());
         // At constant speed and torque the run comes from one period of its steady state, of
         // lcm(Z_s, Z_p) mesh cycles whatever its label ([`periodic`]), else in full.
-        let mut record_residual = -1.0;
+        // Its periodicity residual is not stored: on a gearbox with N = 4 the translations that
+        // symmetry keeps at rest make it ≈ 8e-10 for every healthy run and ≈ 3e-12 for every
+        // cracked one (benchmark-v2 easy tier), a label oracle with no physical meaning.
         let sim = match self.periodic(
             case,
             &tables,
@@ -251,10 +252,7 @@ impl SampleSource for PhysicsSource {
             Some(periodic::record_cycles(&case.gearbox)),
             "",
         )? {
-            Some((s, r)) => {
-                record_residual = r;
-                s
-            }
+            Some((s, _)) => s,
             None => self.simulate(case, &tables, &case.operating)?,
         };
         // The healthy twin (same unit and condition): the Eq. 25 / NA4 baseline, measured with
@@ -324,7 +322,6 @@ impl SampleSource for PhysicsSource {
                 "integrator_rhs_evals".to_string(),
                 sim.stats.rhs_evals as f64,
             ),
-            ("record_periodic_residual".to_string(), record_residual),
             ("baseline_periodic_residual".to_string(), baseline_residual),
         ];
         if case.baseline_operating != case.operating {

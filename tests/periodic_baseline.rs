@@ -27,12 +27,16 @@ fn chen2013() -> (Gearbox, Operating, Simulation) {
     )
 }
 
-/// Worst relative RMS difference (over the standard deviation of the full series, floored at
-/// 1e-6 of the largest of its family: series that vanish by symmetry hold rounding noise) and
-/// the name of its series.
-fn worst_difference(a: &SimResult, b: &SimResult) -> (f64, String) {
-    let mut worst = (0.0, String::new());
-    let fams = [
+/// Standard deviation of a series.
+fn sd(x: &[f64]) -> f64 {
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
+}
+
+/// The band-limited series of `a` and `b` by family: (family, series of a, of b, names).
+type Family<'a> = (&'static str, &'a [Vec<f64>], &'a [Vec<f64>], &'a [String]);
+fn families<'a>(a: &'a SimResult, b: &'a SimResult) -> [Family<'a>; 4] {
+    [
         (
             "displacement",
             &a.displacement,
@@ -47,12 +51,15 @@ fn worst_difference(a: &SimResult, b: &SimResult) -> (f64, String) {
             &a.dof_names,
         ),
         ("force", &a.mesh_force, &b.mesh_force, &a.mesh_names),
-    ];
-    for (fam, xa, xb, names) in fams {
-        let sd = |x: &[f64]| {
-            let mean = x.iter().sum::<f64>() / x.len() as f64;
-            (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
-        };
+    ]
+}
+
+/// Worst relative RMS difference (over the standard deviation of the full series, floored at
+/// 1e-6 of the largest of its family: series that vanish by symmetry hold rounding noise) and
+/// the name of its series.
+fn worst_difference(a: &SimResult, b: &SimResult) -> (f64, String) {
+    let mut worst = (0.0, String::new());
+    for (fam, xa, xb, names) in families(a, b) {
         let scale = xa.iter().map(|x| sd(x)).fold(0.0, f64::max);
         for ((x, y), name) in xa.iter().zip(xb.iter()).zip(names) {
             assert_eq!(x.len(), y.len());
@@ -230,35 +237,16 @@ fn worst_mesh_line(a: &SimResult, b: &SimResult) -> (f64, String) {
     };
     let kmax = (0.4 * fs / fm).floor() as usize;
     let mut worst = (0.0, String::new());
-    let fams = [
-        (
-            "acceleration",
-            &a.acceleration,
-            &b.acceleration,
-            &a.dof_names,
-        ),
-        ("force", &a.mesh_force, &b.mesh_force, &a.mesh_names),
-        (
-            "displacement",
-            &a.displacement,
-            &b.displacement,
-            &a.dof_names,
-        ),
-    ];
-    let rms = |x: &[f64]| {
-        let mean = x.iter().sum::<f64>() / x.len() as f64;
-        (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
-    };
-    for (fam, xa, xb, names) in fams {
+    for (fam, xa, xb, names) in families(a, b) {
         let scale = xa
             .iter()
             .filter(|x| !x.is_empty())
-            .map(|x| rms(x))
+            .map(|x| sd(x))
             .fold(0.0, f64::max);
         for ((x, y), name) in xa.iter().zip(xb.iter()).zip(names) {
             // Series that vanish by symmetry (below 1e-4 of the largest of their family) hold
             // rounding noise, not lines.
-            if x.is_empty() || rms(x) < 1e-4 * scale {
+            if x.is_empty() || sd(x) < 1e-4 * scale {
                 continue;
             }
             let la: Vec<f64> = (1..=kmax).map(|k| line(x, k as f64 * fm)).collect();
@@ -267,7 +255,7 @@ fn worst_mesh_line(a: &SimResult, b: &SimResult) -> (f64, String) {
             // and above 5 % of its RMS (a mesh line that symmetry cancels, as on the sun's
             // translations with four planets, is not one).
             let top = la.iter().cloned().fold(0.0, f64::max);
-            let own = rms(x);
+            let own = sd(x);
             for (k, (p, q)) in la.iter().zip(&lb).enumerate() {
                 if *p > 0.05 * top && *p > 0.05 * own {
                     let r = (p - q).abs() / p;

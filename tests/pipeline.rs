@@ -337,12 +337,11 @@ fn a_baseline_spread_raises_the_healthy_floor_of_the_comparisons() {
 
 /// On the easy tier (one unit, one operating point) a healthy and a cracked run differ only in
 /// their label: every stored run parameter and numerical diagnostic (integration steps, the
-/// twin's fit residual, characteristic frequencies, unit values) must be equal, so that none of
-/// them is a label oracle. The exceptions are the noise seed (random per run) and the realised
-/// SNR (a crack adds vibration power at a noise level fixed by the healthy twin). A diagnostic
-/// computed on the run itself can be one without meaning to: a periodicity residual of the run
-/// (tried for constant-speed runs) was ≈ 8e-10 for every healthy run and ≈ 3e-12 for every
-/// cracked one, from the translations that symmetry keeps at rest.
+/// twin's periodicity residual, characteristic frequencies, unit values) must be equal, so that
+/// none of them is a label oracle. The exceptions are the noise seed (random per run) and the
+/// realised SNR (a crack adds vibration power at a noise level fixed by the healthy twin). A
+/// run's own periodicity residual was such an oracle (≈ 8e-10 healthy, ≈ 3e-12 cracked) and is
+/// therefore not stored.
 #[test]
 fn run_diagnostics_in_meta_do_not_reveal_the_label() {
     let [(_, h), (_, s)] = easy_cut(4096, "");
@@ -360,4 +359,5 @@ fn run_diagnostics_in_meta_do_not_reveal_the_label() {
             "meta/{k}: healthy {a:e}, cracked {b:e}"
         );
     }
+    assert!(!h.iter().any(|(k, _)| k == "record_periodic_residual"));
 }
