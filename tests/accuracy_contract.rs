@@ -19,6 +19,8 @@
 //! (0.05 s settling, 0.2 s recorded) so that the test runs in seconds with the test profile;
 //! the worst errors of each case are printed (`-- --nocapture`).
 
+mod dataset_support;
+use dataset_support::set_planets;
 use gearsynth::antialias::{self, AntiAlias};
 use gearsynth::config::{
     ConfigFile, Gearbox, IntegratorKind, Operating, Simulation, SpeedProfileKind,
@@ -84,11 +86,7 @@ fn cases() -> Vec<Case> {
     out.push(mk("torque ±60 N·m 10 Hz", &gb, o, &healthy));
     for (name, np) in [("N = 3 planets", 3), ("N = 5 planets", 5)] {
         let mut cfg = chen();
-        cfg.gearbox.planets = np;
-        if np == 3 {
-            cfg.gearbox.planet.teeth = 21;
-            cfg.gearbox.ring.teeth = 72;
-        }
+        set_planets(&mut cfg, np);
         let g = cfg.gearbox().unwrap();
         let t = fault_tables(&g, None).unwrap();
         out.push(mk(name, &g, op, &t));

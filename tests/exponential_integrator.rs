@@ -2,6 +2,8 @@
 //! compiled form of its step runs: the AVX2 kernels or the portable ones, the loop compiled for
 //! the model's size or for any size. A dataset must not depend on the machine that made it.
 
+mod dataset_support;
+use dataset_support::set_planets;
 use gearsynth::antialias::{self, AntiAlias};
 use gearsynth::config::{ConfigFile, IntegratorKind};
 use gearsynth::expint::KERNEL_CHOICE;
@@ -33,12 +35,7 @@ fn every_compiled_form_of_the_step_gives_the_same_bits() {
         (3, Some("planet1:crack2.D")),
     ] {
         let mut c = cfg.clone();
-        c.gearbox.planets = planets;
-        if planets == 3 {
-            // Equal spacing needs (Z_s + Z_r)/N whole.
-            c.gearbox.planet.teeth = 21;
-            c.gearbox.ring.teeth = 72;
-        }
+        set_planets(&mut c, planets);
         let gb = c.gearbox().unwrap();
         let mut op = c.operating().unwrap();
         // A ramp, so that the speed terms are exercised as well.

@@ -7,6 +7,8 @@
 //! 2.8e-5 of a DOF's power off the mesh-harmonic grid, aliases of harmonics above 40 kHz folded
 //! by the 80 kHz integration grid), not an error of the fit.
 
+mod dataset_support;
+use dataset_support::set_planets;
 use gearsynth::antialias::{self, AntiAlias};
 use gearsynth::config::{ConfigFile, Gearbox, Operating, Simulation, SpeedProfileKind};
 use gearsynth::periodic::{self, period_cycles, record_cycles, Periodic};
@@ -300,14 +302,8 @@ fn faulted_runs_from_one_period_equal_the_full_simulation() {
         (3, 1500.0, "sun:crack2.D"),
         (5, 1000.0, "planet1:crack2.H"),
     ] {
-        // N = 3 needs tooth counts that space three planets equally: Z_p = 21, Z_r = 72
-        // (period lcm(30, 21) = 210 mesh cycles).
         let mut cfg_n = cfg.clone();
-        cfg_n.gearbox.planets = planets;
-        if planets == 3 {
-            cfg_n.gearbox.planet.teeth = 21;
-            cfg_n.gearbox.ring.teeth = 72;
-        }
+        set_planets(&mut cfg_n, planets);
         let gb = cfg_n.gearbox().unwrap();
         let op = Operating {
             speed_rpm: rpm,

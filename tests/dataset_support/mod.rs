@@ -281,3 +281,14 @@ pub fn skip_python_test(what: &str, why: &str) {
     }
     eprintln!("\n**************** SKIPPED: {what}: {why} ****************\n");
 }
+
+/// Sets the planet count of a configuration, with tooth counts that space the planets
+/// equally ((Z_s + Z_r) / N whole): the paper's Z_s = 30, Z_p = 20, Z_r = 70 for N = 4 and 5,
+/// and Z_p = 21, Z_r = 72 for N = 3 (the period lcm(Z_s, Z_p) is then 210 mesh cycles).
+pub fn set_planets(cfg: &mut gearsynth::config::ConfigFile, planets: usize) {
+    cfg.gearbox.planets = planets;
+    if planets == 3 {
+        cfg.gearbox.planet.teeth = 21;
+        cfg.gearbox.ring.teeth = 72;
+    }
+}
