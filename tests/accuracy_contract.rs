@@ -18,6 +18,13 @@
 //! torque fluctuation (±60 N·m, 10 Hz), and N = 3 and N = 5 planets. Records are short
 //! (0.05 s settling, 0.2 s recorded) so that the test runs in seconds with the test profile;
 //! the worst errors of each case are printed (`-- --nocapture`).
+//!
+//! What this contract cannot see: both sides integrate on the same 80 kHz grid, so harmonics
+//! near it fold onto the band identically in the reference. Against the alias-free periodic
+//! form (`tests/periodic_baseline.rs`) that fold is within 0.5 % of each series' in-band RMS
+//! with four planets, yet 4.7 % of a housing accelerometer's RMS (7.7 % of its 6–8 kHz part),
+//! because the ring modes and the housing path lift the bands where it lies (README,
+//! "Constant-speed runs from one period").
 
 mod dataset_support;
 use dataset_support::set_planets;
