@@ -15,6 +15,7 @@
 
 use gearsynth::antialias::{self, AntiAlias};
 use gearsynth::config::ConfigFile;
+use gearsynth::kinematics::Kinematics;
 use gearsynth::periodic::{self, Periodic};
 use gearsynth::sensor::{self, SensorConfig};
 use gearsynth::signals::SimResult;
@@ -107,8 +108,14 @@ fn main() -> gearsynth::Result<()> {
     let sensors = SensorConfig::from_value(&toml::from_str(SENSORS).expect("sensor table"))?;
     let outputs = sensor::required_outputs(&sensors, gb.planets);
     let fs = sim.sampling_rate_hz;
-    let f_m = rpm / 60.0 * f64::from(gb.ring.teeth) * f64::from(gb.sun.teeth)
-        / f64::from(gb.sun.teeth + gb.ring.teeth);
+    let f_m = Kinematics::new(
+        gb.sun.teeth,
+        gb.ring.teeth,
+        gb.planet.teeth,
+        gb.planets,
+        rpm / 60.0,
+    )
+    .f_m;
     let measure = |s: &SimResult| -> gearsynth::Result<Vec<Vec<f32>>> {
         Ok(sensor::measure(s, &gb, &sensors, 1)?.channels)
     };
