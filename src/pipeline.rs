@@ -19,7 +19,7 @@
 //!    from one period of its steady state ([`periodic`]: settling plus one mesh period instead
 //!    of the whole record; its periodicity residual is stored as
 //!    `meta/baseline_periodic_residual`, −1 where the twin was not periodic).
-//!    Otherwise (ramps, fluctuations, a fit that does not hold) a faulted run's twin is a
+//!    Otherwise (ramps, fluctuations, a periodicity check that fails) a faulted run's twin is a
 //!    second full simulation and a healthy run is measured again. A recipe's `[baseline]`
 //!    table runs the twin at a slightly different speed and load
 //!    ([`crate::dataset::recipe::BaselineSection`]); a healthy run is then simulated twice
