@@ -16,20 +16,32 @@
 //! transients. Angles and mesh stiffnesses are states, not measured signals: they are picked,
 //! not filtered.
 //!
-//! Accelerations are not filtered point samples. A mesh stiffness jumps at every contact
-//! change, so every acceleration jumps there too and its spectrum falls only as 1/f: point
-//! samples, even on the oversampled grid, fold the far mesh harmonics onto the band and onto
-//! the mesh harmonics themselves (chen2013, planet-1 radial acceleration: 23% of the power
-//! below 8 kHz off the mesh-harmonic grid, the 2nd mesh harmonic 40× too large). The
-//! displacement is C¹ (spectrum ∝ 1/f³), so the band-limited acceleration is computed as the
-//! second derivative of the band-limited displacement: the low-pass followed by an
-//! eighth-order central second difference on the fine grid, one FIR of 2·(half + 4) + 1 taps
-//! ([`second_derivative_taps`]). Mesh forces jump likewise; the integrator carries each mesh's
-//! impulse ∫F dt (continuous, spectrum ∝ 1/f²) as a quadrature state
-//! ([`simulate::simulate_with_impulse`]) and the band-limited force is the first derivative of
-//! the band-limited impulse ([`derivative_taps`]). On chen2013 at R = 4 the acceleration is
-//! then within 0.25% RMS of the R = 16 result, with 5e-6 of its in-band power off the
-//! mesh-harmonic grid.
+//! No filtered series is a point sample of itself. A mesh stiffness jumps at every contact
+//! change, so every acceleration and mesh force jumps there too and their spectra fall only as
+//! 1/f: point samples, even on the oversampled grid, fold the far mesh harmonics onto the band
+//! and onto the mesh harmonics themselves (chen2013, planet-1 radial acceleration: 23% of the
+//! power below 8 kHz off the mesh-harmonic grid, the 2nd mesh harmonic 40× too large). The
+//! integrator therefore carries integrals as quadrature states
+//! ([`simulate::simulate_with_impulse`] with `integrals`): per DOF the displacement integral
+//! Q = ∫(q − q₀) dt (spectrum ∝ 1/f⁴ where the acceleration jumps) and per mesh the impulse
+//! integral K = ∫(J − F_ref t) dt with J = ∫F dt (∝ 1/f³). The band-limited displacement,
+//! velocity and acceleration are the first, second and third derivative of the band-limited
+//! Q (plus q₀ for the displacement), the band-limited mesh force the second derivative of the
+//! band-limited K (plus F_ref): the low-pass followed by eighth-order central differences on
+//! the fine grid, one FIR each ([`derivative_taps`], [`second_derivative_taps`],
+//! [`third_derivative_taps`]). Content of the continuous signal at f near a multiple of the
+//! fine rate that the grid folds onto f_a in the band arrives weighted by (f_a/f)² (force) or
+//! (f_a/f)³ (acceleration) relative to the signal it stands for, instead of 1 for a point
+//! sample of it.
+//!
+//! Measured (`examples/fold_at_sensor.rs`: chen2013 at 1000 rpm, housing accelerometer of the
+//! benchmark-v2 recipes without noise, full run against the image-free one-period form of
+//! [`crate::periodic`]): with the force from J and the acceleration from q (gearsynth ≤ 0.8)
+//! the 80 kHz grid's fold lines at (k + 0.43) f_m and (k + 0.57) f_m were 2.6% of the
+//! accelerometer's RMS at R = 4 (7.7% in 6–8 kHz; fold-line over mesh-line energy in
+//! 2–8.5 kHz 2.9e-3) and 0.8% at R = 8; from K and Q they are 0.65% (1.95% in 6–8 kHz;
+//! 2e-5, the periodic form's own floor) at R = 4 and 0.62% at R = 8, i.e. what is left is no
+//! longer the grid's.
 //!
 //! The padding shortens the settling interval by `half`/(R f_s) (at most a few ms) and
 //! lengthens the integrated duration by 2·`half`/(R f_s); a speed ramp defined over the
@@ -199,11 +211,19 @@ fn second_derivative_taps(h: &[f64], f_in: f64) -> Vec<f64> {
     stencil_taps(h, &DIFF8_2, f_in * f_in)
 }
 
-/// The three output filters of a run sampled at R·`fs_hz` (R = `aa.oversampling`), each centred
-/// (odd length, tap `len/2` at zero delay) as [`fir_decimate`] applies them: the low-pass
-/// (displacements), the low-pass then d/dt (velocities, mesh forces from impulses; 1/s) and the
-/// low-pass then d²/dt² (accelerations; 1/s²). [`crate::periodic`] applies the same filters in
-/// the frequency domain.
+/// Low-pass, then d³/dt³ as [`DIFF8`] after [`DIFF8_2`] (× f_in³): unit 1/s³. Length
+/// len(h) + 16; response −iω³ (1 + O((ωΔ)⁸)) times the low-pass.
+fn third_derivative_taps(h: &[f64], f_in: f64) -> Vec<f64> {
+    let g2 = second_derivative_taps(h, f_in);
+    stencil_taps(&g2, &DIFF8, f_in)
+}
+
+/// The three output filters of a run sampled at R·`fs_hz` (R = `aa.oversampling`) as
+/// [`crate::periodic`] applies them, in the frequency domain, to its point samples of q and J,
+/// each centred (odd length, tap `len/2` at zero delay): the low-pass (displacements), the
+/// low-pass then d/dt (velocities, mesh forces from impulses; 1/s) and the low-pass then
+/// d²/dt² (accelerations; 1/s²). In the band they equal the filters [`simulate_outputs`] applies
+/// to Q and K (which differ only in how far images are weighted).
 pub(crate) fn output_taps(aa: &AntiAlias, fs_hz: f64) -> [Vec<f64>; 3] {
     let f_in = fs_hz * aa.oversampling as f64;
     let h = aa.taps();
@@ -301,8 +321,9 @@ pub fn simulate_outputs(
     let fs = sim.sampling_rate_hz;
     let f_in = fs * r as f64;
     let n_out = ((sim.duration_s * fs).round() as usize).max(1);
-    // Margin each side of the kept samples: the low-pass plus the differentiator.
-    let margin = aa.half_taps + DIFF_HALF;
+    // Margin each side of the kept samples: the low-pass plus the differentiators (the third
+    // derivative of the displacement integrals is the longest filter).
+    let margin = aa.half_taps + 2 * DIFF_HALF;
     // Left padding: as much of the margin as the settling interval allows.
     let left = margin.min((sim.settle_s * f_in).floor() as usize);
     let n_fine = left + (n_out - 1) * r + margin + 1;
@@ -314,7 +335,14 @@ pub fn simulate_outputs(
         integrator: sim.integrator,
     };
     // The stiffness is kept as point samples at the output instants only (`pick` below).
-    let (fine, impulse) = simulate::simulate_with_impulse(
+    let simulate::FineRun {
+        sim: fine,
+        integral,
+        impulse_integral,
+        force_ref,
+        integral_ref,
+        ..
+    } = simulate::simulate_with_impulse(
         gb,
         tables,
         op,
@@ -324,6 +352,7 @@ pub fn simulate_outputs(
             stride: r,
         },
         outputs,
+        true,
     )?;
     if fine.len() < n_fine {
         return Err(Error::Numerical(format!(
@@ -336,11 +365,23 @@ pub fn simulate_outputs(
     // A left pad shorter than the margin (little or no settling) is completed by holding the
     // first sample; with the default settle_s this never happens.
     let extra = margin - left;
+    // (Every filtered series is an integral, Q or K: it is continued by the parabola through
+    // its first three samples, i.e. with its second derivative held.)
     let filt_with = |x: &[f64], taps: &[f64]| -> Vec<f64> {
         if extra == 0 {
             fir_decimate(x, taps, r, left, n_out)
         } else {
-            let mut padded = vec![x[0]; extra];
+            let (d1, d2) = if x.len() > 2 {
+                (x[1] - x[0], x[2] - 2.0 * x[1] + x[0])
+            } else {
+                (0.0, 0.0)
+            };
+            let mut padded: Vec<f64> = (0..extra)
+                .map(|i| {
+                    let k = (extra - i) as f64;
+                    x[0] - k * d1 + 0.5 * k * (k + 1.0) * d2
+                })
+                .collect();
             padded.extend_from_slice(x);
             fir_decimate(&padded, taps, r, margin, n_out)
         }
@@ -361,30 +402,30 @@ pub fn simulate_outputs(
             })
             .collect()
     };
-    // Accelerations and mesh forces jump wherever a mesh stiffness jumps, so their spectrum
-    // falls only as 1/f and point samples alias the far harmonics (at R = 4, 23% of planet-1
-    // radial acceleration power below 8 kHz was alias). The mesh impulse is continuous
-    // (spectrum ∝ 1/f²): the band-limited force is its derivative.
-    // The displacement is smoother still (C¹, spectrum ∝ 1/f³): the band-limited acceleration
-    // is its second derivative. Against R = 16 this is 10× closer than differentiating the
-    // velocity (0.25% vs 2.8% RMS at R = 4).
-    // The velocity, C⁰ only (its spectrum falls as 1/f²), is the first derivative of the
-    // band-limited displacement for the same reason. Filtered point samples of it put up to
-    // 1.9e-3 of a DOF's velocity power off the mesh-harmonic grid (chen2013 healthy, 0.4 s,
-    // worst DOF; aliases of harmonics near 224 f_m folded from the 80 kHz grid), the
-    // derivative 8e-6 (both without the 29th harmonic, 10 150 Hz, which the filter's
-    // transition band passes in part and the output rate folds to 9 850 Hz).
+    // Every series is a derivative of an integral (module doc): displacement, velocity and
+    // acceleration the first, second and third of Q, the mesh force the second of K.
     let g2 = second_derivative_taps(&h, f_in);
+    let g3 = third_derivative_taps(&h, f_in);
+    // The displacement and the force are the derivatives of Q and K plus their references.
+    let offset = |v: Vec<Vec<f64>>, refs: &[f64]| -> Vec<Vec<f64>> {
+        v.into_iter()
+            .zip(refs)
+            .map(|(mut x, r)| {
+                x.iter_mut().for_each(|v| *v += r);
+                x
+            })
+            .collect()
+    };
 
     Ok(SimResult {
         sampling_rate_hz: fs,
         t0: fine.t0 + left as f64 / f_in,
         dof_names: fine.dof_names.clone(),
-        displacement: filt(&fine.displacement, 0, &h),
-        velocity: filt(&fine.displacement, 1, &g),
-        acceleration: filt(&fine.displacement, 2, &g2),
+        displacement: offset(filt(&integral, 0, &g), &integral_ref),
+        velocity: filt(&integral, 1, &g2),
+        acceleration: filt(&integral, 2, &g3),
         mesh_names: fine.mesh_names.clone(),
-        mesh_force: filt(&impulse, 3, &g),
+        mesh_force: offset(filt(&impulse_integral, 3, &g2), &force_ref),
         mesh_stiffness: fine
             .mesh_stiffness
             .iter()
@@ -470,42 +511,43 @@ mod tests {
 
     #[test]
     fn derivative_taps_differentiate_in_band_and_stop_the_rest() {
-        // d/dt of sin(2π f t) is 2π f cos(2π f t) and d²/dt² is −(2π f)² sin(2π f t) in the
-        // band; above the cut-off the composite filters stop like the low-pass.
+        // d/dt of sin(2π f t) is 2π f cos(2π f t), d²/dt² is −(2π f)² sin(2π f t) and d³/dt³
+        // −(2π f)³ cos(2π f t) in the band; above the cut-off the composite filters stop like
+        // the low-pass.
         let aa = AntiAlias::default();
         let (fs, r) = (20_000.0, 4);
         let f_in = fs * r as f64;
         let h = aa.taps();
         let g = derivative_taps(&h, f_in);
-        // The velocity, C⁰ only (its spectrum falls as 1/f²), is the first derivative of the
-        // band-limited displacement for the same reason. Filtered point samples of it put up to
-        // 1.9e-3 of a DOF's velocity power off the mesh-harmonic grid (chen2013 healthy, 0.4 s,
-        // worst DOF; aliases of harmonics near 224 f_m folded from the 80 kHz grid), the
-        // derivative 8e-6 (both without the 29th harmonic, 10 150 Hz, which the filter's
-        // transition band passes in part and the output rate folds to 9 850 Hz).
         let g2 = second_derivative_taps(&h, f_in);
+        let g3 = third_derivative_taps(&h, f_in);
         assert_eq!(g2.len(), g.len());
-        let half_g = g.len() / 2;
-        assert_eq!(half_g, aa.half_taps + DIFF_HALF);
+        assert_eq!(g.len() / 2, aa.half_taps + DIFF_HALF);
+        let half = g3.len() / 2;
+        assert_eq!(half, aa.half_taps + 2 * DIFF_HALF);
         let n_out = 400;
-        let n_fine = 2 * half_g + (n_out - 1) * r + 1;
+        let n_fine = 2 * half + (n_out - 1) * r + 1;
         for (f, gain) in [(350.0, 1.0), (3500.0, 1.0), (7000.0, 1.0), (19_701.0, 0.0)] {
             let w = 2.0 * PI * f;
             let x: Vec<f64> = (0..n_fine)
-                .map(|i| (w * (i as f64 - half_g as f64) / f_in).sin())
+                .map(|i| (w * (i as f64 - half as f64) / f_in).sin())
                 .collect();
-            let y = fir_decimate(&x, &g, r, half_g, n_out);
-            let y2 = fir_decimate(&x, &g2, r, half_g, n_out);
-            let (mut err, mut err2): (f64, f64) = (0.0, 0.0);
-            for (k, (v, v2)) in y.iter().zip(&y2).enumerate() {
+            let y = fir_decimate(&x, &g, r, half, n_out);
+            let y2 = fir_decimate(&x, &g2, r, half, n_out);
+            let y3 = fir_decimate(&x, &g3, r, half, n_out);
+            let (mut err, mut err2, mut err3): (f64, f64, f64) = (0.0, 0.0, 0.0);
+            for (k, ((v, v2), v3)) in y.iter().zip(&y2).zip(&y3).enumerate() {
                 let t = k as f64 / fs;
-                err = err.max((v - gain * w * (w * t).cos()).abs());
-                err2 = err2.max((v2 + gain * w * w * (w * t).sin()).abs());
+                let (s, c) = (w * t).sin_cos();
+                err = err.max((v - gain * w * c).abs());
+                err2 = err2.max((v2 + gain * w * w * s).abs());
+                err3 = err3.max((v3 + gain * w * w * w * c).abs());
             }
             // The low-pass's own pass-band ripple (≤ 1.2% at 7 kHz) sets the in-band bound.
             let tol = if gain > 0.0 { 0.012 } else { 2e-3 };
             assert!(err <= tol * w, "{f} Hz: d/dt max error {err:e}");
             assert!(err2 <= tol * w * w, "{f} Hz: d²/dt² max error {err2:e}");
+            assert!(err3 <= tol * w * w * w, "{f} Hz: d³/dt³ max error {err3:e}");
         }
     }
 

@@ -34,8 +34,11 @@
 //! solved implicitly, an nm × nm linear system in the nm mesh deflections δ_j = w_jᵀη
 //! (nm = 2N meshes). The speed terms are small (Ω h ≈ 10⁻⁴) and taken explicitly, linearly
 //! extrapolated from the two previous steps. The mesh impulses J_j = ∫ k_j (w_jᵀη − e_j) dt
-//! (whose derivative `antialias` turns into the band-limited mesh force) are integrated with
-//! the same exactness: ∫ z = τ φ₁ z + τ² φ₂ g(t) + τ² φ₃ (g(t + τ) − g(t)).
+//! are integrated with the same exactness: ∫ z = τ φ₁ z + τ² φ₂ g(t) + τ² φ₃ (g(t + τ) − g(t));
+//! on the band-limited path also the integrals whose derivatives `antialias` turns into the
+//! band-limited outputs, Q_d = ∫ (q_d − q_d(t₀)) dt of the DOFs read and
+//! K_j = ∫ (J_j − F_ref,j t) dt of every mesh, through the double integral
+//! ∬ z = τ² φ₂ z + τ³ φ₃ g(t) + τ³ φ₄ (g(t + τ) − g(t)) ([`StepCoef`]).
 //!
 //! Steps are fixed, of the output spacing divided into pieces of at most [`MAX_STEP_S`]; a
 //! contact change (a breakpoint of the system) splits a step, and after it the modal
@@ -194,6 +197,33 @@ fn phis(x: C64) -> [C64; 5] {
         let p3 = (p2 - one * 0.5) / x;
         let p4 = (p3 - one / 6.0) / x;
         [e, p1, p2, p3, p4]
+    }
+}
+
+/// φ₅(x) = (φ₄(x) − 1/24)/x = Σᵢ xⁱ/(i + 5)!, given φ₄(x) from [`phis`] (same branches: the
+/// series for |x| < 1, the recurrence otherwise). Only the double integrals of the step use it
+/// ([`StepCoef`]).
+fn phi5(x: C64, p4: C64) -> C64 {
+    /// 1/(i + 5)! for i = 0..16.
+    const INV_FACT5: [f64; 16] = {
+        let mut out = [0.0; 16];
+        let mut f = 120.0;
+        let mut i = 0;
+        while i < 16 {
+            out[i] = 1.0 / f;
+            f *= (i + 6) as f64;
+            i += 1;
+        }
+        out
+    };
+    if x.norm_sqr() < 1.0 {
+        let mut p5 = C64::new(INV_FACT5[15], 0.0);
+        for &c in INV_FACT5[..15].iter().rev() {
+            p5 = p5 * x + c;
+        }
+        p5
+    } else {
+        (p4 - 1.0 / 24.0) / x
     }
 }
 
@@ -391,6 +421,15 @@ fn re_rows(c: &[C64], m: usize) -> Vec<f64> {
 ///            ∫u ≈ τ (5 u₁ + 8 u₀ − u₋)/12
 /// ```
 ///
+/// and, for the double integrals ∫₀^τ∫₀^s (displacement-integral and impulse-integral outputs,
+/// [`crate::antialias`]), with ∫₀^τ sᵏ φₖ(sλ) ds = τ^{k+1} φ_{k+1}(τλ):
+///
+/// ```text
+/// linear:    ∬z = τ²φ₂ z₀ + τ³(φ₃ − φ₄) g₀ + τ³ φ₄ g₁,          ∬u ≈ τ² (2 u₀ + u₁)/6
+/// quadratic: ∬z = τ²φ₂ z₀ + τ³(φ₃ − 2φ₅) g₀ + τ³(φ₄/2 + φ₅) g₁ + τ³(φ₅ − φ₄/2) g₋
+///            ∬u ≈ τ² (10 u₀ + 3 u₁ − u₋)/24
+/// ```
+///
 /// (for λ → 0 the quadratic weights are the Adams–Moulton ones, 8/12, 5/12, −1/12).
 /// All per-mode weights are split complex vectors ([`split`]).
 #[derive(Debug, Clone, Default)]
@@ -410,6 +449,14 @@ struct StepCoef {
     w0: f64,
     w1: f64,
     wm: f64,
+    /// Weights of z₀, g₀, g₁, g₋ in ∬z and of u₀, u₁, u₋ in ∬u.
+    k0: Vec<f64>,
+    kg0: Vec<f64>,
+    kg1: Vec<f64>,
+    kgm: Vec<f64>,
+    v0: f64,
+    v1: f64,
+    vm: f64,
     /// Whether g₋ enters (quadratic form).
     quadratic: bool,
     /// G = Re(C_z diag(a₁) B_m), nm × nm: δ(t + τ) = δ* + G u(t + τ).
@@ -428,7 +475,11 @@ impl StepCoef {
             j0: z.clone(),
             jg0: z.clone(),
             jg1: z.clone(),
-            jgm: z,
+            jgm: z.clone(),
+            k0: z.clone(),
+            kg0: z.clone(),
+            kg1: z.clone(),
+            kgm: z,
             g: vec![0.0; nm * nm],
             ..Self::default()
         }
@@ -471,7 +522,27 @@ impl StepCoef {
             put(&mut self.jg0, m, i, jg0);
             put(&mut self.jg1, m, i, jg1);
             put(&mut self.jgm, m, i, jgm);
+            let p5 = phi5(c.lam[i] * tau, p4);
+            let t3 = t2 * tau;
+            let (kg0, kg1, kgm) = if quadratic {
+                (
+                    (p3 - p5 * 2.0) * t3,
+                    (p4 * 0.5 + p5) * t3,
+                    (p5 - p4 * 0.5) * t3,
+                )
+            } else {
+                ((p3 - p4) * t3, p4 * t3, zero)
+            };
+            put(&mut self.k0, m, i, p2 * t2);
+            put(&mut self.kg0, m, i, kg0);
+            put(&mut self.kg1, m, i, kg1);
+            put(&mut self.kgm, m, i, kgm);
         }
+        (self.v0, self.v1, self.vm) = if quadratic {
+            (t2 * 10.0 / 24.0, t2 * 3.0 / 24.0, -t2 / 24.0)
+        } else {
+            (t2 / 3.0, t2 / 6.0, 0.0)
+        };
         (self.w0, self.w1, self.wm) = if quadratic {
             (tau * 8.0 / 12.0, tau * 5.0 / 12.0, -tau / 12.0)
         } else {
@@ -945,6 +1016,20 @@ pub struct ExpIntegrator {
     gse: Vec<f64>,
     impulse: Vec<f64>,
     with_impulse: bool,
+    /// The state carries displacement integrals Q_d = ∫ (q_d − q_d(t0)) dt after the impulses
+    /// (y0 of length 3n + nm); `qint` holds them (n), `q0` the reference q(t0).
+    with_integrals: bool,
+    qint: Vec<f64>,
+    q0: Vec<f64>,
+    /// With the integrals also the impulse integrals K_j = ∫ (J_j − F_ref,j t) dt (nm), their
+    /// reference forces F_ref ([`Integrator::select_integrals`]) and the work vector ∬z.
+    kint: Vec<f64>,
+    fref: Vec<f64>,
+    iiz: Vec<f64>,
+    /// DOFs whose integral is wanted ([`Integrator::select_integrals`]; `None`: all) and their
+    /// list for the current call.
+    int_select: Option<Vec<usize>>,
+    int_list: Vec<usize>,
     yout: Vec<f64>,
     key: Vec<u16>,
     kf: Vec<f64>,
@@ -1014,7 +1099,14 @@ impl ExpIntegrator {
         self.amat = vec![0.0; nm * nm];
         self.r = vec![0.0; m];
         self.r_prev = vec![0.0; m];
-        self.yout = vec![0.0; 2 * n + nm];
+        self.yout = vec![0.0; 3 * n + 2 * nm];
+        self.qint = vec![0.0; n];
+        self.q0 = vec![0.0; n];
+        self.kint = vec![0.0; nm];
+        if self.fref.len() != nm {
+            self.fref = vec![0.0; nm];
+        }
+        self.iiz = vec![0.0; 2 * m];
         self.key = vec![0; nm];
         self.scratch = StepCoef::sized(m, nm);
         self.states.clear();
@@ -1167,6 +1259,13 @@ impl ExpIntegrator {
             gse,
             impulse,
             with_impulse,
+            with_integrals,
+            qint,
+            q0,
+            kint,
+            fref,
+            iiz,
+            int_list,
             scratch,
             hist,
             ..
@@ -1250,6 +1349,16 @@ impl ExpIntegrator {
             *g += b;
         }
         let iz = &mut iz[..m2];
+        if *with_integrals {
+            // ∬z over the step (z still holds z₀ here).
+            let iiz = &mut iiz[..m2];
+            let (k0, kg0, kg1, kgm) = (&co.k0[..m2], &co.kg0[..m2], &co.kg1[..m2], &co.kgm[..m2]);
+            if co.quadratic {
+                cmul_sum(iiz, m, [(k0, &*z), (kg0, &*g0), (kg1, &*gk), (kgm, &*gm)]);
+            } else {
+                cmul_sum(iiz, m, [(k0, &*z), (kg0, &*g0), (kg1, &*gk)]);
+            }
+        }
         if *with_impulse {
             let (j0, jg0, jg1, jgm) = (&co.j0[..m2], &co.jg0[..m2], &co.jg1[..m2], &co.jgm[..m2]);
             if co.quadratic {
@@ -1270,11 +1379,28 @@ impl ExpIntegrator {
             }
         }
         if *with_impulse {
-            // Impulses: ∫F_j = k̂_j Re(C_z ∫z) − ∫u_j.
             let (u0, um) = (&u0[..nm], &um[..nm]);
+            if *with_integrals {
+                // Impulse integrals over the step (before J moves on):
+                // ∫(J − F_ref s) ds = τ (J − F_ref t) − F_ref τ²/2 + k̂_j Re(C_z ∬z) − ∬u_j.
+                let iiz = &iiz[..m2];
+                let t0 = t1 - tau;
+                for j in 0..nm {
+                    kint[j] += tau * (impulse[j] - fref[j] * t0) - 0.5 * fref[j] * tau * tau
+                        + c.k_frozen[j] * K::dot(&czr[j * m2..(j + 1) * m2], iiz)
+                        - (co.v0 * u0[j] + co.v1 * u1s[j] + co.vm * um[j]);
+                }
+            }
+            // Impulses: ∫F_j = k̂_j Re(C_z ∫z) − ∫u_j.
             for j in 0..nm {
                 impulse[j] += c.k_frozen[j] * K::dot(&czr[j * m2..(j + 1) * m2], iz)
                     - (co.w0 * u0[j] + co.w1 * u1s[j] + co.wm * um[j]);
+            }
+            if *with_integrals {
+                // Displacement integrals: ∫(q_d − q_d(t0)) = Re(row_d ∫z) − q_d(t0) τ.
+                for &d in int_list.iter() {
+                    qint[d] += K::dot(&c.oqr[d * m2..(d + 1) * m2], iz) - q0[d] * tau;
+                }
             }
         }
         *hist = regular;
@@ -1322,7 +1448,11 @@ impl ExpIntegrator {
         (n, nm): (usize, usize),
     ) {
         self.output::<K, M>(n, nm);
-        let len = if self.with_impulse { 2 * n + nm } else { 2 * n };
+        let len = match (self.with_impulse, self.with_integrals) {
+            (false, _) => 2 * n,
+            (true, false) => 2 * n + nm,
+            (true, true) => 3 * n + 2 * nm,
+        };
         out(i, t, &self.yout[..len]);
     }
 
@@ -1349,6 +1479,10 @@ impl ExpIntegrator {
             }
         }
         self.yout[2 * n..2 * n + nm].copy_from_slice(&self.impulse);
+        if self.with_integrals {
+            self.yout[2 * n + nm..3 * n + nm].copy_from_slice(&self.qint);
+            self.yout[3 * n + nm..3 * n + 2 * nm].copy_from_slice(&self.kint);
+        }
     }
 }
 
@@ -1391,6 +1525,15 @@ impl<S: ContactSystem + ?Sized> Integrator<S> for ExpIntegrator {
             (0..dofs.len()).filter(|&d| dofs[d]).collect()
         };
         self.no_velocity = !velocity;
+    }
+
+    fn select_integrals(&mut self, dofs: &[bool], force_ref: &[f64]) {
+        self.fref = force_ref.to_vec();
+        self.int_select = if dofs.iter().all(|&k| k) {
+            None
+        } else {
+            Some((0..dofs.len()).filter(|&d| dofs[d]).collect())
+        };
     }
 }
 
@@ -1447,13 +1590,19 @@ impl ExpIntegrator {
     ) -> Result<IntegrationStats> {
         let md = sys.modal().clone();
         let (n, m, nm) = (md.ndof, md.modes, md.meshes);
-        let with_impulse = match y0.len() {
-            l if l == 2 * n => false,
-            l if l == 2 * n + nm => true,
+        let (with_impulse, with_integrals) = match y0.len() {
+            l if l == 2 * n => (false, false),
+            l if l == 2 * n + nm => (true, false),
+            l if l == 3 * n + 2 * nm => (true, true),
             l => {
                 return Err(Error::input(
                     "y0",
-                    format!("must have {} or {} entries, got {l}", 2 * n, 2 * n + nm),
+                    format!(
+                        "must have {}, {} or {} entries, got {l}",
+                        2 * n,
+                        2 * n + nm,
+                        3 * n + 2 * nm
+                    ),
                 ))
             }
         };
@@ -1490,7 +1639,38 @@ impl ExpIntegrator {
             self.y[m + i] = b;
         }
         if with_impulse {
-            self.impulse.copy_from_slice(&y0[2 * n..]);
+            self.impulse.copy_from_slice(&y0[2 * n..2 * n + nm]);
+        }
+        self.with_integrals = with_integrals;
+        if with_integrals {
+            self.qint.copy_from_slice(&y0[2 * n + nm..3 * n + nm]);
+            self.kint.copy_from_slice(&y0[3 * n + nm..]);
+            if self.fref.len() != nm {
+                return Err(Error::input(
+                    "select_integrals",
+                    format!(
+                        "{} reference forces, the system has {nm} meshes",
+                        self.fref.len()
+                    ),
+                ));
+            }
+            self.q0.copy_from_slice(&y0[..n]);
+            self.int_list = match &self.int_select {
+                Some(l) => l.clone(),
+                None => (0..n).collect(),
+            };
+            if let Some(&d) = self.int_list.iter().find(|&&d| d >= n) {
+                return Err(Error::input(
+                    "select_integrals",
+                    format!("DOF {d} selected, the system has {n}"),
+                ));
+            }
+            // Unselected integrals are reported as zero.
+            for d in 0..n {
+                if !self.int_list.contains(&d) {
+                    self.qint[d] = 0.0;
+                }
+            }
         }
         let dt = if grid.n > 1 { grid.dt } else { MAX_STEP_S };
         let sub = ((dt / MAX_STEP_S) * (1.0 - 1e-9)).ceil().max(1.0) as i64;
@@ -1597,6 +1777,13 @@ mod tests {
                 assert!((p1 - one).norm() < 1e-4 && (p2 - one * 0.5).norm() < 1e-4);
                 assert!((p3 - one / 6.0).norm() < 1e-4);
                 assert!((p4 - one / 24.0).norm() < 1e-4);
+            }
+            // φ₅ = (φ₄ − 1/24)/x on both branches of its evaluation.
+            let p5 = phi5(x, p4);
+            if x.norm() > 0.1 {
+                assert!((p5 - (p4 - one / 24.0) / x).norm() < 1e-9);
+            } else {
+                assert!((p5 - one / 120.0).norm() < 1e-4);
             }
         }
     }

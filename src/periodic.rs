@@ -12,13 +12,14 @@
 //!
 //! [`simulate_periodic`] therefore integrates the settling interval and **one period** P, on a
 //! fine grid of N points per period chosen commensurate with it (N the smallest 2ᵃ3ᵇ5ᶜ with
-//! N ≥ P · R f_s, so its spacing is at most that of the oversampled grid of
+//! N ≥ 2 P · R f_s, so its spacing is half that of the oversampled grid of
 //! [`antialias::simulate`]). For each series x(t) the sampled period gives the Fourier
-//! coefficients X_k of x at f_k = k / P, k = 0 … N/2 (one real FFT). The anti-alias chain of a
-//! full run — point samples on the grid of spacing Δ = 1/(R f_s), the linear-phase FIR t_j of
-//! the series' family (the low-pass, or the low-pass followed by the first or second derivative
-//! stencil, [`antialias::output_taps`]) centred on the output instant, decimation — acts on each
-//! harmonic as its frequency response:
+//! coefficients X_k of x at f_k = k / P, k = 0 … N/2 (one real FFT). An anti-alias chain —
+//! point samples on the grid of spacing Δ = 1/(R f_s), the linear-phase FIR t_j of the series'
+//! family (the low-pass, or the low-pass followed by the first or second derivative stencil,
+//! [`antialias::output_taps`]) centred on the output instant, decimation — acts on each
+//! harmonic as its frequency response (a full run applies the same responses in the band, to
+//! derivatives of integrals instead, see [`antialias`]):
 //!
 //! ```text
 //! y(t) = Σ_k X_k H(f_k) e^{2πi f_k (t − t_s)},   H(f) = Σ_j t_j e^{2πi f (j − c) Δ}
@@ -32,10 +33,12 @@
 //! which are point samples and not filtered, are their nominal ramp 2π f t plus a periodic
 //! part read from the fine grid by the same interpolation.
 //!
-//! This is exact up to the aliasing of the full run's own 80 kHz grid (content above R f_s / 2,
-//! folded differently by the commensurate grid of slightly different spacing) and the
-//! interpolation above: against the full simulation the worst series differs by ≈ 5e-3 relative
-//! RMS, the full run's own alias floor (`tests/periodic_baseline.rs`).
+//! This is exact up to the interpolation above and the aliasing of the point samples of q and J
+//! on the commensurate grid: harmonics of 1/P above N/(2P) fold onto harmonics of 1/P, i.e.
+//! onto the mesh lines and their sidebands, not between them. Against the full simulation (whose
+//! series are derivatives of integrals, with far weaker images) the worst series differs by
+//! ≤ 1.1e-3 relative RMS in band with four planets, and by 0.8–1.1 % on the sun–planet forces
+//! of three and five planets, whose sun meshes are in phase (`tests/periodic_baseline.rs`).
 //!
 //! **Where it holds** is checked on every run, not assumed: the fine record runs N/32 points
 //! (at least 8) past the period, and the RMS difference x(t + P) − x(t) of every displacement
@@ -195,7 +198,9 @@ pub fn simulate_periodic(
         duration_s: (np + extra) as f64 / rate,
         ..*sim
     };
-    let (fine, impulse) = simulate::simulate_with_impulse(
+    let simulate::FineRun {
+        sim: fine, impulse, ..
+    } = simulate::simulate_with_impulse(
         gb,
         tables,
         op,
@@ -205,6 +210,7 @@ pub fn simulate_periodic(
             stride: np + extra,
         },
         outputs,
+        false,
     )?;
     if fine.len() < np + extra {
         return Err(Error::Numerical(format!(

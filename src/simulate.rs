@@ -454,6 +454,14 @@ pub struct PlanetarySystem {
     /// (N·s), J_j' = k_j δ_j. Its band-limited derivative is the anti-aliased mesh force
     /// ([`crate::antialias`]).
     impulse: bool,
+    /// When not empty (and `impulse` is on), carry more quadrature states after the impulses:
+    /// one per DOF, the displacement integral Q_d = ∫ (q_d − q_ref,d) dt (m·s) with q_ref these
+    /// values (the initial displacement), then one per mesh, the impulse integral
+    /// K_j = ∫ (J_j − F_ref,j t) dt (N·s²) with F_ref = `force_ref`. Their band-limited third
+    /// and second derivatives are the anti-aliased acceleration and mesh force
+    /// ([`crate::antialias`]).
+    integral_ref: Vec<f64>,
+    force_ref: Vec<f64>,
     /// Stiffness and deflection of each mesh at the last RHS call.
     k_last: Vec<f64>,
     d_last: Vec<f64>,
@@ -499,19 +507,40 @@ impl PlanetarySystem {
         self.rhs_calls
     }
 
-    /// State dimension: 2 n, plus one mesh impulse per mesh when enabled.
+    /// State dimension: 2 n, plus one mesh impulse per mesh when enabled, plus one
+    /// displacement integral per DOF when those are enabled too.
     pub fn state_dim(&self) -> usize {
-        2 * self.n + if self.impulse { self.meshes.len() } else { 0 }
+        if !self.impulse {
+            return 2 * self.n;
+        }
+        2 * self.n + self.meshes.len() + self.integral_ref.len() + self.force_ref.len()
     }
 
-    /// Mesh impulses J_j' = k_j δ_j from the last evaluation into `dydt[2n..]` (when enabled).
+    /// The quadrature rates from the last evaluation (when enabled): the mesh impulses
+    /// J_j' = k_j δ_j into `dydt[2n..2n + nm]`, the displacement integrals
+    /// Q_d' = q_d − q_ref,d after them and the impulse integrals K_j' = J_j − F_ref,j t last.
     #[inline(always)]
-    fn write_impulse_rates(&self, dydt: &mut [f64]) {
+    fn write_quadrature_rates(&self, t: f64, y: &[f64], dydt: &mut [f64]) {
         if self.impulse {
-            let nm = self.meshes.len();
-            let out = &mut dydt[2 * self.n..2 * self.n + nm];
+            let (n, nm) = (self.n, self.meshes.len());
+            let out = &mut dydt[2 * n..2 * n + nm];
             for ((o, k), d) in out.iter_mut().zip(&self.k_last).zip(&self.d_last) {
                 *o = k * d;
+            }
+            let nq = self.integral_ref.len();
+            let out = &mut dydt[2 * n + nm..2 * n + nm + nq];
+            for ((o, q), r) in out.iter_mut().zip(&y[..nq]).zip(&self.integral_ref) {
+                *o = q - r;
+            }
+            let nk = self.force_ref.len();
+            let at = 2 * n + nm + nq;
+            let out = &mut dydt[at..at + nk];
+            for ((o, j), f) in out
+                .iter_mut()
+                .zip(&y[2 * n..2 * n + nk])
+                .zip(&self.force_ref)
+            {
+                *o = j - f * t;
             }
         }
     }
@@ -659,7 +688,7 @@ impl PlanetarySystem {
                 *fi -= a * p;
             }
         }
-        self.write_impulse_rates(dydt);
+        self.write_quadrature_rates(t, y, dydt);
     }
 }
 
@@ -677,11 +706,11 @@ impl OdeSystem for PlanetarySystem {
         if self.avx2 {
             // SAFETY: `avx2` is set only when the CPU reports AVX2 (see `prepare`).
             unsafe { self.rhs_avx2(t, y, dydt) };
-            self.write_impulse_rates(dydt);
+            self.write_quadrature_rates(t, y, dydt);
             return;
         }
         self.rhs_dispatch(t, y, dydt);
-        self.write_impulse_rates(dydt);
+        self.write_quadrature_rates(t, y, dydt);
     }
 }
 
@@ -1109,6 +1138,8 @@ pub fn prepare(
         avx2: cpu_has_avx2(),
         fixed: true,
         impulse: false,
+        integral_ref: Vec::new(),
+        force_ref: Vec::new(),
         n,
         minv,
         support: model.support.clone(),
@@ -1200,6 +1231,15 @@ pub fn simulate_with_tables(
 /// derived from a displacement, plus the sun and carrier rotations of the angles) are
 /// returned, the others and every velocity are empty, and the integrator is told so
 /// ([`crate::integrate::Integrator::select_outputs`]).
+///
+/// With `integrals`, the series of `outputs` are to be derived from integrals instead: every
+/// DOF with a wanted displacement, velocity or acceleration carries
+/// Q_d(t) = ∫₀ᵗ (q_d − q_d(0)) dt (m·s), and every mesh K_j(t) = ∫₀ᵗ (J_j − F_ref,j s) ds
+/// (N·s²), as quadrature states ([`FineRun`]; like the impulses, outside DOPRI5's error
+/// control), and only the sun and carrier rotations keep their displacement (for the angles).
+/// Q is C³ and K C² where the acceleration and the force jump, so their point samples fold
+/// far less of the contact-change spectrum into the band than point samples of q and J
+/// ([`crate::antialias`]).
 pub fn simulate_with_impulse(
     gb: &Gearbox,
     tables: &FaultTables,
@@ -1207,10 +1247,61 @@ pub fn simulate_with_impulse(
     sim: &Simulation,
     stiffness: StiffnessSamples,
     outputs: Option<&OutputSet>,
-) -> Result<(SimResult, Vec<Vec<f64>>)> {
+    integrals: bool,
+) -> Result<FineRun> {
     let prep = prepare(gb, &tables.sun_planet, &tables.ring_planet, op, sim)?;
-    let (r, j) = run(prep, gb, op, sim, Some((stiffness, outputs)))?;
-    Ok((r, j.unwrap_or_default()))
+    let band = Band {
+        stiffness,
+        outputs,
+        integrals,
+    };
+    let (sim, fine) = run(prep, gb, op, sim, Some(band))?;
+    let fine = fine.unwrap_or_default();
+    Ok(FineRun {
+        sim,
+        impulse: fine.impulse,
+        integral: fine.integral,
+        impulse_integral: fine.impulse_integral,
+        force_ref: fine.force_ref,
+        integral_ref: fine.integral_ref,
+    })
+}
+
+/// What [`simulate_with_impulse`] returns.
+#[derive(Debug, Clone)]
+pub struct FineRun {
+    /// The run on the oversampled grid (see [`simulate_with_impulse`] for what it holds).
+    pub sim: SimResult,
+    /// Mesh impulses J_j (N·s), one series per mesh in `mesh_names` order.
+    pub impulse: Vec<Vec<f64>>,
+    /// Displacement integrals Q_d (m·s) per DOF in `dof_names` order: filled for the DOFs
+    /// with a wanted series when `integrals` was asked for, empty otherwise.
+    pub integral: Vec<Vec<f64>>,
+    /// Impulse integrals K_j = ∫₀ᵗ (J_j − F_ref,j s) ds (N·s²) per mesh when `integrals` was
+    /// asked for (F_ref the mesh forces of the initial state), else empty.
+    pub impulse_integral: Vec<Vec<f64>>,
+    /// F_ref (N) per mesh when `integrals` was asked for: K_j'' = F_j − F_ref,j.
+    pub force_ref: Vec<f64>,
+    /// q(0) (m or rad·m) per DOF when `integrals` was asked for: Q_d' = q_d − q_d(0).
+    pub integral_ref: Vec<f64>,
+}
+
+/// The quadrature series of a band-limited [`run`].
+#[derive(Debug, Clone, Default)]
+struct Fine {
+    impulse: Vec<Vec<f64>>,
+    integral: Vec<Vec<f64>>,
+    impulse_integral: Vec<Vec<f64>>,
+    force_ref: Vec<f64>,
+    integral_ref: Vec<f64>,
+}
+
+/// The band-limited path's requests to [`run`].
+#[derive(Debug, Clone, Copy)]
+struct Band<'a> {
+    stiffness: StiffnessSamples,
+    outputs: Option<&'a OutputSet>,
+    integrals: bool,
 }
 
 /// Which output samples of [`simulate_with_impulse`] get a mesh-stiffness value: `first`,
@@ -1470,24 +1561,25 @@ fn case_name(gb: &Gearbox, op: &Operating, sys: &PlanetarySystem) -> String {
     )
 }
 
-/// Integrate a prepared run. With `impulse` (the band-limited path), the mesh impulses are
-/// integrated too, no point accelerations or forces are evaluated, and the mesh stiffness is
-/// sampled only where it says.
+/// Integrate a prepared run. With `band` (the band-limited path), the mesh impulses (and, when
+/// asked, the displacement integrals) are integrated too and returned after the run, no point
+/// accelerations or forces are evaluated, and the mesh stiffness is sampled only where it says.
 fn run(
     prep: Prepared,
     gb: &Gearbox,
     op: &Operating,
     sim: &Simulation,
-    band: Option<(StiffnessSamples, Option<&OutputSet>)>,
-) -> Result<(SimResult, Option<Vec<Vec<f64>>>)> {
+    band: Option<Band>,
+) -> Result<(SimResult, Option<Fine>)> {
     let k_samples = band.map_or(
         StiffnessSamples {
             first: 0,
             stride: 1,
         },
-        |b| b.0,
+        |b| b.stiffness,
     );
     let impulse = band.is_some();
+    let with_integrals = band.is_some_and(|b| b.integrals);
     let Prepared {
         mut system,
         y0,
@@ -1514,10 +1606,25 @@ fn run(
     let mut probe = system.clone();
     probe.impulse = false;
     if impulse {
-        // Mesh impulses start at 0 and stay outside the error control (any positive atol).
+        // Mesh impulses (and displacement integrals) start at 0 and stay outside the error
+        // control (any positive atol).
         system.impulse = true;
-        y0.resize(2 * n + nm, 0.0);
-        atol.resize(2 * n + nm, 1.0);
+        if with_integrals {
+            system.integral_ref = y0[..n].to_vec();
+            // The mesh forces of the initial state as the reference of K (any constant would
+            // do; one close to the mean keeps K, and its rounding, small).
+            let mut dy = vec![0.0; 2 * n];
+            probe.rhs(0.0, &y0[..2 * n], &mut dy);
+            system.force_ref = probe
+                .k_last
+                .iter()
+                .zip(&probe.d_last)
+                .map(|(k, d)| k * d)
+                .collect();
+        }
+        let len = system.state_dim();
+        y0.resize(len, 0.0);
+        atol.resize(len, 1.0);
     }
     let dim = system.state_dim();
     let mut opts = Dopri5Options::new(sim.rtol, atol);
@@ -1529,18 +1636,26 @@ fn run(
         IntegratorKind::Exponential => Box::new(ExpIntegrator::new()),
     };
     // DOFs whose displacement is kept: all, or on the band-limited path those `outputs`
-    // derives a series from plus the two rotations of the angles.
-    let keep: Vec<bool> = match band.and_then(|b| b.1) {
-        Some(o) => {
-            let m = o.masks(&dof_names, &mesh_names);
-            (0..n)
-                .map(|d| m[0][d] || m[1][d] || m[2][d] || d == dof(SUN, 2) || d == dof(CARRIER, 2))
-                .collect()
-        }
-        None => vec![true; n],
+    // derives a series from plus the two rotations of the angles; with integrals, every
+    // series of a DOF comes from its Q instead and only the two rotations are kept.
+    let masks = band
+        .and_then(|b| b.outputs)
+        .map(|o| o.masks(&dof_names, &mesh_names));
+    let wanted = |family: usize, d: usize| masks.as_ref().is_none_or(|m| m[family][d]);
+    let any = |d: usize| wanted(0, d) || wanted(1, d) || wanted(2, d);
+    let integ: Vec<bool> = (0..n).map(|d| with_integrals && any(d)).collect();
+    let rotation = |d: usize| d == dof(SUN, 2) || d == dof(CARRIER, 2);
+    let keep: Vec<bool> = if with_integrals {
+        (0..n).map(rotation).collect()
+    } else if masks.is_some() {
+        (0..n).map(|d| any(d) || rotation(d)).collect()
+    } else {
+        vec![true; n]
     };
     let kept: Vec<usize> = (0..n).filter(|&d| keep[d]).collect();
+    let integrated: Vec<usize> = (0..n).filter(|&d| integ[d]).collect();
     integrator.select_outputs(&keep, !impulse);
+    integrator.select_integrals(&integ, &system.force_ref);
     let series = |on: bool| if on { vec![0.0; ns] } else { Vec::new() };
     let mut displacement: Vec<Vec<f64>> = keep.iter().map(|&k| series(k)).collect();
     let mut velocity: Vec<Vec<f64>> = (0..n).map(|_| series(!impulse)).collect();
@@ -1567,6 +1682,12 @@ fn run(
     let mut carrier_angle = vec![0.0; ns];
     let mut sun_angle = vec![0.0; ns];
     let mut impulses = if impulse {
+        vec![vec![0.0; ns]; nm]
+    } else {
+        Vec::new()
+    };
+    let mut integral: Vec<Vec<f64>> = integ.iter().map(|&k| series(k)).collect();
+    let mut impulse_integral = if with_integrals {
         vec![vec![0.0; ns]; nm]
     } else {
         Vec::new()
@@ -1609,6 +1730,12 @@ fn run(
             for (j, series) in impulses.iter_mut().enumerate() {
                 series[i] = y[2 * n + j];
             }
+            for &d in &integrated {
+                integral[d][i] = y[2 * n + nm + d];
+            }
+            for (j, series) in impulse_integral.iter_mut().enumerate() {
+                series[i] = y[3 * n + nm + j];
+            }
         })
         .map_err(|e| match e {
             Error::Numerical(m) => Error::Numerical(format!("simulate ({name}): {m}")),
@@ -1636,6 +1763,24 @@ fn run(
             )));
         }
     }
+    // The integrals are not bounded by the static scale (they grow with a mean offset), but a
+    // diverging or NaN state reaches them too.
+    for (d, series) in integral.iter().enumerate() {
+        if let Some(x) = series.iter().find(|x| !x.is_finite()) {
+            return Err(Error::Numerical(format!(
+                "simulate ({name}): the displacement integral of {} reached {x:e}: diverging",
+                dof_names[d]
+            )));
+        }
+    }
+    for (j, series) in impulse_integral.iter().enumerate() {
+        if let Some(x) = series.iter().find(|x| !x.is_finite()) {
+            return Err(Error::Numerical(format!(
+                "simulate ({name}): the impulse integral of {} reached {x:e}: diverging",
+                mesh_names[j]
+            )));
+        }
+    }
     let result = SimResult {
         sampling_rate_hz: sim.sampling_rate_hz,
         t0: sim.settle_s,
@@ -1652,7 +1797,16 @@ fn run(
         kinematics: gb.kinematics(op.speed_rpm),
         stats,
     };
-    Ok((result, impulse.then_some(impulses)))
+    Ok((
+        result,
+        impulse.then_some(Fine {
+            impulse: impulses,
+            integral,
+            impulse_integral,
+            force_ref: system.force_ref.clone(),
+            integral_ref: system.integral_ref.clone(),
+        }),
+    ))
 }
 
 #[cfg(test)]

@@ -2,10 +2,11 @@
 //!
 //! Self-consistency, not published values: at constant speed and torque a healthy run is
 //! periodic in the mesh cycle, so its band-limited outputs rebuilt from a short fit must equal
-//! the full simulation's over the whole record. Tolerance: 1e-2 relative RMS on every series;
-//! measured ≈ 5e-3, which is the full simulation's own alias floor (its acceleration puts up to
-//! 2.8e-5 of a DOF's power off the mesh-harmonic grid, aliases of harmonics above 40 kHz folded
-//! by the 80 kHz integration grid), not an error of the fit.
+//! the full simulation's over the whole record. Tolerance: 3e-3 relative RMS on every series;
+//! measured ≤ 1.1e-3 (gearsynth 0.9, where the full run's series are derivatives of integrals;
+//! ≈ 2.8e-3 before, when the full run's own 80 kHz grid folded its velocities and forces), what
+//! is left being the aliasing of the periodic form's point samples onto the mesh lines, not an
+//! error of the fit.
 
 mod dataset_support;
 use dataset_support::set_planets;
@@ -143,7 +144,7 @@ fn periodic_twin_equals_the_full_simulation() {
              {d:.2e} ({name}); steps {} vs {}",
             per.stats.steps, full.stats.steps
         );
-        assert!(d < 1e-2, "{rpm} rpm: {name} differs by {d:.2e}");
+        assert!(d < 3e-3, "{rpm} rpm: {name} differs by {d:.2e}");
         for (x, y) in [
             (&full.carrier_angle, &per.carrier_angle),
             (&full.sun_angle, &per.sun_angle),
@@ -272,14 +273,13 @@ fn worst_mesh_line(a: &SimResult, b: &SimResult) -> (f64, String) {
 }
 
 /// Faulted, healthy, three- and five-planet runs at constant speed from one period of
-/// lcm(Z_s, Z_p) mesh cycles, against the full simulation. Four planets: every series within
-/// 1e-2 relative RMS in band (< 0.4 f_s; measured ≤ 4.8e-3, the full run's alias floor) and
-/// every mesh line above 5 % of the largest within 1 %. Three and five planets mesh in phase
-/// on the sun (30/3 and 30/5 teeth between planets), which makes the sun–planet forces rich
-/// in harmonics near the full run's 80 kHz grid: folded by it, they put 3.6–5.1 % of those
-/// forces' RMS between the mesh lines (at 0.43 f_m and 0.57 f_m off them), an artefact of the
-/// full run that the periodic run, which has no such images, does not share. There only the
-/// mesh lines are compared (within 1 %).
+/// lcm(Z_s, Z_p) mesh cycles, against the full simulation. Every mesh line above 5 % of the
+/// largest within 1 %. Four planets: every series within 3e-3 relative RMS in band (< 0.4 f_s;
+/// measured ≤ 9.4e-4 with gearsynth 0.9, 2.6e-3 before). Three and five planets mesh in phase
+/// on the sun (30/3 and 30/5 teeth between planets), which makes the sun–planet forces rich in
+/// far harmonics: within 2e-2 (measured 8.1e-3 and 1.1e-2). Before gearsynth 0.9 the full
+/// run's 80 kHz grid folded them between the mesh lines (at 0.43 f_m and 0.57 f_m off them),
+/// 3.6–5.1 % of those forces' RMS, and only the lines were compared there.
 #[test]
 fn faulted_runs_from_one_period_equal_the_full_simulation() {
     let (_, op0, base) = chen2013();
@@ -328,8 +328,7 @@ fn faulted_runs_from_one_period_equal_the_full_simulation() {
         );
         assert!(resid < 1e-6, "{fault}: periodicity residual {resid:e}");
         assert!(l < 1e-2, "{fault}: {lname} differs by {l:.2e}");
-        if planets == 4 {
-            assert!(d < 1e-2, "{fault}: {name} differs by {d:.2e}");
-        }
+        let bound = if planets == 4 { 3e-3 } else { 2e-2 };
+        assert!(d < bound, "{fault}: {name} differs by {d:.2e}");
     }
 }
