@@ -11,6 +11,12 @@
 //! energy within ±0.12 f_m of the fold frequencies over that within ±0.12 f_m of the mesh
 //! harmonics, in 2–8.5 kHz (Hann window).
 //!
+//! Measured at 1000 rpm, healthy, R = 4: with gearsynth 0.8.0 (forces from point samples of the
+//! mesh impulse, accelerations from point samples of the displacement) difference 2.6 %, 2.2 %
+//! in 2–4 kHz, 7.7 % in 6–8 kHz, fold energy 2.9e-3; with 0.9.0 (outputs from the integrals
+//! Q and K, `antialias` module doc) 0.65 %, 0.55 %, 1.95 % and 2e-5, the periodic form's own
+//! floor, and the same 0.62 % at R = 8: the rest is not the grid's.
+//!
 //! `cargo run --release --example fold_at_sensor [rpm] [fault]`, e.g. `1000 sun:crack2.H`.
 
 use gearsynth::antialias::{self, AntiAlias};

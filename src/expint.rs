@@ -61,12 +61,16 @@
 //!
 //! **Cost** (`valgrind --tool=callgrind`, deterministic, unlike wall time on the shared machine;
 //! `examples/sim_profile.rs`, one simulated second of chen2013 on the dataset path, i.e. the
-//! band-limited series the default housing sensors read): 1.19e9 instructions at constant
-//! speed and 1.67e9 on a +200 rpm ramp, against 2.11e9 and 2.14e9 for DOPRI5 at its default
-//! rtol (gearsynth 0.4.0's form of this integrator: 2.27e9 at constant speed). What made it
-//! cheaper, in order of effect:
-//! - only the outputs the caller reads ([`Integrator::select_outputs`]): on the band-limited
-//!   path the displacements of the DOFs the sensors derive series from, no velocities;
+//! band-limited series the default housing sensors read): 1.44e9 instructions at constant
+//! speed and 1.90e9 on a +200 rpm ramp since gearsynth 0.9.0, whose outputs are derivatives
+//! of the integrals Q and K (the double integral ∬z, one more dot per mesh and one per
+//! DOF read each step: +18 % and +13 % over 0.8.0's 1.22e9 and 1.69e9, same session), against
+//! 2.11e9 and 2.14e9 for DOPRI5 at its default rtol before 0.9.0 (gearsynth 0.4.0's form of
+//! this integrator: 2.27e9 at constant speed). What made it cheaper, in order of effect:
+//! - only the outputs the caller reads ([`Integrator::select_outputs`],
+//!   [`Integrator::select_integrals`]): on the band-limited path the integrals Q of the DOFs
+//!   the sensors derive series from, the displacements of the sun and carrier rotations only,
+//!   no velocities;
 //! - the step compiled for the model's size (3 to 6 planets, so every loop count is a
 //!   constant), split complex storage ([`split`]) and AVX2 kernels for its dot products and
 //!   updates ([`Kernels`]; same summation order as the portable code, so the same bits:
@@ -78,8 +82,9 @@
 //!   contact state instead of 18.7 M), and a per-thread cache of contact states
 //!   ([`cached_contact`]) that a faulted run and its healthy twin share.
 //!
-//! A regular step is now ≈ 5 700 instructions (≈ 4 000 flops: the mesh system, the predictor,
-//! the mesh input and the impulse quadrature, and every second step the outputs). The 20×
+//! A regular step was ≈ 5 700 instructions in 0.8.0 (≈ 4 000 flops: the mesh system, the
+//! predictor, the mesh input and the impulse quadrature, and every second step the outputs)
+//! and is ≈ 6 700 with the integrals. The 20×
 //! real-time goal (≤ 50 ms per simulated second) would need ≈ 300 ns per step at this step
 //! length, or a step of 1/80 000 s with a more accurate treatment of the within-step stiffness
 //! variation; neither is done.
@@ -168,17 +173,7 @@ pub trait ContactSystem {
 /// φ_{k+1} = (φ_k − 1/k!)/x, which do not cancel there. Relative error ≈ 1e-15 both ways.
 fn phis(x: C64) -> [C64; 5] {
     /// 1/(i + 4)! for i = 0..16.
-    const INV_FACT4: [f64; 16] = {
-        let mut out = [0.0; 16];
-        let mut f = 24.0;
-        let mut i = 0;
-        while i < 16 {
-            out[i] = 1.0 / f;
-            f *= (i + 5) as f64;
-            i += 1;
-        }
-        out
-    };
+    const INV_FACT4: [f64; 16] = inverse_factorials(4);
     let one = C64::new(1.0, 0.0);
     if x.norm_sqr() < 1.0 {
         let mut p4 = C64::new(INV_FACT4[15], 0.0);
@@ -200,22 +195,31 @@ fn phis(x: C64) -> [C64; 5] {
     }
 }
 
+/// 1/(i + k)! for i = 0..16, the Taylor coefficients of φ_k (the factorials are exact in f64
+/// up to 22!, and the products are formed in the same order for every k).
+const fn inverse_factorials(k: usize) -> [f64; 16] {
+    let mut f = 1.0;
+    let mut j = 2;
+    while j <= k {
+        f *= j as f64;
+        j += 1;
+    }
+    let mut out = [0.0; 16];
+    let mut i = 0;
+    while i < 16 {
+        out[i] = 1.0 / f;
+        f *= (i + k + 1) as f64;
+        i += 1;
+    }
+    out
+}
+
 /// φ₅(x) = (φ₄(x) − 1/24)/x = Σᵢ xⁱ/(i + 5)!, given φ₄(x) from [`phis`] (same branches: the
 /// series for |x| < 1, the recurrence otherwise). Only the double integrals of the step use it
 /// ([`StepCoef`]).
 fn phi5(x: C64, p4: C64) -> C64 {
     /// 1/(i + 5)! for i = 0..16.
-    const INV_FACT5: [f64; 16] = {
-        let mut out = [0.0; 16];
-        let mut f = 120.0;
-        let mut i = 0;
-        while i < 16 {
-            out[i] = 1.0 / f;
-            f *= (i + 6) as f64;
-            i += 1;
-        }
-        out
-    };
+    const INV_FACT5: [f64; 16] = inverse_factorials(5);
     if x.norm_sqr() < 1.0 {
         let mut p5 = C64::new(INV_FACT5[15], 0.0);
         for &c in INV_FACT5[..15].iter().rev() {

@@ -451,8 +451,8 @@ pub struct PlanetarySystem {
     /// compare with the run-time sized form).
     fixed: bool,
     /// Carry one quadrature state per mesh after [q, q̇]: the mesh impulse J_j = ∫ F_j dt
-    /// (N·s), J_j' = k_j δ_j. Its band-limited derivative is the anti-aliased mesh force
-    /// ([`crate::antialias`]).
+    /// (N·s), J_j' = k_j δ_j (the anti-aliased mesh force is the second derivative of its
+    /// integral K, below; the periodic form differentiates J itself).
     impulse: bool,
     /// When not empty (and `impulse` is on), carry more quadrature states after the impulses:
     /// one per DOF, the displacement integral Q_d = ∫ (q_d − q_ref,d) dt (m·s) with q_ref these
@@ -1217,7 +1217,8 @@ pub fn simulate_with_tables(
 /// grid, one series per mesh in `mesh_names` order, integrated as quadrature states of the
 /// same DOPRI5 run (outside its error control, so the steps are those of [`simulate`]). The
 /// mesh force jumps at every contact change; J is continuous, so its band-limited derivative
-/// is the anti-aliased force ([`crate::antialias`]). Because this path exists for callers that
+/// is an anti-aliased force ([`crate::periodic`]; [`crate::antialias`] goes one integral
+/// further, see `integrals` below). Because this path exists for callers that
 /// derive accelerations and forces themselves, the returned `acceleration` and `mesh_force`
 /// are empty (no point samples are evaluated); everything else is as in [`simulate`], except
 /// `mesh_stiffness`: it holds the samples `stiffness.first + m·stiffness.stride` of the grid
