@@ -268,7 +268,8 @@ fn fir_decimate(x: &[f64], h: &[f64], r: usize, start: usize, n: usize) -> Vec<f
     let mut y = Vec::with_capacity(n);
     let blocks = n / FIR_LANES;
     for b in 0..blocks {
-        let w: [&[f64]; FIR_LANES] = std::array::from_fn(|l| window(b * FIR_LANES + l));
+        // Windows cut to the filter's length, so that the inner loop needs no bounds checks.
+        let w: [&[f64]; FIR_LANES] = std::array::from_fn(|l| &window(b * FIR_LANES + l)[..h.len()]);
         // −0.0, the neutral element that `Iterator::sum` of f64 starts from.
         let mut acc = [-0.0f64; FIR_LANES];
         for (j, &hj) in h.iter().enumerate() {
