@@ -1,8 +1,8 @@
 //! How much of a housing accelerometer's signal is the integration grid's fold: the chen2013
 //! gearbox at constant speed, healthy or with a cracked sun tooth, simulated in full at
 //! oversampling R = 4 (the default) and R = 8, and from one period of its steady state
-//! (`periodic`, which has no images), then read by the two radial ring accelerometers of the
-//! benchmark-v2 recipes without noise.
+//! (`periodic`, whose images fold onto the mesh lines, not between them), then read by the two
+//! radial ring accelerometers of the benchmark-v2 recipes without noise.
 //!
 //! The fold puts a full run's harmonics near R·f_s onto (k + frac(R f_s / f_m)) f_m; at
 //! 1000 rpm (f_m = 350 Hz) and R = 4 that is (k + 0.43) f_m and (k + 0.57) f_m, with their
@@ -13,9 +13,11 @@
 //!
 //! Measured at 1000 rpm, healthy, R = 4: with gearsynth 0.8.0 (forces from point samples of the
 //! mesh impulse, accelerations from point samples of the displacement) difference 2.6 %, 2.2 %
-//! in 2–4 kHz, 7.7 % in 6–8 kHz, fold energy 2.9e-3; with 0.9.0 (outputs from the integrals
+//! in 2–4 kHz, 7.7 % in 6–8 kHz, fold energy 2.9e-3; with 0.9.0 (full runs from the integrals
 //! Q and K, `antialias` module doc) 0.65 %, 0.55 %, 1.95 % and 2e-5, the periodic form's own
-//! floor, and the same 0.62 % at R = 8: the rest is not the grid's.
+//! floor (it still took point samples of q and J), the same 0.62 % at R = 8; with 0.10.0 (the
+//! periodic form from box means of Q and K) 0.23 %, 0.10 %, 0.70 % and 2e-5, 0.19 % at R = 8.
+//! Sun Crack2 H the same 0.23 %, 2400 rpm 0.20 %, 600 rpm 0.21 %.
 //!
 //! `cargo run --release --example fold_at_sensor [rpm] [fault]`, e.g. `1000 sun:crack2.H`.
 
@@ -137,7 +139,7 @@ fn main() -> gearsynth::Result<()> {
         Periodic::Accepted { sim, .. } => measure(&sim)?,
         _ => panic!("not periodic: choose a constant-speed case"),
     };
-    println!("{fault} at {rpm} rpm, f_m = {f_m:.2} Hz; periodic form (no images) as reference");
+    println!("{fault} at {rpm} rpm, f_m = {f_m:.2} Hz; one-period form as reference (its images on the mesh lines)");
     for (i, name) in ["acc_ring_0deg", "acc_ring_90deg"].iter().enumerate() {
         let frac = (4.0 * fs / f_m).fract();
         println!(

@@ -1,11 +1,14 @@
 //! Profiling driver: the chen2013 healthy case, 1 simulated second at 20 kHz, repeated.
 //! `cargo run --release --example sim_profile -- [repeats] [exponential|dopri5] [point|band]
-//! [constant|ramp]` (use under `perf record` or `valgrind --tool=callgrind`). `point` is
-//! `simulate::simulate` (point samples at 20 kHz); `band` (default) is the dataset path: the
+//! [constant|ramp|periodic]` (use under `perf record` or `valgrind --tool=callgrind`). `point`
+//! is `simulate::simulate` (point samples at 20 kHz); `band` (default) is the dataset path: the
 //! band-limited simulation of the series the default housing sensors read
-//! (`antialias::simulate_outputs`). `ramp` runs a +200 rpm ramp instead of constant speed.
+//! (`antialias::simulate_outputs`). `ramp` runs a +200 rpm ramp instead of constant speed;
+//! `periodic` the same constant-speed run as a dataset makes it, from one period of
+//! lcm(Z_s, Z_p) mesh cycles (`periodic::simulate_periodic`).
 use gearsynth::antialias::{self, AntiAlias};
 use gearsynth::config::{ConfigFile, IntegratorKind, Simulation};
+use gearsynth::periodic::{self, Periodic};
 use gearsynth::sensor::{self, SensorConfig};
 use gearsynth::simulate::simulate;
 use gearsynth::stiffness::fault_tables;
@@ -37,7 +40,22 @@ fn main() {
     let outputs = sensor::required_outputs(&SensorConfig::default(), gb.planets);
     for _ in 0..reps {
         let t0 = Instant::now();
-        let r = if band {
+        let r = if arg(4).as_deref() == Some("periodic") {
+            let cycles = periodic::record_cycles(&gb);
+            match periodic::simulate_periodic(
+                &gb,
+                &tables,
+                &op,
+                &sim,
+                &AntiAlias::default(),
+                Some(&outputs),
+                Some(cycles),
+            ) {
+                Ok(Periodic::Accepted { sim, .. }) => Ok(*sim),
+                Ok(other) => panic!("not periodic: {other:?}"),
+                Err(e) => Err(e),
+            }
+        } else if band {
             antialias::simulate_outputs(
                 &gb,
                 &tables,

@@ -22,7 +22,7 @@
 //! and onto the mesh harmonics themselves (chen2013, planet-1 radial acceleration: 23% of the
 //! power below 8 kHz off the mesh-harmonic grid, the 2nd mesh harmonic 40× too large). The
 //! integrator therefore carries integrals as quadrature states
-//! ([`simulate::simulate_with_impulse`] with `integrals`): per DOF the displacement integral
+//! ([`simulate::simulate_fine`]): per DOF the displacement integral
 //! Q = ∫(q − q₀) dt (spectrum ∝ 1/f⁴ where the acceleration jumps) and per mesh the impulse
 //! integral K = ∫(J − F_ref t) dt with J = ∫F dt (∝ 1/f³). The band-limited displacement,
 //! velocity and acceleration are the first, second and third derivative of the band-limited
@@ -35,13 +35,14 @@
 //! sample of it.
 //!
 //! Measured (`examples/fold_at_sensor.rs`: chen2013 at 1000 rpm, housing accelerometer of the
-//! benchmark-v2 recipes without noise, full run against the image-free one-period form of
-//! [`crate::periodic`]): with the force from J and the acceleration from q (gearsynth ≤ 0.8)
-//! the 80 kHz grid's fold lines at (k + 0.43) f_m and (k + 0.57) f_m were 2.6% of the
-//! accelerometer's RMS at R = 4 (7.7% in 6–8 kHz; fold-line over mesh-line energy in
-//! 2–8.5 kHz 2.9e-3) and 0.8% at R = 8; from K and Q they are 0.65% (1.95% in 6–8 kHz;
-//! 2e-5, the periodic form's own floor) at R = 4 and 0.62% at R = 8, i.e. what is left is no
-//! longer the grid's.
+//! benchmark-v2 recipes without noise, full run against the one-period form of
+//! [`crate::periodic`], whose images fold onto the mesh lines instead): with the force from J
+//! and the acceleration from q (gearsynth ≤ 0.8) the 80 kHz grid's fold lines at
+//! (k + 0.43) f_m and (k + 0.57) f_m were 2.6% of the accelerometer's RMS at R = 4 (7.7% in
+//! 6–8 kHz; fold-line over mesh-line energy in 2–8.5 kHz 2.9e-3); from K and Q, 0.65% (1.95%
+//! in 6–8 kHz; 2e-5) with 0.9, when the periodic form still differentiated point samples, and
+//! 0.23% (0.70%) since 0.10, when it takes box means of the same integrals (0.19% at R = 8,
+//! 0.21% at R = 4 against a periodic form on a grid twice as fine).
 //!
 //! The padding shortens the settling interval by `half`/(R f_s) (at most a few ms) and
 //! lengthens the integrated duration by 2·`half`/(R f_s); a speed ramp defined over the
@@ -219,10 +220,10 @@ fn third_derivative_taps(h: &[f64], f_in: f64) -> Vec<f64> {
 }
 
 /// The three output filters of a run sampled at R·`fs_hz` (R = `aa.oversampling`) as
-/// [`crate::periodic`] applies them, in the frequency domain, to its point samples of q and J,
-/// each centred (odd length, tap `len/2` at zero delay): the low-pass (displacements), the
-/// low-pass then d/dt (velocities, mesh forces from impulses; 1/s) and the low-pass then
-/// d²/dt² (accelerations; 1/s²). In the band they equal the filters [`simulate_outputs`] applies
+/// [`crate::periodic`] applies them, in the frequency domain, to the Fourier coefficients of q
+/// and J that it recovers from box means of Q and K, each centred (odd length, tap `len/2` at
+/// zero delay): the low-pass (displacements), the low-pass then d/dt (velocities, mesh forces
+/// from impulses; 1/s) and the low-pass then d²/dt² (accelerations; 1/s²). In the band they equal the filters [`simulate_outputs`] applies
 /// to Q and K (which differ only in how far images are weighted).
 pub(crate) fn output_taps(aa: &AntiAlias, fs_hz: f64) -> [Vec<f64>; 3] {
     let f_in = fs_hz * aa.oversampling as f64;
@@ -343,7 +344,7 @@ pub fn simulate_outputs(
         force_ref,
         integral_ref,
         ..
-    } = simulate::simulate_with_impulse(
+    } = simulate::simulate_fine(
         gb,
         tables,
         op,
@@ -353,7 +354,6 @@ pub fn simulate_outputs(
             stride: r,
         },
         outputs,
-        true,
     )?;
     if fine.len() < n_fine {
         return Err(Error::Numerical(format!(

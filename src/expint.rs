@@ -61,10 +61,11 @@
 //!
 //! **Cost** (`valgrind --tool=callgrind`, deterministic, unlike wall time on the shared machine;
 //! `examples/sim_profile.rs`, one simulated second of chen2013 on the dataset path, i.e. the
-//! band-limited series the default housing sensors read): 1.44e9 instructions at constant
-//! speed and 1.90e9 on a +200 rpm ramp since gearsynth 0.9.0, whose outputs are derivatives
-//! of the integrals Q and K (the double integral ∬z, one more dot per mesh and one per
-//! DOF read each step: +18 % and +13 % over 0.8.0's 1.22e9 and 1.69e9, same session), against
+//! band-limited series the default housing sensors read): 1.42e9 instructions at constant
+//! speed and 1.89e9 on a +200 rpm ramp with gearsynth 0.10.0 (1.44e9 and 1.90e9 with 0.9.0,
+//! which still stored the mesh impulses; 0.9.0 made the outputs derivatives of the integrals
+//! Q and K: the double integral ∬z, one more dot per mesh and one per DOF read each step,
+//! +18 % and +13 % over 0.8.0's 1.22e9 and 1.69e9, same session), against
 //! 2.11e9 and 2.14e9 for DOPRI5 at its default rtol before 0.9.0 (gearsynth 0.4.0's form of
 //! this integrator: 2.27e9 at constant speed). What made it cheaper, in order of effect:
 //! - only the outputs the caller reads ([`Integrator::select_outputs`],
@@ -1107,9 +1108,7 @@ impl ExpIntegrator {
         self.qint = vec![0.0; n];
         self.q0 = vec![0.0; n];
         self.kint = vec![0.0; nm];
-        if self.fref.len() != nm {
-            self.fref = vec![0.0; nm];
-        }
+        // `fref` is the caller's (select_integrals): its length is checked against nm below.
         self.iiz = vec![0.0; 2 * m];
         self.key = vec![0; nm];
         self.scratch = StepCoef::sized(m, nm);

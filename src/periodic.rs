@@ -12,37 +12,59 @@
 //!
 //! [`simulate_periodic`] therefore integrates the settling interval and **one period** P, on a
 //! fine grid of N points per period chosen commensurate with it (N the smallest 2ᵃ3ᵇ5ᶜ with
-//! N ≥ 2 P · R f_s, so its spacing is half that of the oversampled grid of
-//! [`antialias::simulate`]). For each series x(t) the sampled period gives the Fourier
-//! coefficients X_k of x at f_k = k / P, k = 0 … N/2 (one real FFT). An anti-alias chain —
-//! point samples on the grid of spacing Δ = 1/(R f_s), the linear-phase FIR t_j of the series'
-//! family (the low-pass, or the low-pass followed by the first or second derivative stencil,
+//! N ≥ P · R f_s, so its spacing is at most that of the oversampled grid of
+//! [`antialias::simulate`]; the integrator takes the same steps of at most
+//! [`crate::expint::MAX_STEP_S`] as there). Like a full run it reads no point samples of the
+//! state: the integrator carries the integrals Q_d = ∫ (q_d − q_d(0)) dt of the DOFs and
+//! K_j = ∫ (J_j − F_ref,j t) dt of the mesh impulses J_j = ∫ F_j dt (see [`antialias`]), and
+//! their differences over each fine interval of length h = P/N are **box means**,
+//! b_i = (Q(t_{i+1}) − Q(t_i))/h, the mean of q − q(0) over the interval (of J − F_ref t for
+//! K). The box means of q − q(0) are periodic; those of J − F_ref t carry a linear trend
+//! (F̄_j − F_ref,j)(t_i + h/2), F̄_j the mean force, which is measured over the period, removed
+//! and added back as a constant force. Their transform over one period (one real FFT) gives
+//! the Fourier coefficients of the box-averaged series, which are those of x itself times the
+//! box response
+//!
+//! ```text
+//! B(f) = e^{iπ f h} sin(π f h)/(π f h),   X_k = B(f_k)⁻¹ · (1/N) Σ_i b_i e^{−2πi k i/N},  f_k = k/P
+//! ```
+//!
+//! (k = 0 … N/2; B has no zero below f = 1/h). A harmonic above N/(2P) folds onto harmonic
+//! f_a with the weight B(f)/B(f_a) ≈ f_a/f instead of 1, so, with the derivatives below, an
+//! image reaches an acceleration weighted by (f_a/f)³ and a force by (f_a/f)², as in a full
+//! run. An anti-alias chain —
+//! the low-pass FIR t_j of the series' family on the grid of spacing Δ = 1/(R f_s) (the
+//! low-pass, or the low-pass followed by the first or second derivative stencil,
 //! [`antialias::output_taps`]) centred on the output instant, decimation — acts on each
 //! harmonic as its frequency response (a full run applies the same responses in the band, to
-//! derivatives of integrals instead, see [`antialias`]):
+//! derivatives of the integrals, see [`antialias`]):
 //!
 //! ```text
 //! y(t) = Σ_k X_k H(f_k) e^{2πi f_k (t − t_s)},   H(f) = Σ_j t_j e^{2πi f (j − c) Δ}
 //! ```
 //!
-//! (c the centre tap). y is tabulated over one period by an inverse real FFT on 4N points and
+//! (c the centre tap). y is tabulated over one period by an inverse real FFT on 2N points and
 //! read at the output instants t_n = t_s + n / f_s by four-point Lagrange interpolation
-//! (relative error (2π f/(4 N/P))⁴ · 9/384 ≈ 2e-6 at 8 kHz). Mesh forces come from the mesh
-//! impulses J_j = ∫F_j dt, which grow by F̄_j P per period: the periodic part J_j − F̄_j (t − t_s)
-//! is transformed and F̄_j (the derivative filter passes a ramp exactly) added back. Angles,
+//! (relative error at most (2π f P/(2N))⁴ · 9/384 ≈ 2e-4 at 8 kHz; a table twice as dense
+//! changes no printed digit of `examples/fold_at_sensor.rs`). The displacement adds q(0) back,
+//! the force F_ref + F̄ − F_ref (the derivative filters pass constants as zero). Angles,
 //! which are point samples and not filtered, are their nominal ramp 2π f t plus a periodic
 //! part read from the fine grid by the same interpolation.
 //!
-//! This is exact up to the interpolation above and the aliasing of the point samples of q and J
-//! on the commensurate grid: harmonics of 1/P above N/(2P) fold onto harmonics of 1/P, i.e.
-//! onto the mesh lines and their sidebands, not between them. Against the full simulation (whose
-//! series are derivatives of integrals, with far weaker images) the worst series differs by
-//! ≤ 1.1e-3 relative RMS in band with four planets, and by 0.8–1.1 % on the sun–planet forces
-//! of three and five planets, whose sun meshes are in phase (`tests/periodic_baseline.rs`).
+//! This is exact up to the interpolation above and the weakened images of the commensurate
+//! grid, which fold onto harmonics of 1/P, i.e. onto the mesh lines and their sidebands, not
+//! between them. Against the full simulation (whose own images fold between the mesh lines)
+//! the worst series differs by ≤ 6.2e-4 relative RMS in band with four planets, and by
+//! 0.37–0.53 % on the sun–planet forces of three and five planets, whose sun meshes are in
+//! phase (`tests/periodic_baseline.rs`); at a housing accelerometer by 0.23 % of its RMS, the
+//! same as a full run at R = 4 differs from the form on a twice finer grid (0.21 %, 0.03 % at
+//! R = 8; `examples/fold_at_sensor.rs`). Up to gearsynth 0.9.0 this form differentiated point
+//! samples of q and J on a grid twice as fine, and differed from the full run by 1.1e-3
+//! (four planets), 0.8–1.1 % (three and five) and 0.65 % at the accelerometer.
 //!
 //! **Where it holds** is checked on every run, not assumed: the fine record runs N/32 points
-//! (at least 8) past the period, and the RMS difference x(t + P) − x(t) of every displacement
-//! series over them, relative to the series' standard deviation over the period (floored at
+//! (at least 8) past the period, and the RMS difference x(t + P) − x(t) of the box means of
+//! every computed displacement over them, relative to the series' standard deviation over the period (floored at
 //! 1e-6 of the largest displacement series, for series that vanish by symmetry), must stay
 //! below [`RESIDUAL_TOL`]: an undecayed transient or an input that is not P-periodic shows there.
 //! Otherwise the caller gets [`Periodic::Rejected`] and simulates in full. Ramps, speed and
@@ -79,8 +101,13 @@ pub const MAX_SHARE: f64 = 0.75;
 /// Largest number of fine points per period (memory: a few series of this length at a time).
 pub const MAX_POINTS: usize = 1 << 22;
 
-/// Fine points per period over points of the oversampled grid of a full run.
-const FINE_FACTOR: usize = 2;
+/// Fine points per period over points of the oversampled grid of a full run. 1: the same
+/// spacing (to the rounding up to 2ᵃ3ᵇ5ᶜ points), so the same steps and the same weight of the
+/// grid's images as a full run (module doc). Measured 2026-12-20 (`examples/sim_profile.rs
+/// periodic`, callgrind): 2 costs 8.7 % more instructions (6.17e8 against 5.68e8 for the
+/// chen2013 run) and lowers the form's own floor at a housing accelerometer from 0.19 % to
+/// 0.03 % of the RMS, below what any full run at R = 4 has (0.21 %).
+const FINE_FACTOR: usize = 1;
 
 /// Table points per fine point of the period (the interpolation table is this many times
 /// denser than the fine grid).
@@ -199,8 +226,13 @@ pub fn simulate_periodic(
         ..*sim
     };
     let simulate::FineRun {
-        sim: fine, impulse, ..
-    } = simulate::simulate_with_impulse(
+        sim: fine,
+        integral,
+        impulse_integral,
+        force_ref,
+        integral_ref,
+        ..
+    } = simulate::simulate_fine(
         gb,
         tables,
         op,
@@ -210,7 +242,6 @@ pub fn simulate_periodic(
             stride: np + extra,
         },
         outputs,
-        false,
     )?;
     if fine.len() < np + extra {
         return Err(Error::Numerical(format!(
@@ -219,18 +250,27 @@ pub fn simulate_periodic(
             np + extra
         )));
     }
-    // Periodicity residual over the displacement series that were computed.
-    let scale = fine
-        .displacement
+    // Box means of q − q(0) over every fine interval: b_i = (Q_{i+1} − Q_i)/h (module doc).
+    let box_means = |x: &[f64]| -> Vec<f64> {
+        if x.is_empty() {
+            Vec::new()
+        } else {
+            x.windows(2).map(|w| (w[1] - w[0]) * rate).collect()
+        }
+    };
+    let means: Vec<Vec<f64>> = integral.iter().map(|x| box_means(x)).collect();
+    // Periodicity residual over the box means of the DOFs that were computed (the last fine
+    // interval of the record has none: the comparison spans extra − 1 of them).
+    let span = extra - 1;
+    let scale = means
         .iter()
         .filter(|x| !x.is_empty())
         .map(|x| sd(&x[..np]))
         .fold(0.0, f64::max);
     let mut worst = 0.0f64;
-    for x in fine.displacement.iter().filter(|x| !x.is_empty()) {
-        let d2: f64 = (0..extra).map(|i| (x[np + i] - x[i]).powi(2)).sum();
-        let rel =
-            (d2 / extra as f64).sqrt() / sd(&x[..np]).max(1e-6 * scale).max(f64::MIN_POSITIVE);
+    for x in means.iter().filter(|x| !x.is_empty()) {
+        let d2: f64 = (0..span).map(|i| (x[np + i] - x[i]).powi(2)).sum();
+        let rel = (d2 / span as f64).sqrt() / sd(&x[..np]).max(1e-6 * scale).max(f64::MIN_POSITIVE);
         worst = worst.max(rel);
     }
     if worst.is_nan() || worst > RESIDUAL_TOL {
@@ -243,30 +283,33 @@ pub fn simulate_periodic(
     let mut displacement = vec![Vec::new(); n_dof];
     let mut velocity = vec![Vec::new(); n_dof];
     let mut acceleration = vec![Vec::new(); n_dof];
-    for (i, x) in fine.displacement.iter().enumerate() {
+    for (i, b) in means.iter().enumerate() {
         let wanted = [want(0, i), want(1, i), want(2, i)];
-        if x.is_empty() || !wanted.iter().any(|&w| w) {
+        if b.is_empty() || !wanted.iter().any(|&w| w) {
             continue;
         }
-        let spec = chain.spectrum(&x[..np]);
+        let spec = chain.spectrum_of_means(&b[..np]);
         for (family, out) in [&mut displacement, &mut velocity, &mut acceleration]
             .into_iter()
             .enumerate()
         {
             if wanted[family] {
-                out[i] = chain.output(&spec, family, 0.0);
+                let offset = if family == 0 { integral_ref[i] } else { 0.0 };
+                out[i] = chain.output(&spec, family, offset);
             }
         }
     }
     let mut mesh_force = vec![Vec::new(); fine.mesh_names.len()];
-    for (j, jx) in impulse.iter().enumerate() {
-        if !want(3, j) || jx.len() < np + 1 {
+    for (j, kx) in impulse_integral.iter().enumerate() {
+        if !want(3, j) || kx.len() < np + 2 {
             continue;
         }
-        // J = F̄ (t − t_s) + periodic part.
-        let mean = (jx[np] - jx[0]) / period;
-        let p: Vec<f64> = (0..np).map(|i| jx[i] - mean * i as f64 / rate).collect();
-        mesh_force[j] = chain.output(&chain.spectrum(&p), 1, mean);
+        // Box means of J − F_ref t: a linear trend (F̄ − F_ref)(t_i + h/2), a constant and the
+        // box means of the periodic part of J.
+        let b = box_means(kx);
+        let slope = (b[np] - b[0]) / period;
+        let p: Vec<f64> = (0..np).map(|i| b[i] - slope * i as f64 / rate).collect();
+        mesh_force[j] = chain.output(&chain.spectrum_of_means(&p), 1, slope + force_ref[j]);
     }
     // Angles: nominal ramp plus a periodic part, interpolated on the fine grid.
     let angle = |a: &[f64], f: f64| -> Vec<f64> {
@@ -310,6 +353,9 @@ struct Chain {
     periods_per_sample: f64,
     /// H(f_k) of the low-pass, d/dt and d²/dt² filters, k = 0..=N/2.
     response: [Vec<Complex<f64>>; 3],
+    /// 1/B(f_k) of the box mean over one fine interval h = P/N (module doc),
+    /// B(f) = e^{iπ f h} sin(π f h)/(π f h), k = 0..=N/2.
+    inverse_box: Vec<Complex<f64>>,
     forward: std::sync::Arc<dyn realfft::RealToComplex<f64>>,
     inverse: std::sync::Arc<dyn realfft::ComplexToReal<f64>>,
 }
@@ -353,6 +399,13 @@ impl Chain {
                 r.push(a);
             }
         }
+        let inverse_box = (0..bins)
+            .map(|k| {
+                let x = PI * k as f64 / np as f64;
+                let sinc = if k == 0 { 1.0 } else { x.sin() / x };
+                Complex::new(x.cos(), -x.sin()) / sinc
+            })
+            .collect();
         let table_len = TABLE_OVERSAMPLING * np;
         let mut planner = RealFftPlanner::<f64>::new();
         Self {
@@ -361,6 +414,7 @@ impl Chain {
             n_out,
             periods_per_sample: 1.0 / (fs * period),
             response,
+            inverse_box,
             forward: planner.plan_fft_forward(np),
             inverse: planner.plan_fft_inverse(table_len),
         }
@@ -381,6 +435,16 @@ impl Chain {
         let s = 1.0 / self.np as f64;
         for v in &mut spec {
             *v *= s;
+        }
+        spec
+    }
+
+    /// Fourier coefficients X_k (k = 0..=N/2) of the series whose box means over the N fine
+    /// intervals of one period are `means`: their transform divided by the box response.
+    fn spectrum_of_means(&self, means: &[f64]) -> Vec<Complex<f64>> {
+        let mut spec = self.spectrum(means);
+        for (v, b) in spec.iter_mut().zip(&self.inverse_box) {
+            *v *= b;
         }
         spec
     }
@@ -494,6 +558,34 @@ mod tests {
                 (dy[n] - dwant).abs() < 1e-3 * 2.0 * PI * f2 * 0.1,
                 "n = {n}"
             );
+        }
+    }
+
+    #[test]
+    fn box_means_give_the_point_series() {
+        // Box means over each fine interval of a periodic series, from the differences of its
+        // exact integral, must give the same output as its point samples: the division by the
+        // box response undoes the half-interval delay and the sinc attenuation exactly.
+        let aa = AntiAlias::default();
+        let (fs, period) = (20_000.0f64, 0.05f64);
+        let np = smooth_at_least((period * fs * 2.0).ceil() as usize);
+        let chain = Chain::new(&aa, fs, period, np, 2000);
+        let h = period / np as f64;
+        let w = [2.0 * PI * 7.0 / period, 2.0 * PI * 130.0 / period]; // 140 Hz, 2.6 kHz
+        let x = |t: f64| 0.3 + (w[0] * t + 0.2).sin() + 0.2 * (w[1] * t).cos();
+        let integral =
+            |t: f64| 0.3 * t - (w[0] * t + 0.2).cos() / w[0] + 0.2 * (w[1] * t).sin() / w[1];
+        let points: Vec<f64> = (0..np).map(|i| x(i as f64 * h)).collect();
+        let means: Vec<f64> = (0..np)
+            .map(|i| (integral((i + 1) as f64 * h) - integral(i as f64 * h)) / h)
+            .collect();
+        let (a, b) = (chain.spectrum(&points), chain.spectrum_of_means(&means));
+        for family in 0..3 {
+            let (ya, yb) = (chain.output(&a, family, 0.0), chain.output(&b, family, 0.0));
+            let scale = ya.iter().map(|v| v.abs()).fold(0.0, f64::max);
+            for (p, q) in ya.iter().zip(&yb) {
+                assert!((p - q).abs() < 1e-9 * scale, "family {family}: {p} vs {q}");
+            }
         }
     }
 }

@@ -49,7 +49,7 @@
 //!   stiffness jump excites aliases into the band. Worse, accelerations and mesh forces jump at
 //!   every contact change (spectrum ∝ 1/f), so their point samples alias at any rate.
 //!   Band-limited outputs come from [`crate::antialias::simulate`], which uses
-//!   [`simulate_with_impulse`]; the literature tests use point samples at 49 kHz only for
+//!   [`simulate_fine`]; the literature tests use point samples at 49 kHz only for
 //!   displacements and for cracked − healthy differences.
 //! - **Tolerances** (DOPRI5): per-component atol = rtol × (|q_static,i| floored at 10% of the
 //!   largest static deflection and at the transmission-error amplitude), × ω_max for
@@ -452,7 +452,7 @@ pub struct PlanetarySystem {
     fixed: bool,
     /// Carry one quadrature state per mesh after [q, q̇]: the mesh impulse J_j = ∫ F_j dt
     /// (N·s), J_j' = k_j δ_j (the anti-aliased mesh force is the second derivative of its
-    /// integral K, below; the periodic form differentiates J itself).
+    /// integral K, below).
     impulse: bool,
     /// When not empty (and `impulse` is on), carry more quadrature states after the impulses:
     /// one per DOF, the displacement integral Q_d = ∫ (q_d − q_ref,d) dt (m·s) with q_ref these
@@ -1213,54 +1213,44 @@ pub fn simulate_with_tables(
     run(prep, gb, op, sim, None).map(|(r, _)| r)
 }
 
-/// [`simulate`] that also returns the mesh impulses J_j(t) = ∫₀ᵗ F_j dt (N·s) on the output
-/// grid, one series per mesh in `mesh_names` order, integrated as quadrature states of the
-/// same DOPRI5 run (outside its error control, so the steps are those of [`simulate`]). The
-/// mesh force jumps at every contact change; J is continuous, so its band-limited derivative
-/// is an anti-aliased force ([`crate::periodic`]; [`crate::antialias`] goes one integral
-/// further, see `integrals` below). Because this path exists for callers that
-/// derive accelerations and forces themselves, the returned `acceleration` and `mesh_force`
-/// are empty (no point samples are evaluated); everything else is as in [`simulate`], except
-/// `mesh_stiffness`: it holds the samples `stiffness.first + m·stiffness.stride` of the grid
-/// only (m = 0, 1, …; the ones a decimating caller keeps), each the same number as in
-/// [`simulate`]. Evaluating the stiffness at every sample of the oversampled grid, only to
-/// discard three of four, cost 1.7 % of the instructions of a band-limited run (callgrind,
-/// `gearsynth simulate` of chen2013 for 0.2 s: 753 M → 740 M; the files are identical).
+/// The band-limited path's run: [`simulate`] on a fine (oversampled) grid that also returns,
+/// as quadrature states of the same integration (outside DOPRI5's error control, so the steps
+/// are those of [`simulate`]), the integrals from which [`crate::antialias`] and
+/// [`crate::periodic`] derive every band-limited series: for every DOF with a wanted
+/// displacement, velocity or acceleration Q_d(t) = ∫₀ᵗ (q_d − q_d(0)) dt (m·s), and for every
+/// mesh K_j(t) = ∫₀ᵗ (J_j − F_ref,j s) ds (N·s²) of the mesh impulse J_j = ∫₀ᵗ F_j dt (N·s)
+/// ([`FineRun`]). The acceleration and the mesh force jump at every contact change; Q is C³
+/// and K C² there, so their samples fold far less of the contact-change spectrum into the
+/// band than point samples of q or of the force would. The impulses J are states (K' = J)
+/// but are not returned.
+///
+/// Because this path exists for callers that derive every series themselves, the returned
+/// `SimResult` holds point displacements of the sun and carrier rotations only (for the
+/// angles), no velocities, accelerations or forces; `mesh_stiffness` holds the samples
+/// `stiffness.first + m·stiffness.stride` of the grid only (m = 0, 1, …; the ones a
+/// decimating caller keeps), each the same number as in [`simulate`]. Evaluating the stiffness
+/// at every sample of the oversampled grid, only to discard three of four, cost 1.7 % of the
+/// instructions of a band-limited run (callgrind, `gearsynth simulate` of chen2013 for 0.2 s:
+/// 753 M → 740 M; the files are identical).
 ///
 /// `outputs` (all when `None`) names the band-limited series the caller will derive: only the
-/// displacements they need (every displacement, velocity and acceleration of `outputs` is
-/// derived from a displacement, plus the sun and carrier rotations of the angles) are
-/// returned, the others and every velocity are empty, and the integrator is told so
-/// ([`crate::integrate::Integrator::select_outputs`]).
-///
-/// With `integrals`, the series of `outputs` are to be derived from integrals instead: every
-/// DOF with a wanted displacement, velocity or acceleration carries
-/// Q_d(t) = ∫₀ᵗ (q_d − q_d(0)) dt (m·s), and every mesh K_j(t) = ∫₀ᵗ (J_j − F_ref,j s) ds
-/// (N·s²), as quadrature states ([`FineRun`]; like the impulses, outside DOPRI5's error
-/// control), and only the sun and carrier rotations keep their displacement (for the angles).
-/// Q is C³ and K C² where the acceleration and the force jump, so their point samples fold
-/// far less of the contact-change spectrum into the band than point samples of q and J
-/// ([`crate::antialias`]).
-pub fn simulate_with_impulse(
+/// DOFs they need carry a Q_d, and the integrator is told so
+/// ([`crate::integrate::Integrator::select_outputs`],
+/// [`crate::integrate::Integrator::select_integrals`]).
+pub fn simulate_fine(
     gb: &Gearbox,
     tables: &FaultTables,
     op: &Operating,
     sim: &Simulation,
     stiffness: StiffnessSamples,
     outputs: Option<&OutputSet>,
-    integrals: bool,
 ) -> Result<FineRun> {
     let prep = prepare(gb, &tables.sun_planet, &tables.ring_planet, op, sim)?;
-    let band = Band {
-        stiffness,
-        outputs,
-        integrals,
-    };
+    let band = Band { stiffness, outputs };
     let (sim, fine) = run(prep, gb, op, sim, Some(band))?;
     let fine = fine.unwrap_or_default();
     Ok(FineRun {
         sim,
-        impulse: fine.impulse,
         integral: fine.integral,
         impulse_integral: fine.impulse_integral,
         force_ref: fine.force_ref,
@@ -1268,29 +1258,26 @@ pub fn simulate_with_impulse(
     })
 }
 
-/// What [`simulate_with_impulse`] returns.
+/// What [`simulate_fine`] returns.
 #[derive(Debug, Clone)]
 pub struct FineRun {
-    /// The run on the oversampled grid (see [`simulate_with_impulse`] for what it holds).
+    /// The run on the oversampled grid (see [`simulate_fine`] for what it holds).
     pub sim: SimResult,
-    /// Mesh impulses J_j (N·s), one series per mesh in `mesh_names` order.
-    pub impulse: Vec<Vec<f64>>,
     /// Displacement integrals Q_d (m·s) per DOF in `dof_names` order: filled for the DOFs
-    /// with a wanted series when `integrals` was asked for, empty otherwise.
+    /// with a wanted series, empty otherwise.
     pub integral: Vec<Vec<f64>>,
-    /// Impulse integrals K_j = ∫₀ᵗ (J_j − F_ref,j s) ds (N·s²) per mesh when `integrals` was
-    /// asked for (F_ref the mesh forces of the initial state), else empty.
+    /// Impulse integrals K_j = ∫₀ᵗ (J_j − F_ref,j s) ds (N·s²) per mesh (F_ref the mesh
+    /// forces of the initial state).
     pub impulse_integral: Vec<Vec<f64>>,
-    /// F_ref (N) per mesh when `integrals` was asked for: K_j'' = F_j − F_ref,j.
+    /// F_ref (N) per mesh: K_j'' = F_j − F_ref,j.
     pub force_ref: Vec<f64>,
-    /// q(0) (m or rad·m) per DOF when `integrals` was asked for: Q_d' = q_d − q_d(0).
+    /// q(0) (m or rad·m) per DOF: Q_d' = q_d − q_d(0).
     pub integral_ref: Vec<f64>,
 }
 
 /// The quadrature series of a band-limited [`run`].
 #[derive(Debug, Clone, Default)]
 struct Fine {
-    impulse: Vec<Vec<f64>>,
     integral: Vec<Vec<f64>>,
     impulse_integral: Vec<Vec<f64>>,
     force_ref: Vec<f64>,
@@ -1302,10 +1289,9 @@ struct Fine {
 struct Band<'a> {
     stiffness: StiffnessSamples,
     outputs: Option<&'a OutputSet>,
-    integrals: bool,
 }
 
-/// Which output samples of [`simulate_with_impulse`] get a mesh-stiffness value: `first`,
+/// Which output samples of [`simulate_fine`] get a mesh-stiffness value: `first`,
 /// `first + stride`, `first + 2·stride`, …
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct StiffnessSamples {
@@ -1562,9 +1548,10 @@ fn case_name(gb: &Gearbox, op: &Operating, sys: &PlanetarySystem) -> String {
     )
 }
 
-/// Integrate a prepared run. With `band` (the band-limited path), the mesh impulses (and, when
-/// asked, the displacement integrals) are integrated too and returned after the run, no point
-/// accelerations or forces are evaluated, and the mesh stiffness is sampled only where it says.
+/// Integrate a prepared run. With `band` (the band-limited path, [`simulate_fine`]), the mesh
+/// impulses and the integrals Q and K are integrated too and the integrals returned after the
+/// run, no point velocities, accelerations or forces are evaluated, and the mesh stiffness is
+/// sampled only where it says.
 fn run(
     prep: Prepared,
     gb: &Gearbox,
@@ -1580,7 +1567,6 @@ fn run(
         |b| b.stiffness,
     );
     let impulse = band.is_some();
-    let with_integrals = band.is_some_and(|b| b.integrals);
     let Prepared {
         mut system,
         y0,
@@ -1607,22 +1593,20 @@ fn run(
     let mut probe = system.clone();
     probe.impulse = false;
     if impulse {
-        // Mesh impulses (and displacement integrals) start at 0 and stay outside the error
+        // Mesh impulses and the integrals Q and K start at 0 and stay outside the error
         // control (any positive atol).
         system.impulse = true;
-        if with_integrals {
-            system.integral_ref = y0[..n].to_vec();
-            // The mesh forces of the initial state as the reference of K (any constant would
-            // do; one close to the mean keeps K, and its rounding, small).
-            let mut dy = vec![0.0; 2 * n];
-            probe.rhs(0.0, &y0[..2 * n], &mut dy);
-            system.force_ref = probe
-                .k_last
-                .iter()
-                .zip(&probe.d_last)
-                .map(|(k, d)| k * d)
-                .collect();
-        }
+        system.integral_ref = y0[..n].to_vec();
+        // The mesh forces of the initial state as the reference of K (any constant would do;
+        // one close to the mean keeps K, and its rounding, small).
+        let mut dy = vec![0.0; 2 * n];
+        probe.rhs(0.0, &y0[..2 * n], &mut dy);
+        system.force_ref = probe
+            .k_last
+            .iter()
+            .zip(&probe.d_last)
+            .map(|(k, d)| k * d)
+            .collect();
         let len = system.state_dim();
         y0.resize(len, 0.0);
         atol.resize(len, 1.0);
@@ -1636,20 +1620,17 @@ fn run(
         IntegratorKind::Dopri5 => Box::new(Dopri5::new(dim, opts)?),
         IntegratorKind::Exponential => Box::new(ExpIntegrator::new()),
     };
-    // DOFs whose displacement is kept: all, or on the band-limited path those `outputs`
-    // derives a series from plus the two rotations of the angles; with integrals, every
-    // series of a DOF comes from its Q instead and only the two rotations are kept.
+    // DOFs whose displacement is kept: all, or on the band-limited path, where every series of
+    // a DOF comes from its Q, only the two rotations of the angles.
     let masks = band
         .and_then(|b| b.outputs)
         .map(|o| o.masks(&dof_names, &mesh_names));
     let wanted = |family: usize, d: usize| masks.as_ref().is_none_or(|m| m[family][d]);
     let any = |d: usize| wanted(0, d) || wanted(1, d) || wanted(2, d);
-    let integ: Vec<bool> = (0..n).map(|d| with_integrals && any(d)).collect();
+    let integ: Vec<bool> = (0..n).map(|d| impulse && any(d)).collect();
     let rotation = |d: usize| d == dof(SUN, 2) || d == dof(CARRIER, 2);
-    let keep: Vec<bool> = if with_integrals {
+    let keep: Vec<bool> = if impulse {
         (0..n).map(rotation).collect()
-    } else if masks.is_some() {
-        (0..n).map(|d| any(d) || rotation(d)).collect()
     } else {
         vec![true; n]
     };
@@ -1682,13 +1663,8 @@ fn run(
     let mut mesh_stiffness = vec![vec![0.0; n_k]; nm];
     let mut carrier_angle = vec![0.0; ns];
     let mut sun_angle = vec![0.0; ns];
-    let mut impulses = if impulse {
-        vec![vec![0.0; ns]; nm]
-    } else {
-        Vec::new()
-    };
     let mut integral: Vec<Vec<f64>> = integ.iter().map(|&k| series(k)).collect();
-    let mut impulse_integral = if with_integrals {
+    let mut impulse_integral = if impulse {
         vec![vec![0.0; ns]; nm]
     } else {
         Vec::new()
@@ -1728,9 +1704,6 @@ fn run(
             }
             carrier_angle[i] = probe.nominal.theta_c(t) + y[dof(CARRIER, 2)] / r_c;
             sun_angle[i] = probe.nominal.theta_s(t) + y[dof(SUN, 2)] / r_s;
-            for (j, series) in impulses.iter_mut().enumerate() {
-                series[i] = y[2 * n + j];
-            }
             for &d in &integrated {
                 integral[d][i] = y[2 * n + nm + d];
             }
@@ -1801,7 +1774,6 @@ fn run(
     Ok((
         result,
         impulse.then_some(Fine {
-            impulse: impulses,
             integral,
             impulse_integral,
             force_ref: system.force_ref.clone(),

@@ -2,11 +2,11 @@
 //!
 //! Self-consistency, not published values: at constant speed and torque a healthy run is
 //! periodic in the mesh cycle, so its band-limited outputs rebuilt from a short fit must equal
-//! the full simulation's over the whole record. Tolerance: 3e-3 relative RMS on every series;
-//! measured ≤ 1.1e-3 (gearsynth 0.9, where the full run's series are derivatives of integrals;
-//! ≈ 2.8e-3 before, when the full run's own 80 kHz grid folded its velocities and forces), what
-//! is left being the aliasing of the periodic form's point samples onto the mesh lines, not an
-//! error of the fit.
+//! the full simulation's over the whole record. Tolerance: 1.5e-3 relative RMS on every
+//! series; measured ≤ 6.2e-4 (gearsynth 0.10, where both forms derive every series from the
+//! integrals Q and K: the full run by derivatives, the periodic form from box means); 1.1e-3
+//! with 0.9 (the periodic form from point samples of q and J) and ≈ 2.8e-3 before (both from
+//! point samples). What is left is the two grids' weakened images, not an error of the fit.
 
 mod dataset_support;
 use dataset_support::set_planets;
@@ -144,7 +144,7 @@ fn periodic_twin_equals_the_full_simulation() {
              {d:.2e} ({name}); steps {} vs {}",
             per.stats.steps, full.stats.steps
         );
-        assert!(d < 3e-3, "{rpm} rpm: {name} differs by {d:.2e}");
+        assert!(d < 1.5e-3, "{rpm} rpm: {name} differs by {d:.2e}");
         for (x, y) in [
             (&full.carrier_angle, &per.carrier_angle),
             (&full.sun_angle, &per.sun_angle),
@@ -274,12 +274,14 @@ fn worst_mesh_line(a: &SimResult, b: &SimResult) -> (f64, String) {
 
 /// Faulted, healthy, three- and five-planet runs at constant speed from one period of
 /// lcm(Z_s, Z_p) mesh cycles, against the full simulation. Every mesh line above 5 % of the
-/// largest within 1 %. Four planets: every series within 3e-3 relative RMS in band (< 0.4 f_s;
-/// measured ≤ 9.4e-4 with gearsynth 0.9, 2.6e-3 before). Three and five planets mesh in phase
-/// on the sun (30/3 and 30/5 teeth between planets), which makes the sun–planet forces rich in
-/// far harmonics: within 2e-2 (measured 8.1e-3 and 1.1e-2). Before gearsynth 0.9 the full
-/// run's 80 kHz grid folded them between the mesh lines (at 0.43 f_m and 0.57 f_m off them),
-/// 3.6–5.1 % of those forces' RMS, and only the lines were compared there.
+/// largest within 1 % (measured ≤ 5.3e-4). Four planets: every series within 1.5e-3 relative
+/// RMS in band (< 0.4 f_s; measured ≤ 5.7e-4 with gearsynth 0.10, 9.4e-4 with 0.9, 2.6e-3
+/// before). Three and five planets mesh in phase on the sun (30/3 and 30/5 teeth between
+/// planets), which makes the sun–planet forces rich in far harmonics: within 1e-2 (measured
+/// 3.7e-3 and 5.3e-3; 8.1e-3 and 1.1e-2 with 0.9, whose periodic form differentiated point
+/// samples of the mesh impulse). Before gearsynth 0.9 the full run's 80 kHz grid folded them
+/// between the mesh lines (at 0.43 f_m and 0.57 f_m off them), 3.6–5.1 % of those forces' RMS,
+/// and only the lines were compared there.
 #[test]
 fn faulted_runs_from_one_period_equal_the_full_simulation() {
     let (_, op0, base) = chen2013();
@@ -328,7 +330,7 @@ fn faulted_runs_from_one_period_equal_the_full_simulation() {
         );
         assert!(resid < 1e-6, "{fault}: periodicity residual {resid:e}");
         assert!(l < 1e-2, "{fault}: {lname} differs by {l:.2e}");
-        let bound = if planets == 4 { 3e-3 } else { 2e-2 };
+        let bound = if planets == 4 { 1.5e-3 } else { 1e-2 };
         assert!(d < bound, "{fault}: {name} differs by {d:.2e}");
     }
 }
