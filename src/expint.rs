@@ -32,8 +32,15 @@
 //!
 //! The mesh part of g(t + τ) depends on the new state through the mesh deflections: it is
 //! solved implicitly, an nm × nm linear system in the nm mesh deflections δ_j = w_jᵀη
-//! (nm = 2N meshes). The speed terms are small (Ω h ≈ 10⁻⁴) and taken explicitly, linearly
-//! extrapolated from the two previous steps. The mesh impulses J_j = ∫ k_j (w_jᵀη − e_j) dt
+//! (nm = 2N meshes). The speed terms are small (Ω h ≈ 10⁻⁴) and taken explicitly: evaluated
+//! from z every [`SPEED_STRIDE`] = 2 lattice points (80 kHz for a 20 kHz output) and at every
+//! contact change, and linearly extrapolated from the last two evaluations in between. Their
+//! share of the response is of order 2(Ω − Ω_r)/ω ≈ 10⁻³ for a 1 kHz mode, so sampling them at
+//! half the step rate changed the accuracy contract's ramp and fluctuation cases by ≤ 1e-5
+//! (+200 rpm ramp waveform 3.42e-4 → 3.43e-4, ±50 rpm fluctuation lines 9.32e-4 → 9.43e-4) for
+//! 11.5 % fewer instructions on a ramp (callgrind, `sim_profile 1 exponential band ramp`:
+//! 1.888e9 → 1.671e9); every 4 lattice points costs visibly more accuracy (4.38e-4 and
+//! 1.33e-3) for another 6 %. The mesh impulses J_j = ∫ k_j (w_jᵀη − e_j) dt
 //! are integrated with the same exactness: ∫ z = τ φ₁ z + τ² φ₂ g(t) + τ² φ₃ (g(t + τ) − g(t));
 //! on the band-limited path also the integrals whose derivatives `antialias` turns into the
 //! band-limited outputs, Q_d = ∫ (q_d − q_d(t₀)) dt of the DOFs read and
@@ -107,6 +114,11 @@ type C64 = Complex<f64>;
 /// Largest step (s): 1/160 000 s, half the 4× oversampled grid of a 20 kHz output. Output
 /// spacings are divided into equal steps of at most this length.
 pub const MAX_STEP_S: f64 = 1.0 / 160_000.0;
+
+/// Lattice points between evaluations of the speed terms (`rg`, `rk` and `lvre`, `lvim` of
+/// [`Contact`]): 2, i.e. on the 80 kHz grid of a 20 kHz output; in between they are linearly
+/// extrapolated from the last two evaluations (module doc).
+pub const SPEED_STRIDE: i64 = 2;
 
 /// The reduced (elastic modal) linear model of [`ContactSystem`], see the module doc.
 /// Matrices are row-major.
@@ -1012,13 +1024,18 @@ pub struct ExpIntegrator {
     delta: Vec<f64>,
     amat: Vec<f64>,
     y: Vec<f64>,
-    /// Speed terms r(t) and r(t − τ) (m, module doc).
+    /// Speed terms r at the last two times they were evaluated, t_e and t_e − Δ_e (m, module
+    /// doc): every second lattice point and every contact change ([`SPEED_STRIDE`]).
     r: Vec<f64>,
     r_prev: Vec<f64>,
-    /// Their part of the input, L₊,η̇ r, at t, at t − τ and extrapolated to t + τ (split, m).
+    /// Their part of the input, L₊,η̇ r, at t_e and t_e − Δ_e, and extrapolated to the end of
+    /// the current step (split, m).
     gs0: Vec<f64>,
     gsp: Vec<f64>,
     gse: Vec<f64>,
+    /// t_e and Δ_e (s).
+    t_speed: f64,
+    dt_speed: f64,
     impulse: Vec<f64>,
     with_impulse: bool,
     /// The state carries displacement integrals Q_d = ∫ (q_d − q_d(t0)) dt after the impulses
@@ -1223,7 +1240,7 @@ impl ExpIntegrator {
         t1: f64,
         tau: f64,
         regular: bool,
-        tau_prev: f64,
+        exact_speed: bool,
     ) -> Result<()> {
         let (m, nm, constant) = {
             let md = sys.modal();
@@ -1260,6 +1277,8 @@ impl ExpIntegrator {
             gs0,
             gsp,
             gse,
+            t_speed,
+            dt_speed,
             impulse,
             with_impulse,
             with_integrals,
@@ -1288,7 +1307,7 @@ impl ExpIntegrator {
                 *g = b * torque;
             }
             if !constant {
-                let a = if tau_prev > 0.0 { tau / tau_prev } else { 0.0 };
+                let a = (t1 - *t_speed) / *dt_speed;
                 let (gse, gs0, gsp) = (&mut gse[..m2], &gs0[..m2], &gsp[..m2]);
                 for i in 0..m2 {
                     gse[i] = gs0[i] + a * (gs0[i] - gsp[i]);
@@ -1413,9 +1432,10 @@ impl ExpIntegrator {
         // u₋ ← u₀, u₀ ← u₁.
         std::mem::swap(um, u0);
         std::mem::swap(u0, u1);
-        if !constant {
+        if !constant && exact_speed {
             // The actual speed terms at t1 from the new z, and their input part, which
-            // replaces the extrapolated one in g(t1).
+            // replaces the extrapolated one in g(t1). (Between evaluations g(t1) keeps the
+            // extrapolated part, so the input stays continuous from step to step.)
             let md = sys.modal();
             let om = sys.omega_c(t1);
             let dw = om - md.omega_ref;
@@ -1437,6 +1457,8 @@ impl ExpIntegrator {
             for i in 0..m2 {
                 g0[i] += gs0[i] - gse[i];
             }
+            *dt_speed = t1 - *t_speed;
+            *t_speed = t1;
         }
         Ok(())
     }
@@ -1684,6 +1706,8 @@ impl ExpIntegrator {
             self.speed_terms::<K>(&md, sys.omega_c(t));
             self.r_prev.copy_from_slice(&self.r);
         }
+        self.t_speed = t;
+        self.dt_speed = hs;
         let mut tb = sys.next_break(t);
         self.enter(sys, t, tb, hs)?;
         let mut stats = IntegrationStats::default();
@@ -1693,7 +1717,6 @@ impl ExpIntegrator {
             next_out = 1;
         }
         let max_steps = (((t_end - t0) / hs) * 4.0) as u64 + 1_000_000;
-        let mut tau_prev = 0.0;
         while t < t_end - tol {
             // Next point of the step lattice t_first + k·hs after t.
             let kn = ((t - grid.t_first) / hs + 1e-7).floor() as i64 + 1;
@@ -1718,8 +1741,10 @@ impl ExpIntegrator {
             }
             let tau = t1 - t;
             let regular = (tau - hs).abs() <= 1e-9 * hs;
-            self.step::<S, K, M, NM>(sys, t1, tau, regular, tau_prev)?;
-            tau_prev = tau;
+            // The speed terms are evaluated every SPEED_STRIDE lattice points and at every
+            // contact change (where `enter` projects them into the new state's basis).
+            let exact_speed = landing || (on_lattice && kn.rem_euclid(SPEED_STRIDE) == 0);
+            self.step::<S, K, M, NM>(sys, t1, tau, regular, exact_speed)?;
             stats.steps += 1;
             stats.rhs_evals += 1;
             if stats.steps > max_steps {
