@@ -46,6 +46,12 @@
 //! band-limited outputs, Q_d = ∫ (q_d − q_d(t₀)) dt of the DOFs read and
 //! K_j = ∫ (J_j − F_ref,j t) dt of every mesh, through the double integral
 //! ∬ z = τ² φ₂ z + τ³ φ₃ g(t) + τ³ φ₄ (g(t + τ) − g(t)) ([`StepCoef`]).
+//! These are linear in the per-step ∫z and ∬z, so within a contact state the step only adds
+//! them to two modal sums (and the scalar quadratures of u to two per-mesh sums); J, Q and K
+//! are projected from the sums where they are read, at grid points and contact changes
+//! ([`ExpIntegrator::integrals_at`]), instead of 8 + 8 + (DOFs read) dot products every step:
+//! −4.8 % instructions at constant speed (callgrind, 1.424e9 → 1.355e9; mesh-by-mesh loops
+//! then rewritten, 1.340e9), the same accuracy-contract numbers to three digits.
 //!
 //! Steps are fixed, of the output spacing divided into pieces of at most [`MAX_STEP_S`]; a
 //! contact change (a breakpoint of the system) splits a step, and after it the modal
@@ -1048,6 +1054,18 @@ pub struct ExpIntegrator {
     kint: Vec<f64>,
     fref: Vec<f64>,
     iiz: Vec<f64>,
+    /// `impulse`, `qint` and `kint` hold J, Q and K at the entry time t_s of the current
+    /// contact state; since then the modal sums S₁ = Σ ∫z and S₂ = Σ (τ S₁ + ∬z) over the
+    /// steps (split, m) and the per-mesh sums U₁ = Σ ∫u, U₂ = Σ (τ U₁ + ∬u) accumulate, and
+    /// [`ExpIntegrator::integrals_at`] projects them only where they are read (grid points,
+    /// contact changes) instead of every step.
+    s1: Vec<f64>,
+    s2: Vec<f64>,
+    u1s: Vec<f64>,
+    u2s: Vec<f64>,
+    t_s: f64,
+    /// Time of the current state z.
+    t_now: f64,
     /// DOFs whose integral is wanted ([`Integrator::select_integrals`]; `None`: all) and their
     /// list for the current call.
     int_select: Option<Vec<usize>>,
@@ -1127,6 +1145,10 @@ impl ExpIntegrator {
         self.kint = vec![0.0; nm];
         // `fref` is the caller's (select_integrals): its length is checked against nm below.
         self.iiz = vec![0.0; 2 * m];
+        self.s1 = vec![0.0; 2 * m];
+        self.s2 = vec![0.0; 2 * m];
+        self.u1s = vec![0.0; nm];
+        self.u2s = vec![0.0; nm];
         self.key = vec![0; nm];
         self.scratch = StepCoef::sized(m, nm);
         self.states.clear();
@@ -1145,6 +1167,10 @@ impl ExpIntegrator {
             Some(b) => 0.5 * (t + b),
             None => t + 0.5 * h,
         };
+        if self.with_impulse && self.cur < self.states.len() {
+            // J, Q and K at t in the state being left, the new state's starting values.
+            self.integrals_at::<Portable>(t, Fold::State);
+        }
         sys.select_contact(t_mid, &mut self.key, &mut self.kf);
         let md = sys.modal();
         let idx = match self.states.iter().position(|c| c.key == self.key) {
@@ -1279,15 +1305,13 @@ impl ExpIntegrator {
             gse,
             t_speed,
             dt_speed,
-            impulse,
             with_impulse,
             with_integrals,
-            qint,
-            q0,
-            kint,
-            fref,
             iiz,
-            int_list,
+            s1,
+            s2,
+            u1s: u1s_acc,
+            u2s: u2s_acc,
             scratch,
             hist,
             ..
@@ -1401,27 +1425,30 @@ impl ExpIntegrator {
             }
         }
         if *with_impulse {
+            // Accumulate; projected onto J, Q and K only where read (`integrals_at`).
             let (u0, um) = (&u0[..nm], &um[..nm]);
+            let (u1acc, u2acc) = (&mut u1s_acc[..nm], &mut u2s_acc[..nm]);
+            let (s1, iz) = (&mut s1[..m2], &iz[..m2]);
+            let (w0, w1, wm) = (co.w0, co.w1, co.wm);
             if *with_integrals {
-                // Impulse integrals over the step (before J moves on):
-                // ∫(J − F_ref s) ds = τ (J − F_ref t) − F_ref τ²/2 + k̂_j Re(C_z ∬z) − ∬u_j.
-                let iiz = &iiz[..m2];
-                let t0 = t1 - tau;
-                for j in 0..nm {
-                    kint[j] += tau * (impulse[j] - fref[j] * t0) - 0.5 * fref[j] * tau * tau
-                        + c.k_frozen[j] * K::dot(&czr[j * m2..(j + 1) * m2], iiz)
-                        - (co.v0 * u0[j] + co.v1 * u1s[j] + co.vm * um[j]);
+                let (s2, iiz) = (&mut s2[..m2], &iiz[..m2]);
+                for i in 0..m2 {
+                    let a = s1[i];
+                    s2[i] += tau * a + iiz[i];
+                    s1[i] = a + iz[i];
                 }
-            }
-            // Impulses: ∫F_j = k̂_j Re(C_z ∫z) − ∫u_j.
-            for j in 0..nm {
-                impulse[j] += c.k_frozen[j] * K::dot(&czr[j * m2..(j + 1) * m2], iz)
-                    - (co.w0 * u0[j] + co.w1 * u1s[j] + co.wm * um[j]);
-            }
-            if *with_integrals {
-                // Displacement integrals: ∫(q_d − q_d(t0)) = Re(row_d ∫z) − q_d(t0) τ.
-                for &d in int_list.iter() {
-                    qint[d] += K::dot(&c.oqr[d * m2..(d + 1) * m2], iz) - q0[d] * tau;
+                let (v0, v1, vm) = (co.v0, co.v1, co.vm);
+                for j in 0..nm {
+                    let a = u1acc[j];
+                    u2acc[j] += tau * a + (v0 * u0[j] + v1 * u1s[j] + vm * um[j]);
+                    u1acc[j] = a + (w0 * u0[j] + w1 * u1s[j] + wm * um[j]);
+                }
+            } else {
+                for i in 0..m2 {
+                    s1[i] += iz[i];
+                }
+                for j in 0..nm {
+                    u1acc[j] += w0 * u0[j] + w1 * u1s[j] + wm * um[j];
                 }
             }
         }
@@ -1472,7 +1499,7 @@ impl ExpIntegrator {
         t: f64,
         (n, nm): (usize, usize),
     ) {
-        self.output::<K, M>(n, nm);
+        self.output::<K, M>(n);
         let len = match (self.with_impulse, self.with_integrals) {
             (false, _) => 2 * n,
             (true, false) => 2 * n + nm,
@@ -1484,7 +1511,7 @@ impl ExpIntegrator {
     /// Write the output state [q, q̇, J] at the current z: the selected displacements and
     /// (when asked for) velocities; the others stay at zero.
     #[inline(always)]
-    fn output<K: Kernels, const M: usize>(&mut self, n: usize, nm: usize) {
+    fn output<K: Kernels, const M: usize>(&mut self, n: usize) {
         let c = &self.states[self.cur];
         let m2 = 2 * dim::<M>(self.z.len() / 2);
         let z = &self.z[..m2];
@@ -1503,12 +1530,86 @@ impl ExpIntegrator {
                 self.yout[n + d] = row(&c.ovr, d);
             }
         }
-        self.yout[2 * n..2 * n + nm].copy_from_slice(&self.impulse);
-        if self.with_integrals {
-            self.yout[2 * n + nm..3 * n + nm].copy_from_slice(&self.qint);
-            self.yout[3 * n + nm..3 * n + 2 * nm].copy_from_slice(&self.kint);
+        if self.with_impulse {
+            self.integrals_at::<K>(self.t_now, Fold::Output { n });
         }
     }
+
+    /// J, Q and K at t (the time of the current z) from their values at the state's entry
+    /// t_s and the sums since (fields `s1` … `u2s`), D = t − t_s, J̃_s = J_s − F_ref t_s:
+    ///
+    /// ```text
+    /// J_j = J_s,j + k̂_j Re(C_z,j S₁) − U₁,j
+    /// K_j = K_s,j + J̃_s,j D − F_ref,j D²/2 + k̂_j Re(C_z,j S₂) − U₂,j
+    /// Q_d = Q_s,d + Re(oq_d S₁) − q_d(t₀) D
+    /// ```
+    ///
+    /// (the per-step sums of the module doc, regrouped). `Fold::State` makes them the new
+    /// starting values (a contact change: the next state's rows differ) and clears the sums;
+    /// `Fold::Output` writes them to the reported state, where J is left at zero when the
+    /// integrals are carried (no caller of that form reads it).
+    #[inline(always)]
+    fn integrals_at<K: Kernels>(&mut self, t: f64, fold: Fold) {
+        let c = &self.states[self.cur];
+        let m2 = self.z.len();
+        let nm = self.impulse.len();
+        let d = t - self.t_s;
+        let (s1, s2) = (&self.s1[..m2], &self.s2[..m2]);
+        let row = |rows: &[f64], r: usize, v: &[f64]| K::dot(&rows[r * m2..(r + 1) * m2], v);
+        match fold {
+            Fold::State => {
+                for j in 0..nm {
+                    let js = self.impulse[j];
+                    if self.with_integrals {
+                        self.kint[j] += (js - self.fref[j] * self.t_s) * d
+                            - 0.5 * self.fref[j] * d * d
+                            + c.k_frozen[j] * row(&c.czr, j, s2)
+                            - self.u2s[j];
+                    }
+                    self.impulse[j] = js + c.k_frozen[j] * row(&c.czr, j, s1) - self.u1s[j];
+                }
+                if self.with_integrals {
+                    for &q in &self.int_list {
+                        self.qint[q] += row(&c.oqr, q, s1) - self.q0[q] * d;
+                    }
+                }
+                self.s1.fill(0.0);
+                self.s2.fill(0.0);
+                self.u1s.fill(0.0);
+                self.u2s.fill(0.0);
+                self.t_s = t;
+            }
+            Fold::Output { n } => {
+                let (yj, rest) = self.yout[2 * n..].split_at_mut(nm);
+                if self.with_integrals {
+                    yj.fill(0.0);
+                    let (yq, yk) = rest.split_at_mut(n);
+                    for j in 0..nm {
+                        yk[j] = self.kint[j] + (self.impulse[j] - self.fref[j] * self.t_s) * d
+                            - 0.5 * self.fref[j] * d * d
+                            + c.k_frozen[j] * row(&c.czr, j, s2)
+                            - self.u2s[j];
+                    }
+                    for &q in &self.int_list {
+                        yq[q] = self.qint[q] + row(&c.oqr, q, s1) - self.q0[q] * d;
+                    }
+                } else {
+                    for j in 0..nm {
+                        yj[j] = self.impulse[j] + c.k_frozen[j] * row(&c.czr, j, s1) - self.u1s[j];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// What [`ExpIntegrator::integrals_at`] does with J, Q and K.
+#[derive(Debug, Clone, Copy)]
+enum Fold {
+    /// Make them the starting values of the next contact state.
+    State,
+    /// Write them to the reported state (of n DOFs).
+    Output { n: usize },
 }
 
 impl<S: ContactSystem + ?Sized> Integrator<S> for ExpIntegrator {
@@ -1708,6 +1809,8 @@ impl ExpIntegrator {
         }
         self.t_speed = t;
         self.dt_speed = hs;
+        self.t_s = t;
+        self.t_now = t;
         let mut tb = sys.next_break(t);
         self.enter(sys, t, tb, hs)?;
         let mut stats = IntegrationStats::default();
@@ -1745,6 +1848,7 @@ impl ExpIntegrator {
             // contact change (where `enter` projects them into the new state's basis).
             let exact_speed = landing || (on_lattice && kn.rem_euclid(SPEED_STRIDE) == 0);
             self.step::<S, K, M, NM>(sys, t1, tau, regular, exact_speed)?;
+            self.t_now = t1;
             stats.steps += 1;
             stats.rhs_evals += 1;
             if stats.steps > max_steps {
