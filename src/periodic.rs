@@ -260,19 +260,15 @@ pub fn simulate_periodic(
     };
     let means: Vec<Vec<f64>> = integral.iter().map(|x| box_means(x)).collect();
     // Periodicity residual over the box means of the DOFs that were computed (the last fine
-    // interval of the record has none: the comparison spans extra − 1 of them).
-    let span = extra - 1;
-    let scale = means
+    // interval of the record has none: the comparison spans extra − 1 of them) and over the
+    // point samples of the displacements the run carries (the sun and carrier rotations, for
+    // the angles): a transient that showed only there would otherwise go unseen.
+    let series: Vec<&[f64]> = means
         .iter()
-        .filter(|x| !x.is_empty())
-        .map(|x| sd(&x[..np]))
-        .fold(0.0, f64::max);
-    let mut worst = 0.0f64;
-    for x in means.iter().filter(|x| !x.is_empty()) {
-        let d2: f64 = (0..span).map(|i| (x[np + i] - x[i]).powi(2)).sum();
-        let rel = (d2 / span as f64).sqrt() / sd(&x[..np]).max(1e-6 * scale).max(f64::MIN_POSITIVE);
-        worst = worst.max(rel);
-    }
+        .chain(fine.displacement.iter())
+        .map(|x| x.as_slice())
+        .collect();
+    let worst = periodicity_residual(&series, np, extra - 1);
     if worst.is_nan() || worst > RESIDUAL_TOL {
         return Ok(Periodic::Rejected { residual: worst });
     }
@@ -489,6 +485,27 @@ fn lagrange4(table: &[f64], pos: f64) -> f64 {
         + (s + 1.0) * s * (s - 1.0) / 6.0 * y2
 }
 
+/// Periodicity residual of a run over one period of np samples: for every series with at
+/// least np + span samples, RMS over i < span of x_{np+i} − x_i relative to the series' own
+/// standard deviation over the period (floored at 1e-6 of the largest, so that a series the
+/// symmetry keeps at rest does not dominate); the worst of them. Series too short (not
+/// computed) are skipped.
+fn periodicity_residual(series: &[&[f64]], np: usize, span: usize) -> f64 {
+    let series: Vec<&[f64]> = series
+        .iter()
+        .copied()
+        .filter(|x| span > 0 && x.len() >= np + span)
+        .collect();
+    let scale = series.iter().map(|x| sd(&x[..np])).fold(0.0, f64::max);
+    let mut worst = 0.0f64;
+    for x in &series {
+        let d2: f64 = (0..span).map(|i| (x[np + i] - x[i]).powi(2)).sum();
+        let rel = (d2 / span as f64).sqrt() / sd(&x[..np]).max(1e-6 * scale).max(f64::MIN_POSITIVE);
+        worst = worst.max(rel);
+    }
+    worst
+}
+
 /// Standard deviation of a series.
 fn sd(x: &[f64]) -> f64 {
     let mean = x.iter().sum::<f64>() / x.len() as f64;
@@ -498,6 +515,25 @@ fn sd(x: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_transient_in_any_carried_series_fails_the_periodicity_check() {
+        let (np, span) = (400, 30);
+        let wave = |i: usize| (2.0 * std::f64::consts::PI * 3.0 * i as f64 / np as f64).sin();
+        let periodic: Vec<f64> = (0..np + span + 1).map(wave).collect();
+        // The same wave with a slowly decaying transient on top: not periodic.
+        let transient: Vec<f64> = (0..np + span + 1)
+            .map(|i| wave(i) + 0.1 * (-(i as f64) / 2000.0).exp())
+            .collect();
+        let at_rest = vec![1e-20; np + span + 1];
+        let not_computed: Vec<f64> = Vec::new();
+        let ok = periodicity_residual(&[&periodic, &at_rest, &not_computed], np, span);
+        assert!(ok < 1e-12, "periodic series: residual {ok:e}");
+        // A displacement series (the angles' rotations) alone carrying the transient is seen.
+        let bad = periodicity_residual(&[&periodic, &not_computed, &transient], np, span);
+        assert!(bad > RESIDUAL_TOL, "transient: residual {bad:e}");
+        assert_eq!(periodicity_residual(&[&not_computed], np, span), 0.0);
+    }
 
     #[test]
     fn sizes_and_periods() {
