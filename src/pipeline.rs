@@ -33,7 +33,7 @@
 use std::cell::RefCell;
 
 use crate::antialias::{self, AntiAlias};
-use crate::config::{CrackSite, Fault, Operating};
+use crate::config::{CrackSite, Fault, Operating, SpeedProfileKind};
 use crate::dataset::recipe::{Recipe, RunCase};
 use crate::dataset::source::{RunOutput, SampleSource, Window};
 use crate::error::{Error, Result};
@@ -236,6 +236,25 @@ pub fn severity(healthy: &FaultTables, faulted: &FaultTables, fault: Option<&Fau
 }
 
 impl SampleSource for PhysicsSource {
+    /// Simulated seconds, settling included, of the full simulations the run needs: the run
+    /// and, when faulted (or its twin's condition differs), its healthy twin; a run at
+    /// constant speed and torque comes from one period of its steady state (both of them,
+    /// [`periodic`]) and counts 0.4 of that (quickstart recipe, gearsynth 0.11.0: 0.38 s of
+    /// CPU per run at constant speed, 0.90 s at varying speed, with their twins).
+    fn relative_cost(&self, case: &RunCase) -> f64 {
+        let sim = &case.simulation;
+        let one = sim.settle_s + sim.duration_s;
+        let runs = if case.fault.is_some() || case.baseline_operating != case.operating {
+            2.0
+        } else {
+            1.0
+        };
+        let op = &case.operating;
+        let periodic =
+            op.speed_profile == SpeedProfileKind::Constant && op.torque_fluctuation_nm == 0.0;
+        runs * one * if periodic { 0.4 } else { 1.0 }
+    }
+
     fn run(&self, case: &RunCase) -> Result<RunOutput> {
         let healthy = stiffness::fault_tables(&case.gearbox, None)?;
         let tables = stiffness::fault_tables(&case.gearbox, case.fault.as_ref())?;

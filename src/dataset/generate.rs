@@ -1,9 +1,12 @@
 //! Dataset generation: sample runs, produce them in parallel, write them in order.
 //!
-//! Workers (`threads` OS threads) claim runs in increasing order; a worker may start run k
-//! only while k < (runs written) + 2·threads, so at most 2·threads runs are in flight or
-//! waiting in the reorder buffer: memory is bounded by a few runs per thread whatever the
-//! dataset size. The single writer (the calling thread) writes run k as soon as runs
+//! Workers (`threads` OS threads) claim runs group by group, in groups of B = 2·threads
+//! consecutive runs, costliest first within a group ([`SampleSource::relative_cost`]; ties
+//! in increasing order); a worker may start run k only while k < (runs written) + B, so at
+//! most B runs are in flight or waiting in the reorder buffer: memory is bounded by a few
+//! runs per thread whatever the dataset size. (Costliest first keeps a long run from starting
+//! last while the other threads idle: on the quickstart recipe, 24 runs on 2 threads, a
+//! varying-speed run costs 2.4 times a constant-speed one.) The single writer (the calling thread) writes run k as soon as runs
 //! 0..k are written. Because every run's content depends only on the master seed and its
 //! run index, the file content is the same for any thread count and any shard layout.
 
@@ -88,32 +91,41 @@ pub fn produce_run(
 /// return the error of the lowest failing run; stops early on an interrupt.
 fn preflight(
     recipe: &Recipe,
+    source: &dyn SampleSource,
     shard: Shard,
     n_local: u64,
     opts: &GenerateOptions<'_>,
-) -> Result<()> {
+) -> Result<Vec<f64>> {
     let threads = (opts.threads as u64).min(n_local).max(1);
     let interrupted = || opts.interrupt.is_some_and(|f| f.load(Ordering::SeqCst));
-    let failures: Vec<(u64, Error)> = std::thread::scope(|s| {
+    let mut cost = vec![1.0; n_local as usize];
+    let mut failures: Vec<(u64, Error)> = Vec::new();
+    std::thread::scope(|s| {
         let handles: Vec<_> = (0..threads)
             .map(|t| {
                 s.spawn(move || {
+                    let mut costs = Vec::new();
                     for k in (t..n_local).step_by(threads as usize) {
                         if interrupted() {
-                            return None;
+                            return (costs, None);
                         }
-                        if let Err(e) = recipe.sample_run(shard.index + k * shard.count) {
-                            return Some((k, e));
+                        match recipe.sample_run(shard.index + k * shard.count) {
+                            Ok(case) => costs.push((k, source.relative_cost(&case))),
+                            Err(e) => return (costs, Some((k, e))),
                         }
                     }
-                    None
+                    (costs, None)
                 })
             })
             .collect();
-        handles
-            .into_iter()
-            .filter_map(|h| h.join().unwrap_or(None))
-            .collect()
+        for h in handles {
+            if let Ok((costs, failure)) = h.join() {
+                for (k, c) in costs {
+                    cost[k as usize] = c;
+                }
+                failures.extend(failure);
+            }
+        }
     });
     if interrupted() {
         return Err(Error::Interrupted(
@@ -122,8 +134,25 @@ fn preflight(
     }
     match failures.into_iter().min_by_key(|(k, _)| *k) {
         Some((_, e)) => Err(e),
-        None => Ok(()),
+        None => Ok(cost),
     }
+}
+
+/// The order in which runs 0..n are started: groups of `group` consecutive runs, in order,
+/// each costliest first (ties in increasing run order). Starting run `order[i]` needs at most
+/// the runs before its group written, so a writer that waits for runs in increasing order
+/// never waits on a run that cannot start.
+fn start_order(cost: &[f64], group: usize) -> Vec<u64> {
+    let group = group.max(1);
+    let mut order: Vec<u64> = (0..cost.len() as u64).collect();
+    for chunk in order.chunks_mut(group) {
+        chunk.sort_by(|&a, &b| {
+            cost[b as usize]
+                .total_cmp(&cost[a as usize])
+                .then(a.cmp(&b))
+        });
+    }
+    order
 }
 
 /// Generate the dataset (or one shard of it) into `out`, atomically.
@@ -155,7 +184,7 @@ pub fn generate(
     // a unit gearbox out of range): bad input fails in seconds, not after hours. Severity by
     // design makes a draw cost stiffness tables (≈ 3 ms each), so the threads share the work;
     // the error reported is that of the lowest failing run, whatever the thread count.
-    preflight(recipe, shard, n_local, opts)?;
+    let cost = preflight(recipe, source, shard, n_local, opts)?;
     let mut writer = DatasetWriter::create(
         out,
         FileInfo {
@@ -169,6 +198,7 @@ pub fn generate(
     let schema = LabelSchema::builtin();
     let threads = opts.threads;
     let max_ahead = 2 * threads as u64;
+    let order = start_order(&cost, max_ahead as usize);
     let next = AtomicU64::new(0);
     let compute_ns = AtomicU64::new(0);
     let cancel = AtomicBool::new(false);
@@ -180,12 +210,13 @@ pub fn generate(
         for _ in 0..threads {
             let tx = tx.clone();
             let (next, cancel, written, cv) = (&next, &cancel, &written, &cv);
-            let compute_ns = &compute_ns;
+            let (compute_ns, order) = (&compute_ns, &order);
             s.spawn(move || loop {
-                let k = next.fetch_add(1, Ordering::SeqCst);
-                if k >= n_local || cancel.load(Ordering::SeqCst) {
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                if i >= n_local || cancel.load(Ordering::SeqCst) {
                     break;
                 }
+                let k = order[i as usize];
                 {
                     let mut w = written.lock().unwrap_or_else(|p| p.into_inner());
                     while k >= *w + max_ahead && !cancel.load(Ordering::SeqCst) {
@@ -267,4 +298,27 @@ pub fn generate(
         samples: total,
         splits,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::start_order;
+
+    #[test]
+    fn runs_start_costliest_first_within_each_group() {
+        let cost = [1.0, 3.0, 2.0, 3.0, 0.5, 5.0, 1.0];
+        // Groups of 3: [0, 1, 2], [3, 4, 5], [6].
+        assert_eq!(start_order(&cost, 3), vec![1, 2, 0, 5, 3, 4, 6]);
+        // Equal costs keep the run order; a group of one is the plain order.
+        assert_eq!(start_order(&[1.0; 5], 2), vec![0, 1, 2, 3, 4]);
+        assert_eq!(start_order(&cost, 1), (0..7).collect::<Vec<u64>>());
+        // Every run exactly once, each within its own group.
+        let order = start_order(&cost, 4);
+        for (i, &k) in order.iter().enumerate() {
+            assert_eq!(k as usize / 4, i / 4);
+        }
+        let mut sorted = order.clone();
+        sorted.sort();
+        assert_eq!(sorted, (0..7).collect::<Vec<u64>>());
+    }
 }

@@ -51,4 +51,12 @@ pub struct RunOutput {
 pub trait SampleSource: Sync {
     /// Simulate and measure one run.
     fn run(&self, case: &RunCase) -> Result<RunOutput>;
+
+    /// Rough cost of [`SampleSource::run`] for `case`, in any unit common to all runs: only
+    /// the order in which [`crate::dataset::generate`] starts runs depends on it (costliest
+    /// first within each group of runs it may hold at once, so that no long run starts last),
+    /// never their content. All runs cost the same unless a source says otherwise.
+    fn relative_cost(&self, _case: &RunCase) -> f64 {
+        1.0
+    }
 }
