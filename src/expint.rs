@@ -74,8 +74,10 @@
 //!
 //! **Cost** (`valgrind --tool=callgrind`, deterministic, unlike wall time on the shared machine;
 //! `examples/sim_profile.rs`, one simulated second of chen2013 on the dataset path, i.e. the
-//! band-limited series the default housing sensors read): 1.42e9 instructions at constant
-//! speed and 1.89e9 on a +200 rpm ramp with gearsynth 0.10.0 (1.44e9 and 1.90e9 with 0.9.0,
+//! band-limited series the default housing sensors read): 1.34e9 instructions at constant
+//! speed and 1.59e9 on a +200 rpm ramp with gearsynth 0.11.0 (the speed terms every second
+//! lattice point and the integrals from modal sums, above: −5.9 % and −15.7 % from 0.10.0's
+//! 1.42e9 and 1.89e9; 1.44e9 and 1.90e9 with 0.9.0,
 //! which still stored the mesh impulses; 0.9.0 made the outputs derivatives of the integrals
 //! Q and K: the double integral ∬z, one more dot per mesh and one per DOF read each step,
 //! +18 % and +13 % over 0.8.0's 1.22e9 and 1.69e9, same session), against
@@ -97,8 +99,8 @@
 //!   ([`cached_contact`]) that a faulted run and its healthy twin share.
 //!
 //! A regular step was ≈ 5 700 instructions in 0.8.0 (≈ 4 000 flops: the mesh system, the
-//! predictor, the mesh input and the impulse quadrature, and every second step the outputs)
-//! and is ≈ 6 700 with the integrals. The 20×
+//! predictor, the mesh input and the impulse quadrature, and every second step the outputs),
+//! ≈ 6 700 with the integrals in 0.10.0 and is ≈ 6 200 in 0.11.0 at constant speed. The 20×
 //! real-time goal (≤ 50 ms per simulated second) would need ≈ 300 ns per step at this step
 //! length, or a step of 1/80 000 s with a more accurate treatment of the within-step stiffness
 //! variation; neither is done.
