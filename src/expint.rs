@@ -95,8 +95,19 @@
 //!   acting on z ([`Contact`] `rg`, `rk`) instead of rebuilding (η, η̇) every step;
 //! - φ-functions by a backward recurrence, the mesh system without pivoting ([`solve_dense`]),
 //!   eigenvectors by inverse iteration on the m × m quadratic pencil (≈ 9.5 M instructions per
-//!   contact state instead of 18.7 M), and a per-thread cache of contact states
-//!   ([`cached_contact`]) that a faulted run and its healthy twin share.
+//!   contact state instead of 18.7 M; ≈ 7.9 M since the eigenvector residual is taken on the
+//!   pencil and the conditioning of V checked on a probe vector instead of the full V⁻¹ V,
+//!   same bits), and a per-thread cache of contact states ([`cached_contact`]) that a faulted
+//!   run and its healthy twin share. A cracked run meets many states (a cracked tooth in
+//!   contact is a class of its own, [`crate::simulate::frozen_classes`]): the quickstart
+//!   builds 1 002 in 24 runs (9 to 82 per run), ≈ 12 % of its CPU time.
+//!
+//! Measured and not shipped (2026-12-24): the rows of V⁻¹ from left eigenvectors
+//! (Q(λ)ᵀ y = 0 on the same LU factors, rows uᵀ/(uᵀv)) instead of inverting V. It saved a
+//! further 2.3 M instructions per state, but the rows agree with V's exact inverse only to
+//! 2e-9 (median; 3e-8 worst) of their size on the quickstart's states, so that
+//! V⁻¹ V = I holds to 7e-9 instead of 1e-15, and close eigenvalue pairs of five planets
+//! (relative distance 3e-7) need the exact inverse anyway.
 //!
 //! A regular step was ≈ 5 700 instructions in 0.8.0 (≈ 4 000 flops: the mesh system, the
 //! predictor, the mesh input and the impulse quadrature, and every second step the outputs),
@@ -512,7 +523,7 @@ impl StepCoef {
 
     /// Fill for step τ and contact state `c`, linear or quadratic input (no allocation).
     #[inline(always)]
-    fn fill(&mut self, tau: f64, c: &Contact, nm: usize, quadratic: bool) {
+    fn fill<K: Kernels>(&mut self, tau: f64, c: &Contact, nm: usize, quadratic: bool) {
         self.tau = tau;
         self.quadratic = quadratic;
         let m = c.lam.len();
@@ -574,7 +585,7 @@ impl StepCoef {
             (0.5 * tau, 0.5 * tau, 0.0)
         };
         for (g, p) in self.g.iter_mut().zip(c.pg.chunks_exact(2 * m)) {
-            *g = dot(p, &self.a1);
+            *g = K::dot(p, &self.a1);
         }
         debug_assert_eq!(self.g.len(), nm * nm);
     }
@@ -660,7 +671,6 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
     // Q(λ) x = (λ² I + λ D̃ + K̃) x = 0, and each iteration factors an m × m matrix instead of a
     // 2m × 2m one (8× fewer operations; the diagonalisation of a contact state is then
     // dominated by the Schur form and V⁻¹).
-    let ac: DMatrix<C64> = a.map(|x| C64::new(x, 0.0));
     let anorm = a.norm();
     let kt = DMatrix::<C64>::from_fn(m, m, |i, k| C64::new(-a[(m + i, k)], 0.0));
     let dt = DMatrix::<C64>::from_fn(m, m, |i, k| C64::new(-a[(m + i, m + k)], 0.0));
@@ -708,7 +718,10 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
             );
         let s = full.norm();
         full /= C64::new(s, 0.0);
-        let res = (&ac * &full - &full * l).norm() / anorm;
+        // ‖A v − λ v‖ for v = (x, λx)/s is ‖Q(λ) x‖/s (the first block row cancels), an m × m
+        // product instead of a 2m × 2m one.
+        let qx = &kt * &x + (&dt * &x) * l + &x * (l * l);
+        let res = qx.norm() / s / anorm;
         let limit = if cluster.is_empty() { 1e-9 } else { 1e-6 };
         if res.is_nan() || res >= limit {
             return Err(fail(format!("eigenvector residual {res:e} at λ = {l}")));
@@ -723,13 +736,16 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
         .clone()
         .try_inverse()
         .ok_or_else(|| fail("eigenvector matrix is singular".into()))?;
-    let id_err = (&vinv * &vfull - DMatrix::<C64>::identity(2 * m, 2 * m))
-        .iter()
-        .map(|c| c.norm())
-        .fold(0.0, f64::max);
+    // Conditioning: a probe vector r sent through V and back through V⁻¹ (two matrix–vector
+    // products instead of the full V⁻¹ V, 2m times the work; an ill-conditioned V fails both).
+    let probe = nalgebra::DVector::<C64>::from_fn(2 * m, |i, _| {
+        C64::new((0.37 * i as f64 + 0.2).cos(), (0.91 * i as f64 + 0.5).sin())
+    });
+    let cmax = |v: &nalgebra::DVector<C64>| v.iter().map(|c| c.norm()).fold(0.0, f64::max);
+    let id_err = cmax(&(&vinv * (&vfull * &probe) - &probe)) / cmax(&probe);
     if id_err.is_nan() || id_err >= 1e-7 {
         return Err(fail(format!(
-            "eigenvector matrix is ill-conditioned (‖V⁻¹V − I‖ = {id_err:e})"
+            "eigenvector matrix is ill-conditioned (probe error of V⁻¹ V: {id_err:e})"
         )));
     }
     let l: Vec<C64> = (0..m)
@@ -826,9 +842,9 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
         c.rk = rk;
     }
     let mut reg = StepCoef::sized(m, nm);
-    reg.fill(h, &c, nm, false);
+    reg.fill::<Portable>(h, &c, nm, false);
     let mut quad = StepCoef::sized(m, nm);
-    quad.fill(h, &c, nm, true);
+    quad.fill::<Portable>(h, &c, nm, true);
     c.reg = reg;
     c.quad = quad;
     Ok(c)
@@ -1277,7 +1293,7 @@ impl ExpIntegrator {
         let m2 = 2 * m;
         if !regular {
             let c = &self.states[self.cur];
-            self.scratch.fill(tau, c, nm, false);
+            self.scratch.fill::<K>(tau, c, nm, false);
         }
         // Disjoint borrows of the work buffers, as slices of their exact lengths (no bounds
         // checks or reloads of the vector headers in the loops below).
