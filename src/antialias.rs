@@ -343,7 +343,6 @@ pub fn simulate_outputs(
         impulse_integral,
         force_ref,
         integral_ref,
-        ..
     } = simulate::simulate_fine(
         gb,
         tables,

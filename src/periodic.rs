@@ -231,7 +231,6 @@ pub fn simulate_periodic(
         impulse_integral,
         force_ref,
         integral_ref,
-        ..
     } = simulate::simulate_fine(
         gb,
         tables,
@@ -478,8 +477,13 @@ fn lagrange4(table: &[f64], pos: f64) -> f64 {
     let l = table.len();
     let i = pos.floor() as usize;
     let s = pos - i as f64;
-    let at = |j: isize| table[(i as isize + j).rem_euclid(l as isize) as usize];
-    let (ym, y0, y1, y2) = (at(-1), at(0), at(1), at(2));
+    let (ym, y0, y1, y2) = if i >= 1 && i + 2 < l {
+        // Away from the ends the nodes are contiguous.
+        (table[i - 1], table[i], table[i + 1], table[i + 2])
+    } else {
+        let at = |j: isize| table[(i as isize + j).rem_euclid(l as isize) as usize];
+        (at(-1), at(0), at(1), at(2))
+    };
     -s * (s - 1.0) * (s - 2.0) / 6.0 * ym + (s + 1.0) * (s - 1.0) * (s - 2.0) / 2.0 * y0
         - (s + 1.0) * s * (s - 2.0) / 2.0 * y1
         + (s + 1.0) * s * (s - 1.0) / 6.0 * y2
