@@ -3,6 +3,11 @@
 //! the quickstart recipe: healthy and faulted at constant speed (the healthy twin from its
 //! periodic steady state) and faulted at varying speed (the twin a second full simulation).
 //! Samples per second per core = 1 / (time per run / windows per run).
+//!
+//! Criterion repeats one run, so after the first iteration its contact states come from the
+//! integrator's per-thread cache; in a dataset every run has a new model and diagonalises its
+//! states again (the quickstart: 1 002 states in 24 runs). The `cold` cases empty the cache
+//! before each iteration and so measure a run as the generator meets it.
 
 use std::hint::black_box;
 
@@ -44,6 +49,14 @@ fn bench(c: &mut Criterion) {
         g.bench_function(format!("{name}, one 1 s 20 kHz window"), |b| {
             b.iter(|| source.run(black_box(&case)).unwrap())
         });
+        if case.fault.is_some() {
+            g.bench_function(format!("{name}, one 1 s 20 kHz window, cold"), |b| {
+                b.iter(|| {
+                    gearsynth::expint::clear_state_cache();
+                    source.run(black_box(&case)).unwrap()
+                })
+            });
+        }
     }
     g.finish();
 }

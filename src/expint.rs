@@ -897,6 +897,13 @@ fn fingerprint(md: &ModalModel) -> u64 {
     h.finish()
 }
 
+/// Empty this thread's cache of contact states. Results do not depend on the cache (a state is
+/// a pure function of its model and key); this is for benchmarks that measure a run as a
+/// dataset meets it, whose model is new, so that every state is diagonalised again.
+pub fn clear_state_cache() {
+    STATE_CACHE.with(|c| c.borrow_mut().clear());
+}
+
 /// The state of `key` from this thread's cache, or built ([`build_contact`], a pure function
 /// of its inputs, so a cached state is the same bits as a new one) and cached.
 fn cached_contact(md: &ModalModel, fp: u64, key: &[u16], kf: &[f64], h: f64) -> Result<Contact> {
