@@ -1,12 +1,14 @@
 //! Dataset generation: sample runs, produce them in parallel, write them in order.
 //!
-//! Workers (`threads` OS threads) claim runs group by group, in groups of B = 2·threads
+//! Workers (`threads` OS threads) claim runs group by group, in groups of B = 4·threads
 //! consecutive runs, costliest first within a group ([`SampleSource::relative_cost`]; ties
 //! in increasing order); a worker may start run k only while k < (runs written) + B, so at
 //! most B runs are in flight or waiting in the reorder buffer: memory is bounded by a few
 //! runs per thread whatever the dataset size. (Costliest first keeps a long run from starting
 //! last while the other threads idle: on the quickstart recipe, 24 runs on 2 threads, a
-//! varying-speed run costs 2.4 times a constant-speed one.) The single writer (the calling thread) writes run k as soon as runs
+//! varying-speed run costs 2.4 times a constant-speed one. With B = 2·threads a long run at
+//! the head of the window stalled the other thread: quickstart 1.75–1.82 s against 1.69–1.71 s
+//! with 4·threads and 1.66–1.73 s with 8·threads, three alternating rounds, same peak RSS.) The single writer (the calling thread) writes run k as soon as runs
 //! 0..k are written. Because every run's content depends only on the master seed and its
 //! run index, the file content is the same for any thread count and any shard layout.
 
@@ -197,7 +199,7 @@ pub fn generate(
     let total = writer.n_samples() as u64;
     let schema = LabelSchema::builtin();
     let threads = opts.threads;
-    let max_ahead = 2 * threads as u64;
+    let max_ahead = 4 * threads as u64;
     let order = start_order(&cost, max_ahead as usize);
     let next = AtomicU64::new(0);
     let compute_ns = AtomicU64::new(0);
