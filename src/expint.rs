@@ -100,14 +100,16 @@
 //!   same bits), and a per-thread cache of contact states ([`cached_contact`]) that a faulted
 //!   run and its healthy twin share. A cracked run meets many states (a cracked tooth in
 //!   contact is a class of its own, [`crate::simulate::frozen_classes`]): the quickstart
-//!   builds 1 002 in 24 runs (9 to 82 per run), ≈ 12 % of its CPU time.
+//!   builds 1 002 in 24 runs (9 to 82 per run), 17 % of its instructions (callgrind, one
+//!   thread: 7.9e9 of 4.60e10; the Schur form 2.5 M a state, V⁻¹ 1.8 M, the pencil's LU 1.2 M).
 //!
 //! Measured and not shipped (2026-12-24): the rows of V⁻¹ from left eigenvectors
 //! (Q(λ)ᵀ y = 0 on the same LU factors, rows uᵀ/(uᵀv)) instead of inverting V. It saved a
 //! further 2.3 M instructions per state, but the rows agree with V's exact inverse only to
 //! 2e-9 (median; 3e-8 worst) of their size on the quickstart's states, so that
 //! V⁻¹ V = I holds to 7e-9 instead of 1e-15, and close eigenvalue pairs of five planets
-//! (relative distance 3e-7) need the exact inverse anyway.
+//! (relative distance 3e-7) need the exact inverse anyway. Nor faer 0.22's eigenvalues in
+//! place of nalgebra's Schur form: 3.65 M instructions a state against 2.55 M.
 //!
 //! A regular step was ≈ 5 700 instructions in 0.8.0 (≈ 4 000 flops: the mesh system, the
 //! predictor, the mesh input and the impulse quadrature, and every second step the outputs),
