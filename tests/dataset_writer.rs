@@ -403,10 +403,11 @@ fn error_mid_run_leaves_no_file() {
         assert!(e.to_string().contains("synthetic failure at run 13"), "{e}");
         assert!(!out.exists(), "a file was left at the output path");
         no_leftovers(dir.path());
-        // Bounded look-ahead: workers stop soon after the failure.
+        // Bounded look-ahead: workers stop soon after the failure (a run starts at most
+        // 4·threads ahead of the writer).
         let produced = src.produced.load(std::sync::atomic::Ordering::SeqCst);
         assert!(
-            produced <= 13 + 2 * threads as u64,
+            produced <= 13 + 4 * threads as u64,
             "produced {produced} runs"
         );
     }
