@@ -1183,7 +1183,7 @@ impl ExpIntegrator {
 
     /// Enter the contact state of the segment after t (y holds the state (η, η̇) at t):
     /// rotate the modal coordinates and recompute the input at t on the new pieces.
-    fn enter<S: ContactSystem + ?Sized>(
+    fn enter<S: ContactSystem + ?Sized, K: Kernels>(
         &mut self,
         sys: &mut S,
         t: f64,
@@ -1196,7 +1196,7 @@ impl ExpIntegrator {
         };
         if self.with_impulse && self.cur < self.states.len() {
             // J, Q and K at t in the state being left, the new state's starting values.
-            self.integrals_at::<Portable>(t, Fold::State);
+            self.integrals_at::<K>(t, Fold::State);
         }
         sys.select_contact(t_mid, &mut self.key, &mut self.kf);
         let md = sys.modal();
@@ -1214,25 +1214,25 @@ impl ExpIntegrator {
         let m = md.modes;
         for i in 0..m {
             let row = i * 2 * m..(i + 1) * 2 * m;
-            self.z[i] = dot(&c.lre[row.clone()], &self.y);
-            self.z[m + i] = dot(&c.lim[row], &self.y);
+            self.z[i] = K::dot(&c.lre[row.clone()], &self.y);
+            self.z[m + i] = K::dot(&c.lim[row], &self.y);
         }
-        self.input_at(sys, t);
+        self.input_at::<S, K>(sys, t);
         Ok(())
     }
 
     /// u(t) and g(t) of the current state from z (and r from y) at t.
-    fn input_at<S: ContactSystem + ?Sized>(&mut self, sys: &mut S, t: f64) {
+    fn input_at<S: ContactSystem + ?Sized, K: Kernels>(&mut self, sys: &mut S, t: f64) {
         let (m, nm, constant) = {
             let md = sys.modal();
             (md.modes, md.meshes, md.constant_speed)
         };
         let c = &self.states[self.cur];
-        let hv = dot(&c.chr, &self.z);
+        let hv = K::dot(&c.chr, &self.z);
         let torque = sys.torque(t);
         sys.mesh_state(t, hv, &mut self.k, &mut self.e);
         for j in 0..nm {
-            let d = dot(&c.czr[2 * j * m..2 * (j + 1) * m], &self.z);
+            let d = K::dot(&c.czr[2 * j * m..2 * (j + 1) * m], &self.z);
             self.u0[j] = -(self.k[j] - c.k_frozen[j]) * d + self.k[j] * self.e[j];
         }
         for (g, b) in self.g0.iter_mut().zip(&c.bt) {
@@ -1242,10 +1242,10 @@ impl ExpIntegrator {
             // The speed part in this state's coordinates, now and one step back.
             for i in 0..m {
                 let row = i * m..(i + 1) * m;
-                self.gs0[i] = dot(&c.lvre[row.clone()], &self.r);
-                self.gs0[m + i] = dot(&c.lvim[row.clone()], &self.r);
-                self.gsp[i] = dot(&c.lvre[row.clone()], &self.r_prev);
-                self.gsp[m + i] = dot(&c.lvim[row], &self.r_prev);
+                self.gs0[i] = K::dot(&c.lvre[row.clone()], &self.r);
+                self.gs0[m + i] = K::dot(&c.lvim[row.clone()], &self.r);
+                self.gsp[i] = K::dot(&c.lvre[row.clone()], &self.r_prev);
+                self.gsp[m + i] = K::dot(&c.lvim[row], &self.r_prev);
             }
             for (g, v) in self.g0.iter_mut().zip(&self.gs0) {
                 *g += v;
@@ -1839,7 +1839,7 @@ impl ExpIntegrator {
         self.t_s = t;
         self.t_now = t;
         let mut tb = sys.next_break(t);
-        self.enter(sys, t, tb, hs)?;
+        self.enter::<S, K>(sys, t, tb, hs)?;
         let mut stats = IntegrationStats::default();
         let mut next_out = 0usize;
         if grid.n > 0 && (grid.t_first - t).abs() <= tol {
@@ -1858,7 +1858,7 @@ impl ExpIntegrator {
                     // A breakpoint at the current time: enter the next state without stepping.
                     self.state_y::<K>();
                     tb = sys.next_break(b.max(t));
-                    self.enter(sys, t, tb, hs)?;
+                    self.enter::<S, K>(sys, t, tb, hs)?;
                     continue;
                 }
                 if b < t1 - tol {
@@ -1894,7 +1894,7 @@ impl ExpIntegrator {
             if landing {
                 self.state_y::<K>();
                 tb = sys.next_break(t);
-                self.enter(sys, t, tb, hs)?;
+                self.enter::<S, K>(sys, t, tb, hs)?;
             }
         }
         while next_out < grid.n {
