@@ -943,9 +943,10 @@ fn cached_contact(md: &ModalModel, fp: u64, key: &[u16], kf: &[f64], h: f64) -> 
 /// (row-sum norm on the quickstart recipe, 2026-12-24: below 1e-3 in 13 % of the steps,
 /// 1e-3 to 1e-2 in 86 %, 1e-2 to 1e-1 in 0.5 %), so it is strongly diagonally dominant and
 /// needs no pivoting (a Neumann series would need about 7 terms for full precision at
-/// 5e-3, more work than the elimination): the mesh counts of 3 to 6 planets (6, 8, 10, 12) are eliminated without row
-/// exchanges on a fixed-size stack copy that the compiler unrolls, and any other size, or a
-/// matrix with a pivot below 1/2 in magnitude, goes to [`solve_general`] (partial pivoting).
+/// 5e-3, more work than the elimination): the mesh counts of 3 to 6 planets (6, 8, 10, 12)
+/// are eliminated without row exchanges on a fixed-size stack copy that the compiler
+/// unrolls, and any other size, or a matrix with a pivot below 1/2 in magnitude, goes to
+/// [`solve_general`] (partial pivoting).
 #[inline(always)]
 fn solve_dense(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
     let done = match n {

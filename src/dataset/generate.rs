@@ -8,9 +8,10 @@
 //! last while the other threads idle: on the quickstart recipe, 24 runs on 2 threads, a
 //! varying-speed run costs 2.4 times a constant-speed one. With B = 2·threads a long run at
 //! the head of the window stalled the other thread: quickstart 1.75–1.82 s against 1.69–1.71 s
-//! with 4·threads and 1.66–1.73 s with 8·threads, three alternating rounds, same peak RSS.) The single writer (the calling thread) writes run k as soon as runs
-//! 0..k are written. Because every run's content depends only on the master seed and its
-//! run index, the file content is the same for any thread count and any shard layout.
+//! with 4·threads and 1.66–1.73 s with 8·threads, three alternating rounds, same peak RSS.)
+//! The single writer (the calling thread) writes run k as soon as runs 0..k are written.
+//! Because every run's content depends only on the master seed and its run index, the file
+//! content is the same for any thread count and any shard layout.
 
 use std::collections::BTreeMap;
 use std::path::Path;
