@@ -11,7 +11,7 @@
 //! `2·half + 1` taps, h_j = (2 f_c/f_in) sinc(2 f_c j/f_in) w_j, normalised to unit DC gain,
 //! cut-off f_c = `cutoff_fraction`·f_s (default 0.45 f_s: −6 dB at 9 kHz for f_s = 20 kHz,
 //! pass band to ≈ 0.4 f_s). Only the kept outputs are computed (polyphase in effect):
-//! y[k] = Σ_j h_j x[kR + half − j] on a fine record padded by `half` samples on each side, so
+//! `y[k] = Σ_j h_j x[kR + half − j]` on a fine record padded by `half` samples on each side, so
 //! the output is exactly time-aligned with the point samples (zero phase) and free of edge
 //! transients. Angles and mesh stiffnesses are states, not measured signals: they are picked,
 //! not filtered.
@@ -302,7 +302,7 @@ pub fn simulate(
     simulate_outputs(gb, tables, op, sim, aa, None)
 }
 
-/// [`simulate`], filtering only the series of `outputs` (all when `None`) and leaving the other
+/// [`simulate()`], filtering only the series of `outputs` (all when `None`) and leaving the other
 /// displacement, velocity, acceleration and mesh-force series empty. Angles and mesh
 /// stiffnesses are always there. The sensor model needs 15 of 71 series of a four-planet
 /// gearbox ([`crate::sensor::required_outputs`]); the filters are ≈ 10 % of a run's cost when

@@ -1,5 +1,5 @@
 //! `gearsynth generate RECIPE --out F.h5 [--threads N] [--shard I/N]`: a thin shell over
-//! [`crate::dataset::generate`] with a progress bar (samples/s, ETA).
+//! [`crate::dataset::generate()`] with a progress bar (samples/s, ETA).
 //!
 //! The recipe, the shard and the output path are all checked before any simulation; bad input
 //! exits with status 2 and leaves no output file. An existing output is replaced only with

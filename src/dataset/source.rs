@@ -22,7 +22,7 @@ pub struct Window {
     pub tach: Option<Vec<f32>>,
     /// Feature rows (same groups, in the same order, for every window of every run).
     pub features: Vec<FeatureRow>,
-    /// Extra per-window metadata (name, value), stored in /meta/<name> (same names every run).
+    /// Extra per-window metadata (name, value), stored in `/meta/<name>` (same names every run).
     pub meta: Vec<(String, f64)>,
 }
 
@@ -53,7 +53,7 @@ pub trait SampleSource: Sync {
     fn run(&self, case: &RunCase) -> Result<RunOutput>;
 
     /// Rough cost of [`SampleSource::run`] for `case`, in any unit common to all runs: only
-    /// the order in which [`crate::dataset::generate`] starts runs depends on it (costliest
+    /// the order in which [`crate::dataset::generate()`] starts runs depends on it (costliest
     /// first within each group of runs it may hold at once, so that no long run starts last),
     /// never their content. All runs cost the same unless a source says otherwise.
     fn relative_cost(&self, _case: &RunCase) -> f64 {

@@ -299,7 +299,7 @@ pub fn windowed_sun_average(
 /// McFadden's windowed average of one planet (McFadden 1991): the record weighted by that
 /// planet's window w_n (as in [`windowed_sun_average`]) and averaged over the planet's spin
 /// with `resampler` (built on (Z_s/Z_p)(θ_s − θ_c)):
-/// x̄_n(γ) = TSA[w_n x](γ) / TSA[w_n](γ). A planet-tooth fault of planet n shows in its own
+/// `x̄_n(γ) = TSA[w_n x](γ) / TSA[w_n](γ)`. A planet-tooth fault of planet n shows in its own
 /// average and is diluted in the others'. Same coverage and return value.
 pub fn windowed_planet_average(
     resampler: &AngleResampler,

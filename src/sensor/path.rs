@@ -173,7 +173,7 @@ pub fn warmup_len(modes: &[Mode], fs_hz: f64, n: usize) -> usize {
 }
 
 /// Filter `x` through `bq` into `out`, starting from the state reached by running the section
-/// over the time-reversed first `warmup` samples x[warmup], …, x[1] (an even extension of the
+/// over the time-reversed first `warmup` samples `x[warmup], …, x[1]` (an even extension of the
 /// record, as in zero-phase filtering pads): the start-up transient of a lightly damped mode is
 /// then that of a small slope discontinuity instead of a step from rest.
 pub fn filter_warm(mut bq: Biquad, x: &[f64], warmup: usize, out: &mut [f64]) {
