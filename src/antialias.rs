@@ -56,6 +56,11 @@ use crate::signals::{OutputSet, SimResult};
 use crate::simulate;
 use crate::stiffness::FaultTables;
 
+/// Default oversampling factor R of the integration output: 4, an 80 kHz grid for a 20 kHz
+/// output, three exponential-integrator steps of [`crate::expint::MAX_STEP_S`] per two grid
+/// spacings.
+pub const DEFAULT_OVERSAMPLING: usize = 4;
+
 /// Anti-aliasing settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AntiAlias {
@@ -72,8 +77,8 @@ impl Default for AntiAlias {
     /// by ≈ 30 dB (11.5 kHz) to ≥ 60 dB (≥ 13 kHz) before decimation to 20 kHz.
     fn default() -> Self {
         Self {
-            oversampling: 4,
-            half_taps: 48,
+            oversampling: DEFAULT_OVERSAMPLING,
+            half_taps: 12 * DEFAULT_OVERSAMPLING,
             cutoff_fraction: 0.45,
         }
     }

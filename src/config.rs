@@ -304,7 +304,7 @@ pub enum IntegratorKind {
     /// Adaptive Dormand–Prince 5(4) at `rtol` ([`crate::integrate`]): the reference, with an
     /// error estimate; `rtol` applies to it only.
     Dopri5,
-    /// Exponential integrator, exact per contact state, fixed step of at most 1/160 000 s
+    /// Exponential integrator, exact per contact state, fixed step of at most 1/120 000 s
     /// ([`crate::expint`]): the default. Meets the accuracy contract of
     /// `tests/accuracy_contract.rs` with 1.7× fewer instructions than DOPRI5 at its default
     /// tolerance on the band-limited dataset path.

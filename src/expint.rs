@@ -33,7 +33,7 @@
 //! The mesh part of g(t + τ) depends on the new state through the mesh deflections: it is
 //! solved implicitly, an nm × nm linear system in the nm mesh deflections δ_j = w_jᵀη
 //! (nm = 2N meshes). The speed terms are small (Ω h ≈ 10⁻⁴) and taken explicitly: evaluated
-//! from z every [`SPEED_STRIDE`] = 2 lattice points (80 kHz for a 20 kHz output) and at every
+//! from z every [`SPEED_STRIDE`] = 2 lattice points (60 kHz at the 1/120 000 s step) and at every
 //! contact change, and linearly extrapolated from the last two evaluations in between. Their
 //! share of the response is of order 2(Ω − Ω_r)/ω ≈ 10⁻³ for a 1 kHz mode, so sampling them at
 //! half the step rate changed the accuracy contract's ramp and fluctuation cases by ≤ 1e-5
@@ -53,24 +53,37 @@
 //! −4.8 % instructions at constant speed (callgrind, 1.424e9 → 1.355e9; mesh-by-mesh loops
 //! then rewritten, 1.340e9), the same accuracy-contract numbers to three digits.
 //!
-//! Steps are fixed, of the output spacing divided into pieces of at most [`MAX_STEP_S`]; a
-//! contact change (a breakpoint of the system) splits a step, and after it the modal
-//! coordinates are rotated into the new state's basis, z ← L₊,new · 2 Re(V₊,old z). Contact
-//! states recur (the healthy mesh cycle has 8 for the paper's gearbox), so each is
-//! diagonalised once per run and cached; the frozen stiffness of a mesh depends only on the
-//! class of its piece (number of tooth pairs in contact), not on the tooth, so a cracked tooth
-//! adds no states: its deviation is part of the implicit mesh input.
+//! Steps are fixed: p equal steps of at most [`MAX_STEP_S`] per two output spacings, on a
+//! lattice anchored at the first grid point. On the 80 kHz grid of a 20 kHz output p = 3, so
+//! every second grid point lies in the middle of a step; it is reported from the step's dense
+//! output (`MidCoef`: the same input polynomial evaluated at τ/2), which costs a few vector
+//! updates instead of a step of its own. A contact change (a breakpoint of the system) splits
+//! a step, and a split step that contains a grid position t_first + i·dt ends there too (for
+//! every integer i, also before and after the grid, so that the steps of a period do not
+//! depend on where the record starts: the periodic form of [`crate::periodic`] compares one
+//! period with the next to 1e-10). After a contact change the modal coordinates are rotated
+//! into the new state's basis, z ← L₊,new · 2 Re(V₊,old z). Contact states recur (the healthy
+//! mesh cycle has 8 for the paper's gearbox), so each is diagonalised once per run and cached;
+//! the frozen stiffness of a mesh depends on the class of its piece (number of tooth pairs in
+//! contact), and a cracked tooth in contact, more than 1 % off its class, is a class of its own
+//! ([`crate::simulate::frozen_classes`]).
 //!
 //! There is no error estimate: accuracy is checked against DOPRI5 at rtol 1e-9 in
 //! `tests/accuracy_contract.rs`. Per step the method does not allocate (contact states are
 //! built, and allocate, only when first met).
 //!
-//! **Accuracy (measured 2026-12-17, nine cases of the accuracy contract, worst channel).** With
-//! the quadratic input form ([`StepCoef`]) at [`MAX_STEP_S`] = 1/160 000 s the method meets the
-//! contract everywhere: waveform ≤ 7.9e-4, mesh lines ≤ 3.8e-3 (N = 5; healthy 3.3e-4 /
-//! 1.3e-3, against 5.5e-4 / 2.3e-3 with the linear form). At 1/80 000 s it does not (sun
-//! Crack2 H lines 1.9e-2, N = 5 1.3e-2, healthy 7.4e-3): the ringing of k_j(t) δ_j after each
-//! contact change is not polynomial over a step.
+//! **Accuracy (nine cases of the accuracy contract, worst channel).** With the quadratic input
+//! form (`StepCoef`) the method meets the contract at [`MAX_STEP_S`] = 1/120 000 s (default
+//! since gearsynth 0.12, measured 2026-12-24): waveform ≤ 1.6e-3, mesh lines ≤ 6.4e-3 (N = 5;
+//! healthy 6.6e-4 / 2.7e-3; ending a step at each midpoint grid point instead of the dense
+//! output, 25 % more steps, gave 1.6e-3 / 6.2e-3, healthy 5.2e-4 / 1.5e-3). At 1/160 000 s (0.5 to 0.11, measured 2026-12-17): waveform
+//! ≤ 7.9e-4, mesh lines ≤ 3.8e-3 (N = 5; healthy 3.3e-4 / 1.3e-3, against 5.5e-4 / 2.3e-3 with
+//! the linear form). At 1/80 000 s it does not (sun Crack2 H lines 1.9e-2, N = 5 1.3e-2,
+//! healthy 7.4e-3): the ringing of k_j(t) δ_j after each contact change is not polynomial over
+//! a step. The grid and its fold at a housing accelerometer do not depend on the step (0.23 %
+//! of its RMS at R = 4 with either step, `examples/fold_at_sensor.rs`); a 60 kHz grid (R = 3,
+//! two steps of 1/120 000 s per point) would save ≈ 10 % more but fold 0.57 %, and was not
+//! taken.
 //!
 //! **Cost** (`valgrind --tool=callgrind`, deterministic, unlike wall time on the shared machine;
 //! `examples/sim_profile.rs`, one simulated second of chen2013 on the dataset path, i.e. the
@@ -113,10 +126,11 @@
 //!
 //! A regular step was ≈ 5 700 instructions in 0.8.0 (≈ 4 000 flops: the mesh system, the
 //! predictor, the mesh input and the impulse quadrature, and every second step the outputs),
-//! ≈ 6 700 with the integrals in 0.10.0 and is ≈ 6 200 in 0.11.0 at constant speed. The 20×
-//! real-time goal (≤ 50 ms per simulated second) would need ≈ 300 ns per step at this step
-//! length, or a step of 1/80 000 s with a more accurate treatment of the within-step stiffness
-//! variation; neither is done.
+//! ≈ 6 700 with the integrals in 0.10.0 and ≈ 6 200 in 0.11.0 at constant speed. 0.12.0 takes
+//! three steps where 0.11.0 took four (1/120 000 s), and its contact states cost ≈ 5.8 M
+//! instructions instead of ≈ 7.9 M (the real inverse of the eigenvector matrix, a split-complex
+//! LU for the inverse iteration): `sim_profile 1 exponential point constant` 9.28e8 → 7.47e8,
+//! `band constant` 1.27e9 → 1.14e9 (2026-12-24).
 
 // Index loops over several parallel arrays are the clearest form of this numerical code.
 #![allow(clippy::needless_range_loop)]
@@ -132,12 +146,14 @@ use crate::signals::IntegrationStats;
 
 type C64 = Complex<f64>;
 
-/// Largest step (s): 1/160 000 s, half the 4× oversampled grid of a 20 kHz output. Output
-/// spacings are divided into equal steps of at most this length.
-pub const MAX_STEP_S: f64 = 1.0 / 160_000.0;
+/// Largest step (s): 1/120 000 s, two thirds of the spacing of the 4× oversampled grid of a
+/// 20 kHz output (p = 3 steps per two grid spacings, the middle grid point from the dense
+/// output, module doc; six steps per 20 kHz point sample). Until gearsynth 0.11 it was
+/// 1/160 000 s, two steps per grid spacing.
+pub const MAX_STEP_S: f64 = 1.0 / 120_000.0;
 
 /// Lattice points between evaluations of the speed terms (`rg`, `rk` and `lvre`, `lvim` of
-/// [`Contact`]): 2, i.e. on the 80 kHz grid of a 20 kHz output; in between they are linearly
+/// [`Contact`]): 2, i.e. at 60 kHz with the 1/120 000 s step; in between they are linearly
 /// extrapolated from the last two evaluations (module doc).
 pub const SPEED_STRIDE: i64 = 2;
 
@@ -198,18 +214,22 @@ pub trait ContactSystem {
     fn torque(&self, t: f64) -> f64;
 }
 
+/// |x|² below which [`phis`] and [`phi5`] sum the Taylor series (|x| < 1.2).
+const PHI_SERIES_R2: f64 = 1.44;
+
 /// φ₀..φ₄ of a complex argument (module doc; φ₄(x) = (eˣ − 1 − x − x²/2 − x³/6)/x⁴).
 ///
-/// For |x| < 1 (every regular step: |λτ| ≤ 0.82 for the 21 kHz mode at 1/160 000 s), φ₄ from
-/// its Taylor series Σ xⁱ/(i + 4)! (16 terms, truncation < 1e-16 relative), then the others by
-/// the backward recurrence φ_k = x φ_{k+1} + 1/k!, which is stable for |x| < 1 (an error in
-/// φ_{k+1} enters φ_k multiplied by |x|). Above, the closed forms φ₀ = eˣ,
-/// φ_{k+1} = (φ_k − 1/k!)/x, which do not cancel there. Relative error ≈ 1e-15 both ways.
+/// For |x| < 1.2 (every regular step: |λτ| ≤ 1.10 for the 21 kHz mode at 1/120 000 s), φ₄
+/// from its Taylor series Σ xⁱ/(i + 4)! (16 terms, truncation < 2e-16 relative), then the
+/// others by the backward recurrence φ_k = x φ_{k+1} + 1/k!, which is stable there (an error in
+/// φ_{k+1} enters φ_k multiplied by |x| |φ_{k+1}/φ_k| ≈ |x|/(k + 1)). Above, the closed forms
+/// φ₀ = eˣ, φ_{k+1} = (φ_k − 1/k!)/x, which do not cancel there. Relative error ≈ 1e-15 both
+/// ways.
 fn phis(x: C64) -> [C64; 5] {
     /// 1/(i + 4)! for i = 0..16.
     const INV_FACT4: [f64; 16] = inverse_factorials(4);
     let one = C64::new(1.0, 0.0);
-    if x.norm_sqr() < 1.0 {
+    if x.norm_sqr() < PHI_SERIES_R2 {
         let mut p4 = C64::new(INV_FACT4[15], 0.0);
         for &c in INV_FACT4[..15].iter().rev() {
             p4 = p4 * x + c;
@@ -249,12 +269,12 @@ const fn inverse_factorials(k: usize) -> [f64; 16] {
 }
 
 /// φ₅(x) = (φ₄(x) − 1/24)/x = Σᵢ xⁱ/(i + 5)!, given φ₄(x) from [`phis`] (same branches: the
-/// series for |x| < 1, the recurrence otherwise). Only the double integrals of the step use it
-/// ([`StepCoef`]).
+/// series for |x| < 1.2, the recurrence otherwise). Only the double integrals of the step use it
+/// ([`StepCoef`], [`MidCoef`]).
 fn phi5(x: C64, p4: C64) -> C64 {
     /// 1/(i + 5)! for i = 0..16.
     const INV_FACT5: [f64; 16] = inverse_factorials(5);
-    if x.norm_sqr() < 1.0 {
+    if x.norm_sqr() < PHI_SERIES_R2 {
         let mut p5 = C64::new(INV_FACT5[15], 0.0);
         for &c in INV_FACT5[..15].iter().rev() {
             p5 = p5 * x + c;
@@ -445,6 +465,22 @@ fn re_rows(c: &[C64], m: usize) -> Vec<f64> {
         .collect()
 }
 
+/// Weights of g₀, g₁, g₋ over a step of [`StepCoef`] from φ_a, φ_{a+1}, φ_{a+2} (a = 1 for z₁,
+/// 2 for ∫z, 3 for ∬z) and the matching power of τ: quadratic ((φ_a − 2φ_{a+2}) s,
+/// (φ_{a+1}/2 + φ_{a+2}) s, (φ_{a+2} − φ_{a+1}/2) s), linear ((φ_a − φ_{a+1}) s, φ_{a+1} s, 0).
+#[inline(always)]
+fn input_weights(quadratic: bool, pa: C64, pb: C64, pc: C64, s: f64) -> (C64, C64, C64) {
+    if quadratic {
+        (
+            (pa - pc * 2.0) * s,
+            (pb * 0.5 + pc) * s,
+            (pc - pb * 0.5) * s,
+        )
+    } else {
+        ((pa - pb) * s, pb * s, C64::new(0.0, 0.0))
+    }
+}
+
 /// Step coefficients of one step length τ, per mode, and the implicit mesh matrix.
 ///
 /// The input g over the step is the polynomial through g(t) = g₀, g(t + τ) = g₁ and, for the
@@ -523,54 +559,40 @@ impl StepCoef {
         }
     }
 
-    /// Fill for step τ and contact state `c`, linear or quadratic input (no allocation).
+    /// Fill for step τ and contact state `c`, linear or quadratic input (no allocation). The
+    /// weights of ∫z and ∬z only when `integrals` (a step without J, Q and K leaves them stale:
+    /// the φ₅ series and six of the twelve weight vectors are a third of the work).
     #[inline(always)]
-    fn fill<K: Kernels>(&mut self, tau: f64, c: &Contact, nm: usize, quadratic: bool) {
+    fn fill<K: Kernels>(
+        &mut self,
+        tau: f64,
+        c: &Contact,
+        nm: usize,
+        quadratic: bool,
+        integrals: bool,
+    ) {
         self.tau = tau;
         self.quadratic = quadratic;
         let m = c.lam.len();
         let t2 = tau * tau;
-        let zero = C64::new(0.0, 0.0);
         for i in 0..m {
             let [p0, p1, p2, p3, p4] = phis(c.lam[i] * tau);
             put(&mut self.e, m, i, p0);
-            put(&mut self.j0, m, i, p1 * tau);
-            let (a0, a1, am, jg0, jg1, jgm) = if quadratic {
-                (
-                    (p1 - p3 * 2.0) * tau,
-                    (p2 * 0.5 + p3) * tau,
-                    (p3 - p2 * 0.5) * tau,
-                    (p2 - p4 * 2.0) * t2,
-                    (p3 * 0.5 + p4) * t2,
-                    (p4 - p3 * 0.5) * t2,
-                )
-            } else {
-                (
-                    (p1 - p2) * tau,
-                    p2 * tau,
-                    zero,
-                    (p2 - p3) * t2,
-                    p3 * t2,
-                    zero,
-                )
-            };
+            let (a0, a1, am) = input_weights(quadratic, p1, p2, p3, tau);
             put(&mut self.a0, m, i, a0);
             put(&mut self.a1, m, i, a1);
             put(&mut self.am, m, i, am);
+            if !integrals {
+                continue;
+            }
+            let (jg0, jg1, jgm) = input_weights(quadratic, p2, p3, p4, t2);
+            put(&mut self.j0, m, i, p1 * tau);
             put(&mut self.jg0, m, i, jg0);
             put(&mut self.jg1, m, i, jg1);
             put(&mut self.jgm, m, i, jgm);
             let p5 = phi5(c.lam[i] * tau, p4);
             let t3 = t2 * tau;
-            let (kg0, kg1, kgm) = if quadratic {
-                (
-                    (p3 - p5 * 2.0) * t3,
-                    (p4 * 0.5 + p5) * t3,
-                    (p5 - p4 * 0.5) * t3,
-                )
-            } else {
-                ((p3 - p4) * t3, p4 * t3, zero)
-            };
+            let (kg0, kg1, kgm) = input_weights(quadratic, p3, p4, p5, t3);
             put(&mut self.k0, m, i, p2 * t2);
             put(&mut self.kg0, m, i, kg0);
             put(&mut self.kg1, m, i, kg1);
@@ -590,6 +612,135 @@ impl StepCoef {
             *g = K::dot(p, &self.a1);
         }
         debug_assert_eq!(self.g.len(), nm * nm);
+    }
+}
+
+/// out = Σ_k w_k ⊙ v_k over the four (weight, vector) pairs, split vectors of m complex numbers
+/// ([`cmul_sum`]): one of the three weight sets of [`MidCoef`] on (z₀, g₀, g₁, g₋).
+#[inline(always)]
+fn weigh4(out: &mut [f64], m: usize, w: [&[f64]; 4], v: [&[f64]; 4]) {
+    let m2 = 2 * m;
+    cmul_sum(
+        out,
+        m,
+        [
+            (&w[0][..m2], &v[0][..m2]),
+            (&w[1][..m2], &v[1][..m2]),
+            (&w[2][..m2], &v[2][..m2]),
+            (&w[3][..m2], &v[3][..m2]),
+        ],
+    );
+}
+
+/// Dense-output coefficients at the middle of a regular step: the state, ∫z and ∬z at
+/// h = τ/2 from the same input polynomial as the step ([`StepCoef`]), so that a grid point that
+/// falls there (an output spacing of 1.5 steps, [`MAX_STEP_S`]) costs no step of its own.
+///
+/// With ∫₀ʰ e^{(h−s)λ} sᵏ ds = k! h^{k+1} φ_{k+1}(hλ) (and one φ index more per integration,
+/// φ_k of hλ), the quadratic input g(s) = g₀ + s (g₁ − g₋)/(2τ) + s² (g₁ − 2g₀ + g₋)/(2τ²)
+/// gives, for X_k = I_k (state), J_k (∫z), L_k (∬z):
+///
+/// ```text
+/// I_k = k! h^{k+1} φ_{k+1},   J_k = k! h^{k+2} φ_{k+2},   L_k = k! h^{k+3} φ_{k+3}
+/// z(h) = φ₀ z₀ + w₀(I) g₀ + w₁(I) g₁ + w₋(I) g₋,   ∫₀ʰz = h φ₁ z₀ + w(J) · g,   ∬₀ʰz = h² φ₂ z₀ + w(L) · g
+/// quadratic: w₀ = X₀ − X₂/τ²,  w₁ = X₁/(2τ) + X₂/(2τ²),  w₋ = X₂/(2τ²) − X₁/(2τ)
+/// linear:    w₀ = X₀ − X₁/τ,   w₁ = X₁/τ,                w₋ = 0
+/// ```
+///
+/// and the scalar quadratures of u the same weights at λ = 0 (quadratic, h = τ/2:
+/// ∫₀ʰu = τ (22 u₀ + 4 u₁ − 2 u₋)/48). At h = τ these are the step's own coefficients.
+#[derive(Debug, Clone, Default)]
+struct MidCoef {
+    /// Weights of z₀, g₀, g₁, g₋ in z(h) (split, m each).
+    e: Vec<f64>,
+    b0: Vec<f64>,
+    b1: Vec<f64>,
+    bm: Vec<f64>,
+    /// The same in ∫₀ʰz.
+    j0: Vec<f64>,
+    jb0: Vec<f64>,
+    jb1: Vec<f64>,
+    jbm: Vec<f64>,
+    /// The same in ∬₀ʰz.
+    k0: Vec<f64>,
+    kb0: Vec<f64>,
+    kb1: Vec<f64>,
+    kbm: Vec<f64>,
+    /// Weights of u₀, u₁, u₋ in ∫₀ʰu and in ∬₀ʰu.
+    w: [f64; 3],
+    v: [f64; 3],
+    /// h (s).
+    h: f64,
+}
+
+impl MidCoef {
+    /// The coefficients at h = τ/2 of a regular step τ in state `c` (built with the state).
+    fn new(tau: f64, c: &Contact, quadratic: bool) -> Self {
+        let m = c.lam.len();
+        let h = 0.5 * tau;
+        // (w₀, w₁, w₋) of the input polynomial for X₀, X₁, X₂.
+        let weights = |x: [C64; 3]| -> [C64; 3] {
+            if quadratic {
+                [
+                    x[0] - x[2] / (tau * tau),
+                    x[1] / (2.0 * tau) + x[2] / (2.0 * tau * tau),
+                    x[2] / (2.0 * tau * tau) - x[1] / (2.0 * tau),
+                ]
+            } else {
+                [x[0] - x[1] / tau, x[1] / tau, C64::new(0.0, 0.0)]
+            }
+        };
+        // [I, J, L] weights from φ₀..φ₅ of hλ.
+        let sets = |p: [C64; 6]| -> [[C64; 3]; 3] {
+            let (h2, h3, h4, h5) = (h * h, h * h * h, h * h * h * h, h * h * h * h * h);
+            [
+                weights([p[1] * h, p[2] * h2, p[3] * (2.0 * h3)]),
+                weights([p[2] * h2, p[3] * h3, p[4] * (2.0 * h4)]),
+                weights([p[3] * h3, p[4] * h4, p[5] * (2.0 * h5)]),
+            ]
+        };
+        let z = vec![0.0; 2 * m];
+        let mut mc = Self {
+            e: z.clone(),
+            b0: z.clone(),
+            b1: z.clone(),
+            bm: z.clone(),
+            j0: z.clone(),
+            jb0: z.clone(),
+            jb1: z.clone(),
+            jbm: z.clone(),
+            k0: z.clone(),
+            kb0: z.clone(),
+            kb1: z.clone(),
+            kbm: z,
+            h,
+            ..Self::default()
+        };
+        for i in 0..m {
+            let x = c.lam[i] * h;
+            let [p0, p1, p2, p3, p4] = phis(x);
+            let p5 = phi5(x, p4);
+            let [wi, wj, wl] = sets([p0, p1, p2, p3, p4, p5]);
+            put(&mut mc.e, m, i, p0);
+            put(&mut mc.j0, m, i, p1 * h);
+            put(&mut mc.k0, m, i, p2 * (h * h));
+            for (v, w) in [&mut mc.b0, &mut mc.b1, &mut mc.bm].into_iter().zip(wi) {
+                put(v, m, i, w);
+            }
+            for (v, w) in [&mut mc.jb0, &mut mc.jb1, &mut mc.jbm].into_iter().zip(wj) {
+                put(v, m, i, w);
+            }
+            for (v, w) in [&mut mc.kb0, &mut mc.kb1, &mut mc.kbm].into_iter().zip(wl) {
+                put(v, m, i, w);
+            }
+        }
+        // λ = 0: φ_k = 1/k!; ∫u takes the state's weights (I), ∬u those of ∫z (J).
+        let one = C64::new(1.0, 0.0);
+        let p = [one, one, one * 0.5, one / 6.0, one / 24.0, one / 120.0];
+        let [wi, wj, _] = sets(p);
+        mc.w = wi.map(|c| c.re);
+        mc.v = wj.map(|c| c.re);
+        mc
     }
 }
 
@@ -625,9 +776,96 @@ struct Contact {
     bmc: Vec<f64>,
     /// P_ab,i = C_z,ai B_m,ib as [`re_rows`] (nm² rows of 2m): G_ab = dot(P_ab, a₁).
     pg: Vec<f64>,
-    /// Coefficients of the regular step, linear and quadratic input.
+    /// Coefficients of the regular step, linear and quadratic input, and of its midpoint.
     reg: StepCoef,
     quad: StepCoef,
+    mid_reg: MidCoef,
+    mid_quad: MidCoef,
+}
+
+/// LU factors (partial pivoting) of the m × m complex pencil matrix Q(μ) = μ² I + μ D̃ + K̃
+/// of [`build_contact`]'s inverse iteration, in split storage (real and imaginary parts in two
+/// row-major arrays), so that the eliminations are plain loops over real arrays (nalgebra's
+/// generic complex LU cost ≈ 3 instructions per flop here).
+struct PencilLu {
+    m: usize,
+    re: Vec<f64>,
+    im: Vec<f64>,
+    piv: Vec<usize>,
+}
+
+impl PencilLu {
+    /// Factor Q(μ) from K̃ and D̃ (real, m × m row-major). `None` if a pivot is zero.
+    fn factor(kt: &[f64], dt: &[f64], m: usize, mu: C64) -> Option<Self> {
+        let mu2 = mu * mu;
+        let mut re: Vec<f64> = kt.iter().zip(dt).map(|(k, d)| k + mu.re * d).collect();
+        let mut im: Vec<f64> = dt.iter().map(|d| mu.im * d).collect();
+        for i in 0..m {
+            re[i * m + i] += mu2.re;
+            im[i * m + i] += mu2.im;
+        }
+        let mut piv = vec![0usize; m];
+        for c in 0..m {
+            let p = (c..m)
+                .max_by(|&a, &b| {
+                    let na = re[a * m + c] * re[a * m + c] + im[a * m + c] * im[a * m + c];
+                    let nb = re[b * m + c] * re[b * m + c] + im[b * m + c] * im[b * m + c];
+                    na.total_cmp(&nb)
+                })
+                .unwrap_or(c);
+            piv[c] = p;
+            if p != c {
+                for k in 0..m {
+                    re.swap(c * m + k, p * m + k);
+                    im.swap(c * m + k, p * m + k);
+                }
+            }
+            let (pr, pi) = (re[c * m + c], im[c * m + c]);
+            let d = pr * pr + pi * pi;
+            if d == 0.0 || !d.is_finite() {
+                return None;
+            }
+            let (ir, ii) = (pr / d, -pi / d);
+            let (top_re, rest_re) = re.split_at_mut((c + 1) * m);
+            let (top_im, rest_im) = im.split_at_mut((c + 1) * m);
+            let (prow_re, prow_im) = (&top_re[c * m..], &top_im[c * m..]);
+            for (row_re, row_im) in rest_re.chunks_exact_mut(m).zip(rest_im.chunks_exact_mut(m)) {
+                // l = a_rc / a_cc, stored in place of a_rc; row −= l · pivot row.
+                let (ar, ai) = (row_re[c], row_im[c]);
+                let (lr, li) = (ar * ir - ai * ii, ar * ii + ai * ir);
+                row_re[c] = lr;
+                row_im[c] = li;
+                for k in c + 1..m {
+                    let (br, bi) = (prow_re[k], prow_im[k]);
+                    row_re[k] -= lr * br - li * bi;
+                    row_im[k] -= lr * bi + li * br;
+                }
+            }
+        }
+        Some(Self { m, re, im, piv })
+    }
+
+    /// Solve Q(μ) x = b in place (x, b as complex vectors of m).
+    fn solve(&self, x: &mut [C64]) {
+        let m = self.m;
+        for c in 0..m {
+            x.swap(c, self.piv[c]);
+        }
+        for r in 1..m {
+            let mut s = x[r];
+            for k in 0..r {
+                s -= C64::new(self.re[r * m + k], self.im[r * m + k]) * x[k];
+            }
+            x[r] = s;
+        }
+        for r in (0..m).rev() {
+            let mut s = x[r];
+            for k in r + 1..m {
+                s -= C64::new(self.re[r * m + k], self.im[r * m + k]) * x[k];
+            }
+            x[r] = s / C64::new(self.re[r * m + r], self.im[r * m + r]);
+        }
+    }
 }
 
 /// Diagonalise the frozen system of one contact state (module doc).
@@ -674,77 +912,89 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
     // 2m × 2m one (8× fewer operations; the diagonalisation of a contact state is then
     // dominated by the Schur form and V⁻¹).
     let anorm = a.norm();
-    let kt = DMatrix::<C64>::from_fn(m, m, |i, k| C64::new(-a[(m + i, k)], 0.0));
-    let dt = DMatrix::<C64>::from_fn(m, m, |i, k| C64::new(-a[(m + i, m + k)], 0.0));
-    let mut vfull = DMatrix::<C64>::zeros(2 * m, 2 * m);
+    // K̃ and D̃ (real, row-major), the pencil Q(λ) = λ² I + λ D̃ + K̃.
+    let kt: Vec<f64> = (0..m * m).map(|ik| -a[(m + ik / m, ik % m)]).collect();
+    let dt: Vec<f64> = (0..m * m).map(|ik| -a[(m + ik / m, m + ik % m)]).collect();
+    let mut vplus = DMatrix::<C64>::zeros(2 * m, m);
     // A repeated eigenvalue (e.g. the planet modes of N ≥ 5 equally spaced planets) has an
     // eigenspace, not a vector: the members of a cluster (relative distance < 1e-7) are made
     // orthogonal to the ones found before them (for one λ, (x, λx) ⊥ (x', λx') iff x ⊥ x').
-    let mut found: Vec<nalgebra::DVector<C64>> = Vec::with_capacity(m);
+    let mut found: Vec<Vec<C64>> = Vec::with_capacity(m);
+    let norm = |v: &[C64]| v.iter().map(|c| c.norm_sqr()).sum::<f64>().sqrt();
     for (c, &l) in lam.iter().enumerate() {
         let mu = l * (1.0 + 1e-11);
-        let mut q = &kt + &dt * mu;
-        for i in 0..m {
-            q[(i, i)] += mu * mu;
-        }
-        let lu = q.lu();
+        let lu = PencilLu::factor(&kt, &dt, m, mu)
+            .ok_or_else(|| fail("singular shifted matrix".into()))?;
         let cluster: Vec<usize> = (0..c)
             .filter(|&p| (lam[p] - l).norm() < 1e-7 * l.norm())
             .collect();
-        let mut x = nalgebra::DVector::<C64>::from_fn(m, |i, _| {
-            let a = (i * (c + 3)) as f64;
-            C64::new(1.0 + 0.1 * (0.7 * a).sin(), 0.3 * (1.3 * a).cos())
-        });
+        let mut x: Vec<C64> = (0..m)
+            .map(|i| {
+                let a = (i * (c + 3)) as f64;
+                C64::new(1.0 + 0.1 * (0.7 * a).sin(), 0.3 * (1.3 * a).cos())
+            })
+            .collect();
         for _ in 0..3 {
-            x = lu
-                .solve(&x)
-                .ok_or_else(|| fail("singular shifted matrix".into()))?;
+            lu.solve(&mut x);
+            if !x.iter().all(|v| v.re.is_finite() && v.im.is_finite()) {
+                return Err(fail("singular shifted matrix".into()));
+            }
             for &p in &cluster {
                 let v = &found[p];
-                let proj = v.dotc(&x);
-                x -= v * proj;
+                // x −= v (v^H x).
+                let proj: C64 = v.iter().zip(&x).map(|(a, b)| a.conj() * b).sum();
+                for (xi, vi) in x.iter_mut().zip(v) {
+                    *xi -= vi * proj;
+                }
             }
-            let s = x.norm();
-            x /= C64::new(s, 0.0);
+            let s = norm(&x);
+            x.iter_mut().for_each(|v| *v /= s);
         }
-        let mut full =
-            nalgebra::DVector::<C64>::from_fn(
-                2 * m,
-                |i, _| {
-                    if i < m {
-                        x[i]
-                    } else {
-                        x[i - m] * l
-                    }
-                },
-            );
-        let s = full.norm();
-        full /= C64::new(s, 0.0);
+        let full: Vec<C64> = (0..2 * m)
+            .map(|i| if i < m { x[i] } else { x[i - m] * l })
+            .collect();
+        let s = norm(&full);
         // ‖A v − λ v‖ for v = (x, λx)/s is ‖Q(λ) x‖/s (the first block row cancels), an m × m
         // product instead of a 2m × 2m one.
-        let qx = &kt * &x + (&dt * &x) * l + &x * (l * l);
-        let res = qx.norm() / s / anorm;
+        let qx: Vec<C64> = (0..m)
+            .map(|i| {
+                let row = i * m..(i + 1) * m;
+                let (kx, dx) = kt[row.clone()].iter().zip(&dt[row]).zip(&x).fold(
+                    (C64::new(0.0, 0.0), C64::new(0.0, 0.0)),
+                    |(kx, dx), ((k, d), xv)| (kx + xv * *k, dx + xv * *d),
+                );
+                kx + dx * l + x[i] * (l * l)
+            })
+            .collect();
+        let res = norm(&qx) / s / anorm;
         let limit = if cluster.is_empty() { 1e-9 } else { 1e-6 };
         if res.is_nan() || res >= limit {
             return Err(fail(format!("eigenvector residual {res:e} at λ = {l}")));
         }
         for i in 0..2 * m {
-            vfull[(i, c)] = full[i];
-            vfull[(i, m + c)] = full[i].conj();
+            vplus[(i, c)] = full[i] / s;
         }
         found.push(x);
     }
-    let vinv = vfull
+    // y = 2 Re(V₊ z) = R [Re z; Im z] with the real R = [2 Re V₊, −2 Im V₊], so the rows of
+    // R⁻¹ give L₊ = R⁻¹[..m] + i R⁻¹[m..], the first m rows of V⁻¹ for V = [V₊, V̄₊], at a
+    // quarter of the operations of the complex 2m × 2m inverse (gearsynth ≤ 0.11 inverted V).
+    let rmat = DMatrix::<f64>::from_fn(2 * m, 2 * m, |i, k| {
+        if k < m {
+            2.0 * vplus[(i, k)].re
+        } else {
+            -2.0 * vplus[(i, k - m)].im
+        }
+    });
+    let rinv = rmat
         .clone()
         .try_inverse()
         .ok_or_else(|| fail("eigenvector matrix is singular".into()))?;
-    // Conditioning: a probe vector r sent through V and back through V⁻¹ (two matrix–vector
-    // products instead of the full V⁻¹ V, 2m times the work; an ill-conditioned V fails both).
-    let probe = nalgebra::DVector::<C64>::from_fn(2 * m, |i, _| {
-        C64::new((0.37 * i as f64 + 0.2).cos(), (0.91 * i as f64 + 0.5).sin())
-    });
-    let cmax = |v: &nalgebra::DVector<C64>| v.iter().map(|c| c.norm()).fold(0.0, f64::max);
-    let id_err = cmax(&(&vinv * (&vfull * &probe) - &probe)) / cmax(&probe);
+    // Conditioning: a probe vector p sent through R and back through R⁻¹ (two matrix–vector
+    // products instead of the full R⁻¹ R, 2m times the work; an ill-conditioned V fails both).
+    let probe = nalgebra::DVector::<f64>::from_fn(2 * m, |i, _| (0.37 * i as f64 + 0.2).cos());
+    let amax = |v: &nalgebra::DVector<f64>| v.amax();
+    let id_err = amax(&(&rinv * (&rmat * &probe) - &probe)) / amax(&probe);
     if id_err.is_nan() || id_err >= 1e-7 {
         return Err(fail(format!(
             "eigenvector matrix is ill-conditioned (probe error of V⁻¹ V: {id_err:e})"
@@ -752,15 +1002,15 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
     }
     let l: Vec<C64> = (0..m)
         .flat_map(|i| (0..2 * m).map(move |k| (i, k)))
-        .map(|(i, k)| vinv[(i, k)])
+        .map(|(i, k)| C64::new(rinv[(i, k)], rinv[(m + i, k)]))
         .collect();
     let vy: Vec<C64> = (0..2 * m)
         .flat_map(|r| (0..m).map(move |c| (r, c)))
-        .map(|(r, c)| vfull[(r, c)] * 2.0)
+        .map(|(r, c)| vplus[(r, c)] * 2.0)
         .collect();
     let lv: Vec<C64> = (0..m)
         .flat_map(|i| (0..m).map(move |k| (i, k)))
-        .map(|(i, k)| vinv[(i, m + k)])
+        .map(|(i, k)| l[i * 2 * m + m + k])
         .collect();
     let mut bm = vec![C64::new(0.0, 0.0); m * nm];
     let mut bt = vec![C64::new(0.0, 0.0); m];
@@ -825,6 +1075,8 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
         pg: re_rows(&pg, m),
         reg: StepCoef::sized(m, nm),
         quad: StepCoef::sized(m, nm),
+        mid_reg: MidCoef::default(),
+        mid_quad: MidCoef::default(),
     };
     if !md.constant_speed {
         // η = rows 0..m of vyr, η̇ rows m..2m.
@@ -844,11 +1096,13 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
         c.rk = rk;
     }
     let mut reg = StepCoef::sized(m, nm);
-    reg.fill::<Portable>(h, &c, nm, false);
+    reg.fill::<Portable>(h, &c, nm, false, true);
     let mut quad = StepCoef::sized(m, nm);
-    quad.fill::<Portable>(h, &c, nm, true);
+    quad.fill::<Portable>(h, &c, nm, true, true);
     c.reg = reg;
     c.quad = quad;
+    c.mid_reg = MidCoef::new(h, &c, false);
+    c.mid_quad = MidCoef::new(h, &c, true);
     Ok(c)
 }
 
@@ -1093,6 +1347,13 @@ pub struct ExpIntegrator {
     s2: Vec<f64>,
     u1s: Vec<f64>,
     u2s: Vec<f64>,
+    /// z, S₁, S₂, U₁ and U₂ at the middle of the last step, when a grid point lies there
+    /// ([`MidCoef`]); [`ExpIntegrator::emit_mid`] reports them.
+    zh: Vec<f64>,
+    s1h: Vec<f64>,
+    s2h: Vec<f64>,
+    u1h: Vec<f64>,
+    u2h: Vec<f64>,
     t_s: f64,
     /// Time of the current state z.
     t_now: f64,
@@ -1149,6 +1410,9 @@ impl ExpIntegrator {
             &mut self.gs0,
             &mut self.gsp,
             &mut self.gse,
+            &mut self.zh,
+            &mut self.s1h,
+            &mut self.s2h,
         ] {
             *v = vec![0.0; 2 * m];
         }
@@ -1163,6 +1427,8 @@ impl ExpIntegrator {
             &mut self.delta,
             &mut self.impulse,
             &mut self.kf,
+            &mut self.u1h,
+            &mut self.u2h,
         ] {
             *v = vec![0.0; nm];
         }
@@ -1287,8 +1553,10 @@ impl ExpIntegrator {
     }
 
     /// One step of length τ to t1 (module doc). `regular` uses the cached coefficients of the
-    /// state, quadratic in the input when the previous step allows it ([`StepCoef`]). `M` and
-    /// `NM` are the numbers of modes and meshes, or 0 for "as the model says" ([`dim`]).
+    /// state, quadratic in the input when the previous step allows it ([`StepCoef`]); `mid`
+    /// (regular steps only) also leaves the state and the sums at the middle of the step in
+    /// `zh` … `u2h` ([`MidCoef`]). `M` and `NM` are the numbers of modes and meshes, or 0 for
+    /// "as the model says" ([`dim`]).
     #[inline(always)]
     fn step<S: ContactSystem + ?Sized, K: Kernels, const M: usize, const NM: usize>(
         &mut self,
@@ -1297,6 +1565,7 @@ impl ExpIntegrator {
         tau: f64,
         regular: bool,
         exact_speed: bool,
+        mid: bool,
     ) -> Result<()> {
         let (m, nm, constant) = {
             let md = sys.modal();
@@ -1305,7 +1574,7 @@ impl ExpIntegrator {
         let m2 = 2 * m;
         if !regular {
             let c = &self.states[self.cur];
-            self.scratch.fill::<K>(tau, c, nm, false);
+            self.scratch.fill::<K>(tau, c, nm, false, self.with_impulse);
         }
         // Disjoint borrows of the work buffers, as slices of their exact lengths (no bounds
         // checks or reloads of the vector headers in the loops below).
@@ -1342,6 +1611,11 @@ impl ExpIntegrator {
             s2,
             u1s: u1s_acc,
             u2s: u2s_acc,
+            zh,
+            s1h,
+            s2h,
+            u1h,
+            u2h,
             scratch,
             hist,
             ..
@@ -1443,6 +1717,38 @@ impl ExpIntegrator {
                 cmul_sum(iz, m, [(j0, &*z), (jg0, &*g0), (jg1, &*gk)]);
             }
         }
+        if mid {
+            // The midpoint from the same input polynomial, before z and the sums move on.
+            debug_assert!(regular);
+            let mc = if co.quadratic {
+                &c.mid_quad
+            } else {
+                &c.mid_reg
+            };
+            let v = [&*z, &*g0, &*gk, &*gm];
+            weigh4(&mut zh[..m2], m, [&mc.e, &mc.b0, &mc.b1, &mc.bm], v);
+            if *with_impulse {
+                let (s1h, s1) = (&mut s1h[..m2], &s1[..m2]);
+                weigh4(s1h, m, [&mc.j0, &mc.jb0, &mc.jb1, &mc.jbm], v);
+                if *with_integrals {
+                    let s2h = &mut s2h[..m2];
+                    weigh4(s2h, m, [&mc.k0, &mc.kb0, &mc.kb1, &mc.kbm], v);
+                    for i in 0..m2 {
+                        s2h[i] += s2[i] + mc.h * s1[i];
+                    }
+                }
+                for i in 0..m2 {
+                    s1h[i] += s1[i];
+                }
+                let (u0, um) = (&u0[..nm], &um[..nm]);
+                let ([w0, w1, wm], [v0, v1, vm]) = (mc.w, mc.v);
+                for j in 0..nm {
+                    let a = u1s_acc[j];
+                    u1h[j] = a + (w0 * u0[j] + w1 * u1s[j] + wm * um[j]);
+                    u2h[j] = u2s_acc[j] + mc.h * a + (v0 * u0[j] + v1 * u1s[j] + vm * um[j]);
+                }
+            }
+        }
         // z₁ = z* + a₁ ⊙ B_m u₁.
         {
             let (zr, zi) = z.split_at_mut(m);
@@ -1536,6 +1842,47 @@ impl ExpIntegrator {
             (true, true) => 3 * n + 2 * nm,
         };
         out(i, t, &self.yout[..len]);
+    }
+
+    /// Start carrying J, Q and K at t (the first grid point, see [`Integrator::integrate_grid`]):
+    /// Q = K = 0, J = F_ref t, and empty sums.
+    fn start_integrals(&mut self, t: f64) {
+        self.with_impulse = true;
+        self.with_integrals = true;
+        for (j, f) in self.impulse.iter_mut().zip(&self.fref) {
+            *j = f * t;
+        }
+        self.qint.fill(0.0);
+        self.kint.fill(0.0);
+        self.s1.fill(0.0);
+        self.s2.fill(0.0);
+        self.u1s.fill(0.0);
+        self.u2s.fill(0.0);
+        self.t_s = t;
+    }
+
+    /// Report the grid point i at t, the middle of the step just taken, from the state and
+    /// sums that the step left in `zh` … `u2h` ([`MidCoef`]).
+    #[inline(always)]
+    fn emit_mid<K: Kernels, const M: usize>(
+        &mut self,
+        out: &mut dyn FnMut(usize, f64, &[f64]),
+        i: usize,
+        t: f64,
+        dims: (usize, usize),
+    ) {
+        let swap = |s: &mut Self| {
+            std::mem::swap(&mut s.z, &mut s.zh);
+            std::mem::swap(&mut s.s1, &mut s.s1h);
+            std::mem::swap(&mut s.s2, &mut s.s2h);
+            std::mem::swap(&mut s.u1s, &mut s.u1h);
+            std::mem::swap(&mut s.u2s, &mut s.u2h);
+        };
+        swap(self);
+        let t_now = std::mem::replace(&mut self.t_now, t);
+        self.emit::<K, M>(out, i, t, dims);
+        self.t_now = t_now;
+        swap(self);
     }
 
     /// Write the output state [q, q̇, J] at the current z: the selected displacements and
@@ -1643,10 +1990,15 @@ enum Fold {
 }
 
 impl<S: ContactSystem + ?Sized> Integrator<S> for ExpIntegrator {
-    /// Integrate from (t0, y0) to t_end, y0 = [q, q̇] or [q, q̇, J] (J, the mesh impulses, are
-    /// then integrated and reported too; q must be M-orthogonal to the rigid-body mode),
-    /// reporting [q, q̇(, J)] at every grid point. Steps end on the grid (divided into pieces
-    /// of at most [`MAX_STEP_S`]) and on every breakpoint of the system.
+    /// Integrate from (t0, y0) to t_end, y0 = [q, q̇], [q, q̇, J] (J, the mesh impulses, are
+    /// then integrated and reported too; q must be M-orthogonal to the rigid-body mode) or
+    /// [q, q̇, J, Q, K] (the band-limited path), reporting the same at every grid point. Steps
+    /// lie on a lattice of p equal steps of at most [`MAX_STEP_S`] per two grid spacings (a
+    /// grid point in the middle of a step comes from its dense output, module doc) and end on
+    /// every breakpoint of the system. With Q and K carried, J, Q and K are integrated from
+    /// the first grid point on, from J = F_ref t, Q = K = 0 there (their values in y0 are not
+    /// used when that point lies after t0): the outputs are derivatives of Q and K, which a
+    /// constant does not change.
     fn integrate_grid(
         &mut self,
         sys: &mut S,
@@ -1828,9 +2180,12 @@ impl ExpIntegrator {
                 }
             }
         }
+        // The step lattice t_first + k·hs: p steps of at most MAX_STEP_S per two grid spacings.
+        // For odd p every second grid point lies in the middle of a step (1.5 steps per spacing
+        // on the 80 kHz grid of a 20 kHz output) and is reported from the step's dense output.
         let dt = if grid.n > 1 { grid.dt } else { MAX_STEP_S };
-        let sub = ((dt / MAX_STEP_S) * (1.0 - 1e-9)).ceil().max(1.0) as i64;
-        let hs = dt / sub as f64;
+        let p = ((2.0 * dt / MAX_STEP_S) * (1.0 - 1e-9)).ceil().max(1.0) as i64;
+        let hs = 2.0 * dt / p as f64;
         let tol = 1e-7 * hs;
         let mut t = t0;
         if !md.constant_speed {
@@ -1841,6 +2196,15 @@ impl ExpIntegrator {
         self.dt_speed = hs;
         self.t_s = t;
         self.t_now = t;
+        // With the integrals carried (the band-limited path) every output is a derivative of
+        // Q or K, which a constant in Q, J or K does not change: they start at the first grid
+        // point, from Q = K = 0 and J = F_ref t (J − F_ref t = 0), and the settling interval
+        // runs without them (no ∫z, ∬z or sums per step).
+        let mut pending = with_integrals && grid.n > 0 && grid.t_first > t0 + tol;
+        if pending {
+            self.with_impulse = false;
+            self.with_integrals = false;
+        }
         let mut tb = sys.next_break(t);
         self.enter::<S, K>(sys, t, tb, hs)?;
         let mut stats = IntegrationStats::default();
@@ -1849,6 +2213,15 @@ impl ExpIntegrator {
             self.emit::<K, M>(out, 0, grid.time(0), (n, nm));
             next_out = 1;
         }
+        // With odd p the last grid point may lie in the middle of a step: that step is
+        // finished on the lattice instead of ending short at t_end, so that the point is
+        // reported like every other one in that position (a periodic run compares them).
+        let t_end = if p % 2 == 1 && grid.n > 0 {
+            let k = ((t_end - grid.t_first) / hs - 1e-7).ceil();
+            (grid.t_first + k * hs).max(t_end)
+        } else {
+            t_end
+        };
         let max_steps = (((t_end - t0) / hs) * 4.0) as u64 + 1_000_000;
         while t < t_end - tol {
             // Next point of the step lattice t_first + k·hs after t.
@@ -1872,12 +2245,32 @@ impl ExpIntegrator {
                     landing = true;
                 }
             }
-            let tau = t1 - t;
-            let regular = (tau - hs).abs() <= 1e-9 * hs;
+            let mut tau = t1 - t;
+            let mut regular = (tau - hs).abs() <= 1e-9 * hs;
+            // The next position t_first + i·dt of the grid (for any integer i, so that the
+            // steps do not depend on where the grid starts or ends) inside the step: in the
+            // middle of a regular step a grid point there is reported from the step's dense
+            // output; anywhere else the step ends there.
+            let mut mid = false;
+            if p % 2 == 1 {
+                let ig = ((t - grid.t_first) / dt + 1e-7).floor() + 1.0;
+                let tg = grid.t_first + ig * dt;
+                if tg > t + tol && tg < t1 - tol {
+                    if regular && (tg - (t + 0.5 * tau)).abs() <= tol {
+                        mid = ig >= 0.0 && (ig as usize) == next_out && next_out < grid.n;
+                    } else {
+                        t1 = tg;
+                        on_lattice = false;
+                        landing = false;
+                        tau = t1 - t;
+                        regular = false;
+                    }
+                }
+            }
             // The speed terms are evaluated every SPEED_STRIDE lattice points and at every
             // contact change (where `enter` projects them into the new state's basis).
             let exact_speed = landing || (on_lattice && kn.rem_euclid(SPEED_STRIDE) == 0);
-            self.step::<S, K, M, NM>(sys, t1, tau, regular, exact_speed)?;
+            self.step::<S, K, M, NM>(sys, t1, tau, regular, exact_speed, mid)?;
             self.t_now = t1;
             stats.steps += 1;
             stats.rhs_evals += 1;
@@ -1887,12 +2280,18 @@ impl ExpIntegrator {
                 )));
             }
             t = t1;
-            if on_lattice && kn % sub == 0 && kn >= 0 {
-                let i = (kn / sub) as usize;
-                if i == next_out && i < grid.n {
-                    self.emit::<K, M>(out, i, grid.time(i), (n, nm));
-                    next_out += 1;
+            if mid {
+                let i = next_out;
+                self.emit_mid::<K, M>(out, i, grid.time(i), (n, nm));
+                next_out += 1;
+            }
+            if next_out < grid.n && (grid.time(next_out) - t).abs() <= tol {
+                if pending {
+                    pending = false;
+                    self.start_integrals(t);
                 }
+                self.emit::<K, M>(out, next_out, grid.time(next_out), (n, nm));
+                next_out += 1;
             }
             if landing {
                 self.state_y::<K>();
@@ -1923,6 +2322,8 @@ mod tests {
             (-0.45, 0.2),
             (0.7, -0.7),
             (0.72, 0.7),
+            (-0.055, 1.099),
+            (0.0, 1.25),
             (-0.01, 0.999),
         ] {
             let x = C64::new(re, im);

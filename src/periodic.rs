@@ -11,10 +11,11 @@
 //! [`antialias::simulate`], whose filters are time-invariant.
 //!
 //! [`simulate_periodic`] therefore integrates the settling interval and **one period** P, on a
-//! fine grid of N points per period chosen commensurate with it (N the smallest 2ᵃ3ᵇ5ᶜ with
-//! N ≥ P · R f_s, so its spacing is at most that of the oversampled grid of
+//! fine grid of N points per period chosen commensurate with it (N the smallest even 2ᵃ3ᵇ5ᶜ
+//! with N ≥ P · R f_s, so its spacing is at most that of the oversampled grid of
 //! [`antialias::simulate`]; the integrator takes the same steps of at most
-//! [`crate::expint::MAX_STEP_S`] as there). Like a full run it reads no point samples of the
+//! [`crate::expint::MAX_STEP_S`] as there, three per two fine spacings, so N even makes a
+//! period a whole number of steps). Like a full run it reads no point samples of the
 //! state: the integrator carries the integrals Q_d = ∫ (q_d − q_d(0)) dt of the DOFs and
 //! K_j = ∫ (J_j − F_ref,j t) dt of the mesh impulses J_j = ∫ F_j dt (see [`antialias`]), and
 //! their differences over each fine interval of length h = P/N are **box means**,
@@ -214,7 +215,10 @@ pub fn simulate_periodic(
     if sim.settle_s + period > MAX_SHARE * (sim.settle_s + sim.duration_s) {
         return Ok(Periodic::NotApplicable);
     }
-    let np = smooth_at_least((FINE_FACTOR as f64 * period * f_in).ceil() as usize);
+    // An even count: the exponential integrator takes 1.5 steps per fine spacing here
+    // (`expint::MAX_STEP_S`), so an odd one would shift its step lattice by half a step from
+    // one period to the next, and the discrete solution would repeat only to its error.
+    let np = 2 * smooth_at_least(((FINE_FACTOR as f64 * period * f_in) / 2.0).ceil() as usize);
     if np > MAX_POINTS {
         return Ok(Periodic::NotApplicable);
     }
@@ -341,9 +345,6 @@ pub fn simulate_periodic(
 /// its three filters at the harmonics of 1/P and the transforms of the period and the table.
 struct Chain {
     np: usize,
-    table_len: usize,
-    /// Output samples of the record.
-    n_out: usize,
     /// Periods per output sample, 1/(f_s P).
     periods_per_sample: f64,
     /// H(f_k) of the low-pass, d/dt and d²/dt² filters, k = 0..=N/2.
@@ -353,6 +354,9 @@ struct Chain {
     inverse_box: Vec<Complex<f64>>,
     forward: std::sync::Arc<dyn realfft::RealToComplex<f64>>,
     inverse: std::sync::Arc<dyn realfft::ComplexToReal<f64>>,
+    /// The [`lagrange4`] stencil of every output instant on the table (node ⌊pos⌋ and its four
+    /// weights), the same for every series of the run: computed once instead of per series.
+    stencils: Vec<(usize, [f64; 4])>,
 }
 
 impl Chain {
@@ -403,16 +407,20 @@ impl Chain {
             .collect();
         let table_len = TABLE_OVERSAMPLING * np;
         let mut planner = RealFftPlanner::<f64>::new();
-        Self {
+        let mut chain = Self {
             np,
-            table_len,
-            n_out,
             periods_per_sample: 1.0 / (fs * period),
             response,
             inverse_box,
             forward: planner.plan_fft_forward(np),
             inverse: planner.plan_fft_inverse(table_len),
-        }
+            stencils: Vec::new(),
+        };
+        let l = table_len as f64;
+        chain.stencils = (0..n_out)
+            .map(|n| lagrange_stencil(chain.phase(n) * l))
+            .collect();
+        chain
     }
 
     /// Phase of output sample n in the period, in [0, 1).
@@ -463,9 +471,9 @@ impl Chain {
         self.inverse
             .process(&mut full, &mut table)
             .expect("realfft inverse: buffer sizes come from the plan");
-        let l = self.table_len as f64;
-        (0..self.n_out)
-            .map(|n| offset + lagrange4(&table, self.phase(n) * l))
+        self.stencils
+            .iter()
+            .map(|&(i, w)| offset + lagrange_apply(&table, i, w))
             .collect()
     }
 }
@@ -474,9 +482,32 @@ impl Chain {
 /// interpolation on nodes −1, 0, 1, 2 around ⌊pos⌋, indices taken modulo the length.
 #[inline]
 fn lagrange4(table: &[f64], pos: f64) -> f64 {
-    let l = table.len();
+    let (i, w) = lagrange_stencil(pos);
+    lagrange_apply(table, i, w)
+}
+
+/// The node ⌊pos⌋ and the weights of nodes −1, 0, 1, 2 of [`lagrange4`] at `pos` (s = pos −
+/// ⌊pos⌋): −s(s − 1)(s − 2)/6, (s + 1)(s − 1)(s − 2)/2, (s + 1)s(s − 2)/2 (subtracted) and
+/// (s + 1)s(s − 1)/6.
+#[inline]
+fn lagrange_stencil(pos: f64) -> (usize, [f64; 4]) {
     let i = pos.floor() as usize;
     let s = pos - i as f64;
+    (
+        i,
+        [
+            -s * (s - 1.0) * (s - 2.0) / 6.0,
+            (s + 1.0) * (s - 1.0) * (s - 2.0) / 2.0,
+            (s + 1.0) * s * (s - 2.0) / 2.0,
+            (s + 1.0) * s * (s - 1.0) / 6.0,
+        ],
+    )
+}
+
+/// [`lagrange4`] from its stencil ([`lagrange_stencil`]).
+#[inline]
+fn lagrange_apply(table: &[f64], i: usize, w: [f64; 4]) -> f64 {
+    let l = table.len();
     let (ym, y0, y1, y2) = if i >= 1 && i + 2 < l {
         // Away from the ends the nodes are contiguous.
         (table[i - 1], table[i], table[i + 1], table[i + 2])
@@ -484,9 +515,7 @@ fn lagrange4(table: &[f64], pos: f64) -> f64 {
         let at = |j: isize| table[(i as isize + j).rem_euclid(l as isize) as usize];
         (at(-1), at(0), at(1), at(2))
     };
-    -s * (s - 1.0) * (s - 2.0) / 6.0 * ym + (s + 1.0) * (s - 1.0) * (s - 2.0) / 2.0 * y0
-        - (s + 1.0) * s * (s - 2.0) / 2.0 * y1
-        + (s + 1.0) * s * (s - 1.0) / 6.0 * y2
+    w[0] * ym + w[1] * y0 - w[2] * y1 + w[3] * y2
 }
 
 /// Periodicity residual of a run over one period of np samples: for every series with at

@@ -52,7 +52,7 @@ pub struct SimulateArgs {
     /// Oversampling of the integration output before the anti-alias filter and decimation
     /// (1..=16; 1 gives raw point samples of the continuous solution, which alias the 11–21 kHz
     /// modes at a 20 kHz rate). See `gearsynth::antialias`.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = crate::antialias::DEFAULT_OVERSAMPLING)]
     pub oversampling: usize,
     /// Time integrator, overriding `[simulation] integrator`: exponential (the default,
     /// `gearsynth::expint`) or dopri5 (the adaptive reference, at `rtol`).
@@ -149,7 +149,7 @@ impl Default for SimulateRequest {
         Self {
             fault: "healthy".into(),
             duration: None,
-            oversampling: 4,
+            oversampling: crate::antialias::DEFAULT_OVERSAMPLING,
             integrator: None,
             sensors: false,
             seed: 0,
