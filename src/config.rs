@@ -306,8 +306,9 @@ pub enum IntegratorKind {
     Dopri5,
     /// Exponential integrator, exact per contact state, fixed step of at most 1/120 000 s
     /// ([`crate::expint`]): the default. Meets the accuracy contract of
-    /// `tests/accuracy_contract.rs` with 1.7× fewer instructions than DOPRI5 at its default
-    /// tolerance on the band-limited dataset path.
+    /// `tests/accuracy_contract.rs` with 2.0× fewer instructions than DOPRI5 at its default
+    /// tolerance on the band-limited dataset path (callgrind, `sim_profile 1 MODE band
+    /// constant`, gearsynth 0.12.0: 1.139e9 against 2.332e9).
     #[default]
     Exponential,
 }
