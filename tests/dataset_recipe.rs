@@ -727,3 +727,74 @@ fn baseline_spread_moves_only_the_twin() {
     let e = err(&format!("{RECIPE}\n[baseline]\ndrift = 1\n"));
     assert!(e.contains("unknown field `drift`"), "{e}");
 }
+
+/// A weight table weighs only what it names: a location or speed profile it leaves out gets
+/// no runs (as `faults.severity_classes` already did), run for run the same recipe as the one
+/// that writes the zero out. Up to 0.12.0 a left-out `sun`, `planet` or `constant` counted 1,
+/// so `{ planet = 1.0 }` also drew sun cracks and `{ ramp = 1.0 }` also constant speeds.
+#[test]
+fn a_weight_table_leaves_out_what_it_does_not_name() {
+    let base = recipe_with("runs = 24", "runs = 60");
+    let named = |from: &str, to: &str| {
+        let t = base.replacen(from, to, 1);
+        assert_ne!(t, base, "{from} not in the test recipe");
+        t
+    };
+    let lw = "location_weights = { sun = 1.0, planet = 1.0 }";
+    let pw = "speed_profile_weights = { constant = 2.0, ramp = 1.0, sinusoidal = 1.0 }";
+    let pairs = [
+        (
+            named(lw, "location_weights = { planet = 1.0 }"),
+            named(lw, "location_weights = { sun = 0.0, planet = 1.0 }"),
+        ),
+        (
+            named(pw, "speed_profile_weights = { ramp = 1.0 }"),
+            named(
+                pw,
+                "speed_profile_weights = { constant = 0.0, ramp = 1.0, sinusoidal = 0.0 }",
+            ),
+        ),
+    ];
+    for (i, (short, explicit)) in pairs.iter().enumerate() {
+        let a = Recipe::parse(short, "short.toml").unwrap();
+        let b = Recipe::parse(explicit, "explicit.toml").unwrap();
+        let mut faulted = 0;
+        for run in 0..60 {
+            let (ca, cb) = (a.sample_run(run).unwrap(), b.sample_run(run).unwrap());
+            assert_eq!(ca.operating, cb.operating, "table {i}, run {run}");
+            assert_eq!(ca.fault, cb.fault, "table {i}, run {run}");
+            if i == 0 {
+                if let Some(f) = &ca.fault {
+                    faulted += 1;
+                    assert!(
+                        matches!(f.site, CrackSite::Planet { .. }),
+                        "run {run}: {:?}",
+                        f.site
+                    );
+                }
+            } else {
+                assert_eq!(
+                    ca.operating.speed_profile,
+                    SpeedProfileKind::Ramp,
+                    "run {run}"
+                );
+            }
+        }
+        if i == 0 {
+            assert!(faulted > 30, "{faulted} faulted runs of 60");
+        }
+    }
+    // Without the tables the defaults stand: sun and planet cracks, constant speed.
+    let bare = Recipe::parse(&named(pw, "").replacen(lw, "", 1), "bare.toml").unwrap();
+    let (mut sun, mut planet) = (0, 0);
+    for run in 0..60 {
+        let c = bare.sample_run(run).unwrap();
+        assert_eq!(c.operating.speed_profile, SpeedProfileKind::Constant);
+        match c.fault.map(|f| f.site) {
+            Some(CrackSite::Sun { .. }) => sun += 1,
+            Some(CrackSite::Planet { .. }) => planet += 1,
+            None => {}
+        }
+    }
+    assert!(sun > 5 && planet > 5, "sun {sun}, planet {planet}");
+}

@@ -33,9 +33,6 @@ use crate::sampling::{
 };
 use crate::stiffness;
 
-fn one() -> f64 {
-    1.0
-}
 fn zero() -> f64 {
     0.0
 }
@@ -93,15 +90,18 @@ impl Default for UnitsSection {
     }
 }
 
-/// Relative weights of the fault locations (of faulted runs).
+/// Relative weights of the fault locations (of faulted runs). Without the table: sun 1,
+/// planet 1. A table weighs only what it names, as `faults.severity_classes` does: a key it
+/// leaves out is 0, so `{ planet = 1.0 }` means planet cracks only.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LocationWeights {
-    /// Sun tooth. Default 1.
-    #[serde(default = "one")]
+    /// Sun tooth. 0 when the table leaves it out.
+    #[serde(default = "zero")]
     pub sun: f64,
-    /// Planet tooth (all planets together; see `faults.planet_weights`). Default 1.
-    #[serde(default = "one")]
+    /// Planet tooth (all planets together; see `faults.planet_weights`). 0 when the table
+    /// leaves it out.
+    #[serde(default = "zero")]
     pub planet: f64,
     /// Ring tooth. Must be 0: ring cracks are not modelled. Default 0.
     #[serde(default = "zero")]
@@ -158,7 +158,7 @@ pub struct FaultsSection {
     /// Fraction of healthy runs in [0, 1]. Default 0.25.
     #[serde(default = "default_healthy")]
     pub healthy_fraction: f64,
-    /// Location weights. Default sun 1, planet 1, ring 0.
+    /// Location weights. Default (no table) sun 1, planet 1, ring 0.
     #[serde(default)]
     pub location_weights: LocationWeights,
     /// Relative weights of the planets for planet faults, one per planet. Default equal.
@@ -273,17 +273,18 @@ impl Default for FaultsSection {
     }
 }
 
-/// Relative weights of the speed profiles.
+/// Relative weights of the speed profiles. Without the table: constant speed only. A table
+/// weighs only what it names: a key it leaves out is 0, so `{ ramp = 1.0 }` means ramps only.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ProfileWeights {
-    /// Constant speed. Default 1.
-    #[serde(default = "one")]
+    /// Constant speed. 0 when the table leaves it out.
+    #[serde(default = "zero")]
     pub constant: f64,
-    /// Linear ramp from speed_rpm to speed_rpm + ramp_delta_rpm. Default 0.
+    /// Linear ramp from speed_rpm to speed_rpm + ramp_delta_rpm. 0 when left out.
     #[serde(default = "zero")]
     pub ramp: f64,
-    /// Sinusoidal fluctuation. Default 0.
+    /// Sinusoidal fluctuation. 0 when left out.
     #[serde(default = "zero")]
     pub sinusoidal: f64,
 }
@@ -315,7 +316,7 @@ pub struct OperatingDists {
     /// Mean sun torque (N·m), in [0, 1e6]. Default 300.
     #[serde(default = "d300")]
     pub torque_nm: Dist,
-    /// Weights of the speed profiles. Default constant only.
+    /// Weights of the speed profiles. Default (no table) constant only.
     #[serde(default)]
     pub speed_profile_weights: ProfileWeights,
     /// Ramp: end speed minus start speed (rpm). Default 0.
