@@ -28,8 +28,8 @@
 //! velocity and acceleration are the first, second and third derivative of the band-limited
 //! Q (plus q₀ for the displacement), the band-limited mesh force the second derivative of the
 //! band-limited K (plus F_ref): the low-pass followed by eighth-order central differences on
-//! the fine grid, one FIR each ([`derivative_taps`], [`second_derivative_taps`],
-//! [`third_derivative_taps`]). Content of the continuous signal at f near a multiple of the
+//! the fine grid, one FIR each (`derivative_taps`, `second_derivative_taps`,
+//! `third_derivative_taps`). Content of the continuous signal at f near a multiple of the
 //! fine rate that the grid folds onto f_a in the band arrives weighted by (f_a/f)² (force) or
 //! (f_a/f)³ (acceleration) relative to the signal it stands for, instead of 1 for a point
 //! sample of it.

@@ -45,11 +45,11 @@
 //! on the band-limited path also the integrals whose derivatives `antialias` turns into the
 //! band-limited outputs, Q_d = ∫ (q_d − q_d(t₀)) dt of the DOFs read and
 //! K_j = ∫ (J_j − F_ref,j t) dt of every mesh, through the double integral
-//! ∬ z = τ² φ₂ z + τ³ φ₃ g(t) + τ³ φ₄ (g(t + τ) − g(t)) ([`StepCoef`]).
+//! ∬ z = τ² φ₂ z + τ³ φ₃ g(t) + τ³ φ₄ (g(t + τ) − g(t)) (`StepCoef`).
 //! These are linear in the per-step ∫z and ∬z, so within a contact state the step only adds
 //! them to two modal sums (and the scalar quadratures of u to two per-mesh sums); J, Q and K
 //! are projected from the sums where they are read, at grid points and contact changes
-//! ([`ExpIntegrator::integrals_at`]), instead of 8 + 8 + (DOFs read) dot products every step:
+//! (`ExpIntegrator::integrals_at`), instead of 8 + 8 + (DOFs read) dot products every step:
 //! −4.8 % instructions at constant speed (callgrind, 1.424e9 → 1.355e9; mesh-by-mesh loops
 //! then rewritten, 1.340e9), the same accuracy-contract numbers to three digits.
 //!
@@ -101,16 +101,16 @@
 //!   the sensors derive series from, the displacements of the sun and carrier rotations only,
 //!   no velocities;
 //! - the step compiled for the model's size (3 to 6 planets, so every loop count is a
-//!   constant), split complex storage ([`split`]) and AVX2 kernels for its dot products and
-//!   updates ([`Kernels`]; same summation order as the portable code, so the same bits:
+//!   constant), split complex storage (`split`) and AVX2 kernels for its dot products and
+//!   updates (`Kernels`; same summation order as the portable code, so the same bits:
 //!   `tests/exponential_integrator.rs`);
 //! - the speed terms' input extrapolated in input space, and r(t + τ) from per-state rows
-//!   acting on z ([`Contact`] `rg`, `rk`) instead of rebuilding (η, η̇) every step;
-//! - φ-functions by a backward recurrence, the mesh system without pivoting ([`solve_dense`]),
+//!   acting on z (`Contact` `rg`, `rk`) instead of rebuilding (η, η̇) every step;
+//! - φ-functions by a backward recurrence, the mesh system without pivoting (`solve_dense`),
 //!   eigenvectors by inverse iteration on the m × m quadratic pencil (≈ 9.5 M instructions per
 //!   contact state instead of 18.7 M; ≈ 7.9 M since the eigenvector residual is taken on the
 //!   pencil and the conditioning of V checked on a probe vector instead of the full V⁻¹ V,
-//!   same bits), and a per-thread cache of contact states ([`cached_contact`]) that a faulted
+//!   same bits), and a per-thread cache of contact states (`cached_contact`) that a faulted
 //!   run and its healthy twin share. A cracked run meets many states (a cracked tooth in
 //!   contact is a class of its own, [`crate::simulate::frozen_classes`]): the quickstart
 //!   builds 1 002 in 24 runs (9 to 82 per run), 17 % of its instructions (callgrind, one
@@ -153,7 +153,7 @@ type C64 = Complex<f64>;
 pub const MAX_STEP_S: f64 = 1.0 / 120_000.0;
 
 /// Lattice points between evaluations of the speed terms (`rg`, `rk` and `lvre`, `lvim` of
-/// [`Contact`]): 2, i.e. at 60 kHz with the 1/120 000 s step; in between they are linearly
+/// `Contact`): 2, i.e. at 60 kHz with the 1/120 000 s step; in between they are linearly
 /// extrapolated from the last two evaluations (module doc).
 pub const SPEED_STRIDE: i64 = 2;
 

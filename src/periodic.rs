@@ -36,7 +36,7 @@
 //! run. An anti-alias chain —
 //! the low-pass FIR t_j of the series' family on the grid of spacing Δ = 1/(R f_s) (the
 //! low-pass, or the low-pass followed by the first or second derivative stencil,
-//! [`antialias::output_taps`]) centred on the output instant, decimation — acts on each
+//! `antialias::output_taps`) centred on the output instant, decimation — acts on each
 //! harmonic as its frequency response (a full run applies the same responses in the band, to
 //! derivatives of the integrals, see [`antialias`]):
 //!

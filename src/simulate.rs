@@ -697,7 +697,7 @@ impl OdeSystem for PlanetarySystem {
         self.state_dim()
     }
 
-    /// Block form of the module-doc equation (see [`PlanetarySystem::rhs_block`]); on x86-64
+    /// Block form of the module-doc equation (see `PlanetarySystem::rhs_block`); on x86-64
     /// CPUs with AVX2 the same code is compiled for 4-wide vectors (chosen once at
     /// construction). Strict IEEE arithmetic in both (no FMA contraction), so both give the
     /// same numbers.
@@ -1508,7 +1508,7 @@ impl ContactSystem for PlanetarySystem {
     }
 
     /// k_j on the selected piece at the true coordinate h_nom + h_vib + γ_j (clamped into the
-    /// piece, as [`PlanetarySystem::mesh_k`]) and e_j = e₀ cos 2π(h_true + γ_j). Inlined into
+    /// piece, as `PlanetarySystem::mesh_k`) and e_j = e₀ cos 2π(h_true + γ_j). Inlined into
     /// the integrator's loop, so that it is compiled with the loop's instruction set (the
     /// table's `floor` is then one instruction instead of a libm call).
     #[inline(always)]

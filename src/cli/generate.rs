@@ -22,7 +22,7 @@ use crate::pipeline::physics_source;
 pub struct GenerateArgs {
     /// Recipe (TOML), e.g. datasets/quickstart.toml.
     pub recipe: PathBuf,
-    /// Output HDF5 file (written as <out>.tmp-<pid>, renamed when complete).
+    /// Output HDF5 file (written as OUT.tmp-PID, renamed when complete).
     #[arg(long)]
     pub out: PathBuf,
     /// Worker threads (default: all cores). The file is identical for any value.
