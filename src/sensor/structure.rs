@@ -176,12 +176,14 @@ impl StructuralResponse {
             let warm = warmup_len(&modes, fs, n);
             let mut fx = vec![0.0; n];
             let mut fy = vec![0.0; n];
-            for (k, [x, y]) in [
+            // Both bearings turn with the carrier: one sin/cos per sample for the two.
+            let bearings = [
                 (gb.sun.bearing, inputs.sun_xy),
                 (gb.carrier.bearing, inputs.carrier_xy),
-            ] {
-                for i in 0..n {
-                    let (s, c) = sim.carrier_angle[i].sin_cos();
+            ];
+            for i in 0..n {
+                let (s, c) = sim.carrier_angle[i].sin_cos();
+                for &(k, [x, y]) in &bearings {
                     fx[i] += k * (c * x[i] - s * y[i]);
                     fy[i] += k * (s * x[i] + c * y[i]);
                 }
