@@ -80,7 +80,8 @@
 //! ≤ 7.9e-4, mesh lines ≤ 3.8e-3 (N = 5; healthy 3.3e-4 / 1.3e-3, against 5.5e-4 / 2.3e-3 with
 //! the linear form). At 1/80 000 s it does not (sun Crack2 H lines 1.9e-2, N = 5 1.3e-2,
 //! healthy 7.4e-3): the ringing of k_j(t) δ_j after each contact change is not polynomial over
-//! a step. The grid and its fold at a housing accelerometer do not depend on the step (0.23 %
+//! a step. The error goes as τ² here (1/40 000 s, one step per two grid spacings: healthy
+//! 7.5e-3 / 3.2e-2, sun Crack2 H 2.4e-2 / 0.15, N = 5 1.4e-2 / 3.8e-2; measured 2026-12-24). The grid and its fold at a housing accelerometer do not depend on the step (0.23 %
 //! of its RMS at R = 4 with either step, `examples/fold_at_sensor.rs`); a 60 kHz grid (R = 3,
 //! two steps of 1/120 000 s per point) would save ≈ 10 % more but fold 0.57 %, and was not
 //! taken.
