@@ -730,8 +730,9 @@ fn baseline_spread_moves_only_the_twin() {
 
 /// A weight table weighs only what it names: a location or speed profile it leaves out gets
 /// no runs (as `faults.severity_classes` already did), run for run the same recipe as the one
-/// that writes the zero out. Up to gearsynth 0.11.0 a left-out `sun`, `planet` or `constant` counted 1,
-/// so `{ planet = 1.0 }` also drew sun cracks and `{ ramp = 1.0 }` also constant speeds.
+/// that writes the zero out. Up to gearsynth 0.11.0 a left-out `sun`, `planet` or `constant`
+/// counted 1, so `{ planet = 1.0 }` also drew sun cracks and `{ ramp = 1.0 }` also constant
+/// speeds.
 #[test]
 fn a_weight_table_leaves_out_what_it_does_not_name() {
     let base = recipe_with("runs = 24", "runs = 60");
