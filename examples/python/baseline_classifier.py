@@ -32,6 +32,7 @@ operating condition or the unit rather than the crack.
 """
 import argparse
 import sys
+import warnings
 
 import h5py
 import numpy as np
@@ -164,11 +165,16 @@ def write_json(path, file, kind, command, results):
     print(f"wrote {path}")
 
 
-def evaluate(x, y, rows, runs, sev, train, test, names, trees, seed):
+def evaluate(x, y, rows, runs, sev, train, test, names, trees, seed, one_class_test=False):
+    """Fit on `train`, score `test` by runs; None when the training part has one class, or the
+    test part is empty or (unless `one_class_test`, for a CV fold whose runs are pooled) has
+    one class: a balanced accuracy over one class is its recall, not a measure of separation."""
     out = []
     tr = np.intersect1d(np.asarray(train, np.int64), np.flatnonzero(rows))
     te = np.intersect1d(np.asarray(test, np.int64), np.flatnonzero(rows))
     if len(np.unique(y[tr])) < 2 or len(te) == 0:
+        return None
+    if not one_class_test and len(np.unique(y[te])) < 2:
         return None
     for name, m in models(trees, seed).items():
         m.fit(x[tr], y[tr])
@@ -213,7 +219,7 @@ def main():
         for split, parts in sorted(splits.items()):
             res = evaluate(x, y, rows, runs, sev, parts["train"], parts["test"], names, a.trees, a.seed)
             if res is None:
-                print(f"  {split:22s} skipped (one class in train or empty test)")
+                print(f"  {split:22s} skipped (one class in train or in test, or empty test)")
                 continue
             for name, yr, p, cl, sr in res:
                 line, d = score(yr, p, cl, cnames, sr if is_detect else None)
@@ -227,13 +233,31 @@ def main():
             if len(np.unique(y_run)) < 2:
                 print(f"  {'cv' + str(a.cv):22s} skipped (one class only)")
                 continue
+            # Every class needs at least two runs: with one, the fold that tests it trains
+            # without it, and the pooled score would leave that run out (or, for two classes,
+            # be the recall of the other class alone).
+            classes, per_class = np.unique(y_run, return_counts=True)
+            if per_class.min() < 2:
+                few = ", ".join(f"{cnames[c]} {n}" for c, n in zip(classes, per_class) if n < 2)
+                print(f"  {'cv' + str(a.cv):22s} skipped (runs per class: {few}; needs 2)")
+                continue
             skf = StratifiedKFold(n_splits=a.cv, shuffle=True, random_state=a.seed)
             pooled = {}
-            for f_tr, f_te in skf.split(r_ids, sev[idx_rows[first]]):
+            dropped = 0
+            with warnings.catch_warnings():
+                # A class with fewer runs than folds is absent from some test folds; the pooled
+                # score still counts each of its runs once.
+                warnings.filterwarnings("ignore", message="The least populated class")
+                folds = list(skf.split(r_ids, sev[idx_rows[first]]))
+            for f_tr, f_te in folds:
                 tr = idx_rows[np.isin(runs[idx_rows], r_ids[f_tr])]
                 te = idx_rows[np.isin(runs[idx_rows], r_ids[f_te])]
-                for name, yr, p, cl, sr in (evaluate(x, y, rows, runs, sev, tr, te, names, a.trees,
-                                                     a.seed) or []):
+                res = evaluate(x, y, rows, runs, sev, tr, te, names, a.trees, a.seed,
+                               one_class_test=True)
+                if res is None:
+                    dropped += len(f_te)
+                    continue
+                for name, yr, p, cl, sr in res:
                     full = np.zeros((len(yr), len(np.unique(y_run))))
                     for j, c in enumerate(cl):
                         full[:, np.searchsorted(np.unique(y_run), c)] = p[:, j]
@@ -241,6 +265,11 @@ def main():
                     acc[0].append(yr)
                     acc[1].append(full)
                     acc[2].append(sr)
+            if dropped:
+                # A fold trained on one class: its runs are unscored, so "every run once" fails.
+                print(f"  {'cv' + str(a.cv):22s} skipped ({dropped} runs in folds that trained "
+                      "on one class)")
+                continue
             for name, (ys, ps, ss) in pooled.items():
                 line, d = score(np.concatenate(ys), np.concatenate(ps), np.unique(y_run), cnames,
                                 np.concatenate(ss) if is_detect else None)
