@@ -6,10 +6,10 @@
 //! What it guards: that the housing channels' features keep carrying a severe crack (a change
 //! to the sensor model or the features that loses the signal fails here, not in a release), and
 //! that the baseline JSON round trip works. The bound is far below the measured value so that
-//! the test is about losing the signal, not about the fourth digit: measured 2026-12-18 with
-//! gearsynth 0.7.0, healthy vs severe 1.000 with every feature group and 0.950 without the
-//! baseline comparisons (`--exclude-groups severity`; healthy vs cracked 0.925 / 0.908); the
-//! bound is 0.85 for both.
+//! the test is about losing the signal, not about the fourth digit: measured 2026-12-24 with
+//! gearsynth 0.12.0, healthy vs severe 1.000 with every feature group and 0.967 without the
+//! baseline comparisons (`--exclude-groups severity`; healthy vs cracked 0.933 / 0.900; 0.7.0:
+//! 1.000 / 0.950 and 0.925 / 0.908); the bound is 0.85 for both. `--nocapture` prints them.
 //!
 //! Needs numpy, h5py and scikit-learn in the test interpreter (see `dataset_support::python`):
 //! without them a loud SKIPPED, or a failure when CI is set.
