@@ -259,40 +259,93 @@ fn bessel_i0(x: f64) -> f64 {
     sum
 }
 
-/// Decimate one fine signal: y[k] = Σ_j h_j x[kR + half − j + half_offset] for k < n.
+/// Decimate one fine signal: y[k] = Σ_j h_j x[c_k − half + j], c_k = start + k R, for k < n
+/// (half = len(h)/2).
 ///
-/// Each output is summed over j in order (so the result is the same to the bit as the plain
-/// loop); [`FIR_LANES`] outputs are summed side by side, so that their additions, which do not
-/// depend on each other, overlap instead of waiting for one accumulator (the plain loop is
-/// bound by the latency of one floating-point addition per tap).
+/// Each output is summed over j in order, from −0.0 (so the result is the same to the bit as
+/// the plain loop `Iterator::sum` of the products). [`FIR_LANES`] consecutive outputs are
+/// summed side by side, so that their additions, which do not depend on each other, overlap
+/// instead of waiting for one accumulator (the plain loop is bound by the latency of one
+/// floating-point addition per tap). The samples that tap j of those outputs read are R apart
+/// in x, so x is first split into its R phases x_p[i] = x[i R + p], in which they are
+/// neighbours: the lanes then load and multiply as one vector (with AVX2 where the CPU has it;
+/// separate multiply and add, no fused multiply-add, so the bits do not depend on the CPU).
+/// On benchmark-v1 this took the filter from 7.4 % of the instructions to ≈ 2 % (module doc).
 fn fir_decimate(x: &[f64], h: &[f64], r: usize, start: usize, n: usize) -> Vec<f64> {
     let half = h.len() / 2;
-    let window = |k: usize| {
-        let c = start + k * r; // centre sample in the fine record
-        &x[c - half..=c + half]
-    };
+    assert!(
+        r >= 1 && start >= half,
+        "fir_decimate: start {start} < half {half}"
+    );
+    if n > 0 {
+        assert!(
+            start + (n - 1) * r + half < x.len(),
+            "fir_decimate: {n} outputs need {} samples, got {}",
+            start + (n - 1) * r + half + 1,
+            x.len()
+        );
+    }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked above).
+        return unsafe { fir_decimate_avx2(x, h, r, start, n) };
+    }
+    fir_decimate_body(x, h, r, start, n)
+}
+
+/// [`fir_decimate_body`] compiled with AVX2 (the same operations in the same order).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn fir_decimate_avx2(x: &[f64], h: &[f64], r: usize, start: usize, n: usize) -> Vec<f64> {
+    fir_decimate_body(x, h, r, start, n)
+}
+
+/// The body of [`fir_decimate`] (bounds checked by the caller).
+#[inline(always)]
+fn fir_decimate_body(x: &[f64], h: &[f64], r: usize, start: usize, n: usize) -> Vec<f64> {
+    let half = h.len() / 2;
+    let s0 = start - half; // x index of tap 0 of output 0
+                           // The phases of x: phase p holds x[p], x[p + R], x[p + 2R], …
+    let phases: Vec<Vec<f64>> = (0..r)
+        .map(|p| x.iter().skip(p).step_by(r).copied().collect())
+        .collect();
+    // Tap j of output k reads x[s0 + kR + j] = phase (s0 + j) mod R at k + (s0 + j) div R.
+    let taps: Vec<(&[f64], usize, f64)> = h
+        .iter()
+        .enumerate()
+        .map(|(j, &hj)| (phases[(s0 + j) % r].as_slice(), (s0 + j) / r, hj))
+        .collect();
     let mut y = Vec::with_capacity(n);
     let blocks = n / FIR_LANES;
     for b in 0..blocks {
-        // Windows cut to the filter's length, so that the inner loop needs no bounds checks.
-        let w: [&[f64]; FIR_LANES] = std::array::from_fn(|l| &window(b * FIR_LANES + l)[..h.len()]);
+        let k0 = b * FIR_LANES;
         // −0.0, the neutral element that `Iterator::sum` of f64 starts from.
         let mut acc = [-0.0f64; FIR_LANES];
-        for (j, &hj) in h.iter().enumerate() {
+        for &(ph, off, hj) in &taps {
+            let v = &ph[k0 + off..k0 + off + FIR_LANES];
             for l in 0..FIR_LANES {
-                acc[l] += w[l][j] * hj;
+                acc[l] += v[l] * hj;
             }
         }
         y.extend_from_slice(&acc);
     }
     for k in blocks * FIR_LANES..n {
-        y.push(window(k).iter().zip(h).map(|(a, b)| a * b).sum());
+        let c = start + k * r;
+        y.push(
+            x[c - half..=c + half]
+                .iter()
+                .zip(h)
+                .map(|(a, b)| a * b)
+                .sum(),
+        );
     }
     y
 }
 
-/// Outputs of [`fir_decimate`] summed side by side.
-const FIR_LANES: usize = 8;
+/// Outputs of [`fir_decimate`] summed side by side: 32, eight AVX2 registers of accumulators,
+/// so that the per-tap work of the loop (the tap, its phase and offset) is shared by 32 outputs
+/// (8 until gearsynth 0.12.0, when the lanes were not contiguous in memory).
+const FIR_LANES: usize = 32;
 
 /// Simulate one run with band-limited output (see the module doc): the same contract as
 /// [`simulate::simulate`], but every displacement, velocity, acceleration and mesh-force signal
@@ -457,17 +510,35 @@ mod tests {
             .map(|i| ((i as f64 * 0.37).sin() * 1e3 + (i as f64 * 1.91).cos()) * 1e-6)
             .collect();
         let half = h.len() / 2;
-        for n in [1, 7, 8, 9, 250, 333] {
-            let y = fir_decimate(&x, &h, 4, half, n);
-            assert_eq!(y.len(), n);
-            for (k, v) in y.iter().enumerate() {
-                let c = half + 4 * k;
-                let plain: f64 = x[c - half..=c + half]
-                    .iter()
-                    .zip(&h)
-                    .map(|(a, b)| a * b)
-                    .sum();
-                assert_eq!(v.to_bits(), plain.to_bits(), "n = {n}, k = {k}");
+        // Every oversampling factor and phase of the start, every remainder of the output count,
+        // the vector path (with AVX2 where the CPU has it) and the portable one.
+        for (r, start) in [
+            (4, half),
+            (4, half + 3),
+            (1, half),
+            (3, half + 1),
+            (8, half + 5),
+        ] {
+            for n in [0, 1, 7, 8, 9, 120, 131] {
+                for (path, y) in [
+                    ("dispatched", fir_decimate(&x, &h, r, start, n)),
+                    ("portable", fir_decimate_body(&x, &h, r, start, n)),
+                ] {
+                    assert_eq!(y.len(), n);
+                    for (k, v) in y.iter().enumerate() {
+                        let c = start + r * k;
+                        let plain: f64 = x[c - half..=c + half]
+                            .iter()
+                            .zip(&h)
+                            .map(|(a, b)| a * b)
+                            .sum();
+                        assert_eq!(
+                            v.to_bits(),
+                            plain.to_bits(),
+                            "{path}: r = {r}, start = {start}, n = {n}, k = {k}"
+                        );
+                    }
+                }
             }
         }
     }
