@@ -3,10 +3,20 @@
 //! All randomness comes from the caller's `ChaCha8Rng` (rand_chacha), so one seed gives
 //! bit-identical records on every platform and thread count.
 
+use std::cell::RefCell;
+
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use realfft::RealFftPlanner;
+
+thread_local! {
+    /// One FFT planner per thread: it keeps the plans of the lengths it has made, so a dataset
+    /// plans each record length once per thread instead of once per channel and run (the
+    /// twiddle factors of an 82 000-point plan are ≈ 17 M instructions; 0.7 % of
+    /// benchmark-v1's). A plan computes the same transform whoever made it.
+    static PLANNER: RefCell<RealFftPlanner<f64>> = RefCell::new(RealFftPlanner::new());
+}
 
 /// Fill `out` with independent standard normal samples N(0, 1).
 pub fn white(rng: &mut ChaCha8Rng, out: &mut [f64]) {
@@ -32,9 +42,10 @@ pub fn pink(rng: &mut ChaCha8Rng, out: &mut [f64]) {
         return;
     }
     white(rng, out);
-    let mut planner = RealFftPlanner::<f64>::new();
-    let fwd = planner.plan_fft_forward(n);
-    let inv = planner.plan_fft_inverse(n);
+    let (fwd, inv) = PLANNER.with(|p| {
+        let mut planner = p.borrow_mut();
+        (planner.plan_fft_forward(n), planner.plan_fft_inverse(n))
+    });
     let mut spec = fwd.make_output_vec();
     let mut input = out.to_vec();
     fwd.process(&mut input, &mut spec)
