@@ -304,8 +304,9 @@ unsafe fn fir_decimate_avx2(x: &[f64], h: &[f64], r: usize, start: usize, n: usi
 #[inline(always)]
 fn fir_decimate_body(x: &[f64], h: &[f64], r: usize, start: usize, n: usize) -> Vec<f64> {
     let half = h.len() / 2;
-    let s0 = start - half; // x index of tap 0 of output 0
-                           // The phases of x: phase p holds x[p], x[p + R], x[p + 2R], …
+    // x index of tap 0 of output 0.
+    let s0 = start - half;
+    // The phases of x: phase p holds x[p], x[p + R], x[p + 2R], …
     let phases: Vec<Vec<f64>> = (0..r)
         .map(|p| x.iter().skip(p).step_by(r).copied().collect())
         .collect();
