@@ -17,7 +17,10 @@
 //!   true h_j clamped into that piece. The RHS is then smooth between the breakpoints given to
 //!   the integrator (every jump of every mesh), so steps land on them and nothing is rejected
 //!   for a jump. The neglected effect is the shift of a jump instant by the *dynamic* part of
-//!   h_vib (≈1e-4 mesh cycles, < 1 µs at 350 Hz).
+//!   h_vib (≈1e-4 mesh cycles, < 1 µs at 350 Hz), and under a torque fluctuation by its slow
+//!   part too: the wind-up follows the torque, 0.158 µs per N·m at 1000 rpm on the paper's
+//!   gearbox (1.7 % of a mesh cycle per 300 N·m, `examples/superposition.rs`), so ±30 N·m would
+//!   move the jumps by ±4.7 µs (±1.7e-3 cycles) about the mean torque's instants.
 //! - **Transmission error** F = K_e(t) E(t) (paper Sec. 2.1, 4.1): e_j = e₀ cos(2π h_j), the
 //!   mesh deflection is δ_j = v_j·q − e_j and the dynamic mesh force k_j δ_j.
 //! - **Manufacturing errors** (optional; Inalpolat & Kahraman, J. Sound Vib. 329 (2010)
