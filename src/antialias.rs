@@ -270,13 +270,12 @@ fn bessel_i0(x: f64) -> f64 {
 /// in x, so x is first split into its R phases x_p[i] = x[i R + p], in which they are
 /// neighbours: the lanes then load and multiply as one vector (with AVX2 where the CPU has it;
 /// separate multiply and add, no fused multiply-add, so the bits do not depend on the CPU).
-/// On benchmark-v1 this took the filter from 7.4 % of the instructions to ≈ 2 % (module doc).
+/// On benchmark-v1 (callgrind, 4 runs) this took the filter from 2.82e9 to 1.37e9 instructions,
+/// from 7.4 % of the run to 3.8 %.
 fn fir_decimate(x: &[f64], h: &[f64], r: usize, start: usize, n: usize) -> Vec<f64> {
     let half = h.len() / 2;
-    assert!(
-        r >= 1 && start >= half,
-        "fir_decimate: start {start} < half {half}"
-    );
+    assert!(r >= 1, "fir_decimate: decimation factor 0");
+    assert!(start >= half, "fir_decimate: start {start} < half {half}");
     if n > 0 {
         assert!(
             start + (n - 1) * r + half < x.len(),
@@ -345,7 +344,7 @@ fn fir_decimate_body(x: &[f64], h: &[f64], r: usize, start: usize, n: usize) -> 
 
 /// Outputs of [`fir_decimate`] summed side by side: 32, eight AVX2 registers of accumulators,
 /// so that the per-tap work of the loop (the tap, its phase and offset) is shared by 32 outputs
-/// (8 until gearsynth 0.12.0, when the lanes were not contiguous in memory).
+/// (8 in gearsynth 0.12.0, whose lanes read samples R apart).
 const FIR_LANES: usize = 32;
 
 /// Simulate one run with band-limited output (see the module doc): the same contract as
