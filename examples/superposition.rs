@@ -40,6 +40,9 @@ use gearsynth::sensor::{self, SensorConfig};
 use gearsynth::signals::SimResult;
 use gearsynth::stiffness::fault_tables;
 
+/// The series of one family (accelerations or mesh forces) of a run.
+type Family = fn(&SimResult) -> &Vec<Vec<f64>>;
+
 fn rms(x: &[f64]) -> f64 {
     (x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64).sqrt()
 }
@@ -103,21 +106,15 @@ fn main() {
             worst = (rel, name.to_string());
         }
     };
-    for (i, name) in full.dof_names.iter().enumerate() {
-        report(
-            &format!("acc {name}"),
-            &full.acceleration[i],
-            &steady.acceleration[i],
-            &fluct.acceleration[i],
-        );
-    }
-    for (j, name) in full.mesh_names.iter().enumerate() {
-        report(
-            &format!("force {name}"),
-            &full.mesh_force[j],
-            &steady.mesh_force[j],
-            &fluct.mesh_force[j],
-        );
+    let families: [(&str, &[String], Family); 2] = [
+        ("acc", &full.dof_names, |r| &r.acceleration),
+        ("force", &full.mesh_names, |r| &r.mesh_force),
+    ];
+    for (family, names, series) in families {
+        for (i, name) in names.iter().enumerate() {
+            let [a, b, c] = [&full, &steady, &fluct].map(|r| &series(r)[i]);
+            report(&format!("{family} {name}"), a, b, c);
+        }
     }
     println!(
         "{fault_spec}, {rpm} rpm, {t0} N·m ± {dt} N·m at {ft} Hz: worst {:.2e} ({})",
