@@ -79,12 +79,40 @@
 //! output, 25 % more steps, gave 1.6e-3 / 6.2e-3, healthy 5.2e-4 / 1.5e-3). At 1/160 000 s (0.5 to 0.11, measured 2026-12-17): waveform
 //! ≤ 7.9e-4, mesh lines ≤ 3.8e-3 (N = 5; healthy 3.3e-4 / 1.3e-3, against 5.5e-4 / 2.3e-3 with
 //! the linear form). At 1/80 000 s it does not (sun Crack2 H lines 1.9e-2, N = 5 1.3e-2,
-//! healthy 7.4e-3): the ringing of k_j(t) δ_j after each contact change is not polynomial over
-//! a step. The error goes as τ² here (1/40 000 s, one step per two grid spacings: healthy
-//! 7.5e-3 / 3.2e-2, sun Crack2 H 2.4e-2 / 0.15, N = 5 1.4e-2 / 3.8e-2; measured 2026-12-24). The grid and its fold at a housing accelerometer do not depend on the step (0.23 %
-//! of its RMS at R = 4 with either step, `examples/fold_at_sensor.rs`); a 60 kHz grid (R = 3,
-//! two steps of 1/120 000 s per point) would save ≈ 10 % more but fold 0.57 %, and was not
-//! taken.
+//! healthy 7.4e-3). The error goes as τ² here (1/40 000 s, one step per two grid spacings:
+//! healthy 7.5e-3 / 3.2e-2, sun Crack2 H 2.4e-2 / 0.15, N = 5 1.4e-2 / 3.8e-2; measured
+//! 2026-12-24).
+//!
+//! **What limits the step** (measured 2026-12-24 by switching parts of the model off in both
+//! integrators, the DOPRI5 reference included; healthy case at 1/40 000 s, waveform / lines):
+//! - full model: 7.5e-3 / 3.2e-2;
+//! - stiffness constant on each smooth piece (k_j = k̂_j, so the model is linear between
+//!   contact changes) and no transmission error: 2.4e-6 / 1.9e-5. The contact changes, the
+//!   rotation between states and the outputs cost next to nothing;
+//! - the within-piece stiffness variation alone (no transmission error): 7.0e-3 / 2.2e-2.
+//!   Freezing k̂ on 4 or 16 equal sub-pieces of every piece lowers it to 2.8e-3 / 7.4e-3 and
+//!   9.3e-4 / 1.5e-3;
+//! - the transmission error alone (stiffness constant on each piece): 3.7e-3 / 1.4e-2, of
+//!   which the dependence of its phase on h_vib is most of the line error (2.7e-3 / 4.5e-3
+//!   without it). Through e_j(h_nom + h_vib) the input carries k_j e_j′ h_vib(t), which rings
+//!   with the high modes as (k_j − k̂_j) δ_j does. Evaluating e_j at the corrected instead of
+//!   the predicted end state (one more mesh solve per step) recovers little: the sun rotation's
+//!   point-sample error 2.1e-3 → 2.0e-3, against 4.4e-4 without the dependence.
+//!
+//! Both state-dependent products are taken as a polynomial input over the step, and the high
+//! modes in δ_j and h_vib are what a polynomial cannot follow at longer steps. At 1/80 000 s
+//! the model without the h_vib dependence and with k̂ frozen on 4 sub-pieces meets the
+//! contract in all nine cases (worst waveform 1.7e-3, N = 5; worst lines 5.3e-3, sun Crack2 H),
+//! while each change alone does not (without the h_vib dependence: sun Crack2 H lines 2.0e-2,
+//! N = 5 1.2e-2; sub-pieces alone: N = 5 1.3e-2), nor does the quadratic form in the steps
+//! after a split step with the history at its unequal spacing (N = 5 lines 1.3e-2). A method
+//! that puts both products into the propagator could therefore take 1.5× longer steps; the
+//! h_vib dependence is physics (the transmission error follows the gear's actual angle) and
+//! stays in the model.
+//!
+//! The grid and its fold at a housing accelerometer do not depend on the step (0.23 % of its
+//! RMS at R = 4 with either step, `examples/fold_at_sensor.rs`); a 60 kHz grid (R = 3, two
+//! steps of 1/120 000 s per point) would save ≈ 10 % more but fold 0.57 %, and was not taken.
 //!
 //! **Cost** (`valgrind --tool=callgrind`, deterministic, unlike wall time on the shared machine;
 //! `examples/sim_profile.rs`, one simulated second of chen2013 on the dataset path, i.e. the
