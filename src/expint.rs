@@ -385,6 +385,8 @@ trait Kernels {
     fn dot(a: &[f64], b: &[f64]) -> f64;
     /// y ← y + α x (y and x of equal length).
     fn axpy(y: &mut [f64], alpha: f64, x: &[f64]);
+    /// out ← a ⊙ b, element by element (all of equal length).
+    fn mul(out: &mut [f64], a: &[f64], b: &[f64]);
 }
 
 /// Kernels in plain Rust.
@@ -400,6 +402,13 @@ impl Kernels for Portable {
     fn axpy(y: &mut [f64], alpha: f64, x: &[f64]) {
         for (v, w) in y.iter_mut().zip(x) {
             *v += alpha * w;
+        }
+    }
+
+    #[inline(always)]
+    fn mul(out: &mut [f64], a: &[f64], b: &[f64]) {
+        for ((o, x), y) in out.iter_mut().zip(a).zip(b) {
+            *o = x * y;
         }
     }
 }
@@ -421,6 +430,12 @@ impl Kernels for Avx2 {
     fn axpy(y: &mut [f64], alpha: f64, x: &[f64]) {
         // SAFETY: as in `dot`.
         unsafe { axpy_avx2(y, alpha, x) }
+    }
+
+    #[inline(always)]
+    fn mul(out: &mut [f64], a: &[f64], b: &[f64]) {
+        // SAFETY: as in `dot`.
+        unsafe { mul_avx2(out, a, b) }
     }
 }
 
@@ -483,6 +498,33 @@ unsafe fn axpy_avx2(y: &mut [f64], alpha: f64, x: &[f64]) {
     }
     for i in 4 * chunks..n {
         y[i] += alpha * x[i];
+    }
+}
+
+/// out ← a ⊙ b with 256-bit registers, element for element as [`Portable::mul`].
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn mul_avx2(out: &mut [f64], a: &[f64], b: &[f64]) {
+    use std::arch::x86_64::*;
+    let n = out.len();
+    let (a, b) = (&a[..n], &b[..n]);
+    let chunks = n / 4;
+    for i in 0..chunks {
+        // SAFETY: 4i + 3 < n for all three slices.
+        unsafe {
+            let v = _mm256_mul_pd(
+                _mm256_loadu_pd(a.as_ptr().add(4 * i)),
+                _mm256_loadu_pd(b.as_ptr().add(4 * i)),
+            );
+            _mm256_storeu_pd(out.as_mut_ptr().add(4 * i), v);
+        }
+    }
+    for i in 4 * chunks..n {
+        out[i] = a[i] * b[i];
     }
 }
 
@@ -564,6 +606,8 @@ struct StepCoef {
     quadratic: bool,
     /// G = Re(C_z diag(a₁) B_m), nm × nm: δ(t + τ) = δ* + G u(t + τ).
     g: Vec<f64>,
+    /// Gᵀ (column b of G contiguous), for the column-wise accumulation of G s in the step.
+    gt: Vec<f64>,
 }
 
 impl StepCoef {
@@ -584,6 +628,7 @@ impl StepCoef {
             kg1: z.clone(),
             kgm: z,
             g: vec![0.0; nm * nm],
+            gt: vec![0.0; nm * nm],
             ..Self::default()
         }
     }
@@ -641,6 +686,11 @@ impl StepCoef {
             *g = K::dot(p, &self.a1);
         }
         debug_assert_eq!(self.g.len(), nm * nm);
+        for a in 0..nm {
+            for b in 0..nm {
+                self.gt[b * nm + a] = self.g[a * nm + b];
+            }
+        }
     }
 }
 
@@ -1691,18 +1741,21 @@ impl ExpIntegrator {
         }
         // (I + G diag(dk)) δ = δ* + G s.
         let (delta, amat) = (&mut delta[..nm], &mut amat[..nm * nm]);
-        let gmat = &co.g[..nm * nm];
+        // δ*_a + Σ_b G_ab s_b is summed over b in order for every a at once (columns of G,
+        // `gt`), and the matrix is formed row by row: element for element the operations of
+        // a row-by-row loop, so the same bits, but as vector loops over a and over b.
+        let (gmat, gt) = (&co.g[..nm * nm], &co.gt[..nm * nm]);
         let czr = &c.czr[..nm * m2];
         for a in 0..nm {
-            let grow = &gmat[a * nm..(a + 1) * nm];
+            delta[a] = K::dot(&czr[a * m2..(a + 1) * m2], zs);
+        }
+        for b in 0..nm {
+            K::axpy(delta, s[b], &gt[b * nm..(b + 1) * nm]);
+        }
+        for a in 0..nm {
             let arow = &mut amat[a * nm..(a + 1) * nm];
-            let mut d = K::dot(&czr[a * m2..(a + 1) * m2], zs);
-            for b in 0..nm {
-                d += grow[b] * s[b];
-                arow[b] = grow[b] * dk[b];
-            }
+            K::mul(arow, &gmat[a * nm..(a + 1) * nm], dk);
             arow[a] += 1.0;
-            delta[a] = d;
         }
         if !solve_dense(amat, delta, nm) {
             return Err(Error::Numerical(format!(
