@@ -30,6 +30,8 @@ pub struct MeshTable {
     period: f64,
     inv_period: f64,
     inv_cell: f64,
+    /// Index of the last cell, as f64 (for [`MeshTable::eval`]).
+    last_cell: f64,
     cells: Vec<Cell>,
     /// Jump positions in [0, period), sorted.
     transitions: Vec<f64>,
@@ -160,6 +162,7 @@ impl MeshTable {
             period,
             inv_period: 1.0 / period,
             inv_cell: cpc as f64,
+            last_cell: (cells.len() - 1) as f64,
             cells,
             transitions,
             mean: 0.0,
@@ -215,10 +218,15 @@ impl MeshTable {
     pub fn eval(&self, h: f64) -> f64 {
         let x = h - self.period * (h * self.inv_period).floor();
         let u = x * self.inv_cell;
-        let i = (u as usize).min(self.cells.len() - 1);
+        // i = ⌊u⌋ limited to the last cell, as `(u as usize).min(len − 1)` for every finite u
+        // (x may round to one period, or a hair below 0), without the saturating conversion's
+        // range checks; a NaN h still gives NaN (through l).
+        let uc = u.max(0.0).min(self.last_cell);
+        // SAFETY: uc is finite and in [0, len − 1] (f64::max returns 0.0 for a NaN u).
+        let i = unsafe { uc.to_int_unchecked::<usize>() };
         let l = u - i as f64;
-        // SAFETY-free bounds: i < len by the min above.
-        let c = &self.cells[i];
+        // SAFETY: i ≤ len − 1 (above); a table has at least one cell.
+        let c = unsafe { self.cells.get_unchecked(i) };
         if l < c.split {
             horner(&c.left, l)
         } else {
