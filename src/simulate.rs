@@ -1519,11 +1519,21 @@ impl ContactSystem for PlanetarySystem {
         let h_true = self.nominal.rel(t) * self.zs_over_2pi + h_vib;
         let (s2, c2) = sin_cos_cycles(h_true);
         self.fill_errors(t);
-        for j in 0..self.tables.len() {
-            let (lo, hi) = self.seg[j];
-            let hl = (h_true + self.offsets[j]).clamp(lo + PIECE_MARGIN, hi - PIECE_MARGIN);
-            k[j] = self.tables[j].eval(hl);
-            e[j] = self.e0 * (c2 * self.cos_off[j] - s2 * self.sin_off[j]) + self.e_add[j];
+        for (((k, tab), &(lo, hi)), off) in k
+            .iter_mut()
+            .zip(&self.tables)
+            .zip(&self.seg)
+            .zip(&self.offsets)
+        {
+            let hl = (h_true + off).clamp(lo + PIECE_MARGIN, hi - PIECE_MARGIN);
+            *k = tab.eval(hl);
+        }
+        // A loop of its own, so that it is a vector loop (the one above branches per mesh).
+        let nm = e.len();
+        let (cos_off, sin_off, e_add) =
+            (&self.cos_off[..nm], &self.sin_off[..nm], &self.e_add[..nm]);
+        for j in 0..nm {
+            e[j] = self.e0 * (c2 * cos_off[j] - s2 * sin_off[j]) + e_add[j];
         }
     }
 
