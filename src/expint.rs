@@ -648,30 +648,31 @@ impl StepCoef {
         self.tau = tau;
         self.quadratic = quadratic;
         let m = c.lam.len();
-        let t2 = tau * tau;
-        for i in 0..m {
-            let [p0, p1, p2, p3, p4] = phis(c.lam[i] * tau);
-            put(&mut self.e, m, i, p0);
-            let (a0, a1, am) = input_weights(quadratic, p1, p2, p3, tau);
-            put(&mut self.a0, m, i, a0);
-            put(&mut self.a1, m, i, a1);
-            put(&mut self.am, m, i, am);
-            if !integrals {
-                continue;
+        // Four modes at a time where all four take the series branch of `phis` (every
+        // regular and split step): `Phis4` does the operations of `phis` and `phi5` lane by
+        // lane, so the weights have the same bits as from the mode-by-mode loop below, which
+        // takes the rest (and any group with a longer argument).
+        let mut i = 0;
+        while i + 4 <= m {
+            let mut x = Phis4::default();
+            for l in 0..4 {
+                let v = c.lam[i + l] * tau;
+                (x.xr[l], x.xi[l]) = (v.re, v.im);
             }
-            let (jg0, jg1, jgm) = input_weights(quadratic, p2, p3, p4, t2);
-            put(&mut self.j0, m, i, p1 * tau);
-            put(&mut self.jg0, m, i, jg0);
-            put(&mut self.jg1, m, i, jg1);
-            put(&mut self.jgm, m, i, jgm);
-            let p5 = phi5(c.lam[i] * tau, p4);
-            let t3 = t2 * tau;
-            let (kg0, kg1, kgm) = input_weights(quadratic, p3, p4, p5, t3);
-            put(&mut self.k0, m, i, p2 * t2);
-            put(&mut self.kg0, m, i, kg0);
-            put(&mut self.kg1, m, i, kg1);
-            put(&mut self.kgm, m, i, kgm);
+            if (0..4).all(|l| x.xr[l] * x.xr[l] + x.xi[l] * x.xi[l] < PHI_SERIES_R2) {
+                x.series(integrals);
+                self.put4(m, i, &x, tau, quadratic, integrals);
+            } else {
+                for l in 0..4 {
+                    self.fill_mode(c, m, i + l, tau, quadratic, integrals);
+                }
+            }
+            i += 4;
         }
+        for i in i..m {
+            self.fill_mode(c, m, i, tau, quadratic, integrals);
+        }
+        let t2 = tau * tau;
         (self.v0, self.v1, self.vm) = if quadratic {
             (t2 * 10.0 / 24.0, t2 * 3.0 / 24.0, -t2 / 24.0)
         } else {
@@ -690,6 +691,143 @@ impl StepCoef {
             for b in 0..nm {
                 self.gt[b * nm + a] = self.g[a * nm + b];
             }
+        }
+    }
+
+    /// The weights of mode i (module doc of [`StepCoef`]).
+    #[inline(always)]
+    fn fill_mode(
+        &mut self,
+        c: &Contact,
+        m: usize,
+        i: usize,
+        tau: f64,
+        quadratic: bool,
+        integrals: bool,
+    ) {
+        let t2 = tau * tau;
+        let [p0, p1, p2, p3, p4] = phis(c.lam[i] * tau);
+        put(&mut self.e, m, i, p0);
+        let (a0, a1, am) = input_weights(quadratic, p1, p2, p3, tau);
+        put(&mut self.a0, m, i, a0);
+        put(&mut self.a1, m, i, a1);
+        put(&mut self.am, m, i, am);
+        if !integrals {
+            return;
+        }
+        let (jg0, jg1, jgm) = input_weights(quadratic, p2, p3, p4, t2);
+        put(&mut self.j0, m, i, p1 * tau);
+        put(&mut self.jg0, m, i, jg0);
+        put(&mut self.jg1, m, i, jg1);
+        put(&mut self.jgm, m, i, jgm);
+        let p5 = phi5(c.lam[i] * tau, p4);
+        let t3 = t2 * tau;
+        let (kg0, kg1, kgm) = input_weights(quadratic, p3, p4, p5, t3);
+        put(&mut self.k0, m, i, p2 * t2);
+        put(&mut self.kg0, m, i, kg0);
+        put(&mut self.kg1, m, i, kg1);
+        put(&mut self.kgm, m, i, kgm);
+    }
+
+    /// [`StepCoef::fill_mode`] for modes i … i + 3 from their φ-functions in `x`: the same
+    /// operations on the real and the imaginary parts (the weights are complex φ's times real
+    /// powers of τ), lane by lane.
+    #[inline(always)]
+    fn put4(&mut self, m: usize, i: usize, x: &Phis4, tau: f64, quadratic: bool, integrals: bool) {
+        let t2 = tau * tau;
+        let t3 = t2 * tau;
+        for (part, off) in [(0usize, i), (1, m + i)] {
+            let p = &x.p[part];
+            self.e[off..off + 4].copy_from_slice(&p[0]);
+            let [a0, a1, am] = weights4(quadratic, &p[1], &p[2], &p[3], tau);
+            self.a0[off..off + 4].copy_from_slice(&a0);
+            self.a1[off..off + 4].copy_from_slice(&a1);
+            self.am[off..off + 4].copy_from_slice(&am);
+            if !integrals {
+                continue;
+            }
+            let [jg0, jg1, jgm] = weights4(quadratic, &p[2], &p[3], &p[4], t2);
+            for l in 0..4 {
+                self.j0[off + l] = p[1][l] * tau;
+                self.k0[off + l] = p[2][l] * t2;
+            }
+            self.jg0[off..off + 4].copy_from_slice(&jg0);
+            self.jg1[off..off + 4].copy_from_slice(&jg1);
+            self.jgm[off..off + 4].copy_from_slice(&jgm);
+            let [kg0, kg1, kgm] = weights4(quadratic, &p[3], &p[4], &p[5], t3);
+            self.kg0[off..off + 4].copy_from_slice(&kg0);
+            self.kg1[off..off + 4].copy_from_slice(&kg1);
+            self.kgm[off..off + 4].copy_from_slice(&kgm);
+        }
+    }
+}
+
+/// [`input_weights`] on one part (real or imaginary) of four modes: the complex weights are
+/// complex φ's combined with real factors, so each part follows the same formula.
+#[inline(always)]
+fn weights4(quadratic: bool, pa: &[f64; 4], pb: &[f64; 4], pc: &[f64; 4], s: f64) -> [[f64; 4]; 3] {
+    let mut w = [[0.0; 4]; 3];
+    for l in 0..4 {
+        if quadratic {
+            w[0][l] = (pa[l] - pc[l] * 2.0) * s;
+            w[1][l] = (pb[l] * 0.5 + pc[l]) * s;
+            w[2][l] = (pc[l] - pb[l] * 0.5) * s;
+        } else {
+            w[0][l] = (pa[l] - pb[l]) * s;
+            w[1][l] = pb[l] * s;
+        }
+    }
+    w
+}
+
+/// φ₀ … φ₅ of four arguments x = xr + i·xi by the series branch of [`phis`] and [`phi5`], as
+/// four-lane loops (vector code), each lane with exactly the operations of those functions
+/// (a complex product (a + ib)(c + id) = (ac − bd) + i(ad + bc), a real constant added to the
+/// real part), so with the same bits. `p[0]` holds the real parts of φ₀ … φ₅, `p[1]` the
+/// imaginary parts.
+#[derive(Default)]
+struct Phis4 {
+    xr: [f64; 4],
+    xi: [f64; 4],
+    p: [[[f64; 4]; 6]; 2],
+}
+
+impl Phis4 {
+    /// p ← p·x + c on four lanes.
+    #[inline(always)]
+    fn horner_step(&self, pr: &mut [f64; 4], pi: &mut [f64; 4], c: f64) {
+        for l in 0..4 {
+            let (a, b) = (pr[l], pi[l]);
+            pr[l] = (a * self.xr[l] - b * self.xi[l]) + c;
+            pi[l] = a * self.xi[l] + b * self.xr[l];
+        }
+    }
+
+    /// Fill `p` (φ₅ only when `with5`: the double integrals use it).
+    #[inline(always)]
+    fn series(&mut self, with5: bool) {
+        const INV_FACT4: [f64; 16] = inverse_factorials(4);
+        const INV_FACT5: [f64; 16] = inverse_factorials(5);
+        let mut pr = [INV_FACT4[15]; 4];
+        let mut pi = [0.0; 4];
+        for &c in INV_FACT4[..15].iter().rev() {
+            self.horner_step(&mut pr, &mut pi, c);
+        }
+        self.p[0][4] = pr;
+        self.p[1][4] = pi;
+        for (k, c) in [(3usize, 1.0 / 6.0), (2, 0.5), (1, 1.0), (0, 1.0)] {
+            self.horner_step(&mut pr, &mut pi, c);
+            self.p[0][k] = pr;
+            self.p[1][k] = pi;
+        }
+        if with5 {
+            let mut pr = [INV_FACT5[15]; 4];
+            let mut pi = [0.0; 4];
+            for &c in INV_FACT5[..15].iter().rev() {
+                self.horner_step(&mut pr, &mut pi, c);
+            }
+            self.p[0][5] = pr;
+            self.p[1][5] = pi;
         }
     }
 }
