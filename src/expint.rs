@@ -2571,6 +2571,49 @@ mod tests {
         }
     }
 
+    /// The four-lane series (`Phis4`, used by `StepCoef::fill`) gives the bits of `phis` and
+    /// `phi5` lane by lane, on arguments across the series disc |x| < 1.2.
+    #[test]
+    fn four_lane_phi_series_has_the_bits_of_phis() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..500 {
+            let mut x = Phis4::default();
+            let mut args = [C64::new(0.0, 0.0); 4];
+            for l in 0..4 {
+                // Damped modes: Re ≤ 0, |x| up to 1.2.
+                let v = C64::new(-0.12 * next().abs(), 1.19 * next());
+                args[l] = v;
+                (x.xr[l], x.xi[l]) = (v.re, v.im);
+            }
+            x.series(true);
+            for l in 0..4 {
+                let p = phis(args[l]);
+                let p5 = phi5(args[l], p[4]);
+                for k in 0..6 {
+                    let want = if k < 5 { p[k] } else { p5 };
+                    assert_eq!(
+                        x.p[0][k][l].to_bits(),
+                        want.re.to_bits(),
+                        "Re phi{k}({})",
+                        args[l]
+                    );
+                    assert_eq!(
+                        x.p[1][k][l].to_bits(),
+                        want.im.to_bits(),
+                        "Im phi{k}({})",
+                        args[l]
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn dense_solve_solves() {
         let mut a = vec![0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 3.0, 0.0, 1.0];
