@@ -159,7 +159,12 @@
 //! three steps where 0.11.0 took four (1/120 000 s), and its contact states cost ≈ 5.8 M
 //! instructions instead of ≈ 7.9 M (the real inverse of the eigenvector matrix, a split-complex
 //! LU for the inverse iteration): `sim_profile 1 exponential point constant` 9.28e8 → 7.47e8,
-//! `band constant` 1.27e9 → 1.14e9 (2026-12-24).
+//! `band constant` 1.27e9 → 1.14e9 (2026-12-24). After 0.12.0, with the same bits: the mesh
+//! system's G s summed column by column (`StepCoef::gt`) and its matrix by an AVX2 product (`Kernels::mul`),
+//! the stiffness table's cell index without the saturating conversion, the transmission
+//! errors in a vector loop, and the φ-functions four modes at a time (`Phis4`): one simulated
+//! second with the contact states built, point 6.78e8 → 6.07e8, dataset path 1.01e9 → 9.40e8
+//! (−10.4 % and −7.3 %; benchmark-v1 with 4 runs 3.640e10 → 3.416e10).
 
 // Index loops over several parallel arrays are the clearest form of this numerical code.
 #![allow(clippy::needless_range_loop)]
