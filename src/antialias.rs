@@ -361,8 +361,10 @@ pub fn simulate(
 }
 
 /// [`simulate()`], filtering only the series of `outputs` (all when `None`) and leaving the other
-/// displacement, velocity, acceleration and mesh-force series empty. Angles and mesh
-/// stiffnesses are always there. The sensor model needs 15 of 71 series of a four-planet
+/// displacement, velocity, acceleration and mesh-force series empty. The angles are always
+/// there, the mesh stiffnesses when `outputs` is `None` or asks for them
+/// ([`OutputSet::mesh_stiffness`]; otherwise `mesh_stiffness` is empty: on benchmark-v1 their
+/// evaluation was ≈ 1.5 % of a run). The sensor model needs 15 of 71 series of a four-planet
 /// gearbox ([`crate::sensor::required_outputs`]); the filters are ≈ 10 % of a run's cost when
 /// all are produced.
 pub fn simulate_outputs(
@@ -394,7 +396,9 @@ pub fn simulate_outputs(
         rtol: sim.rtol,
         integrator: sim.integrator,
     };
-    // The stiffness is kept as point samples at the output instants only (`pick` below).
+    // The stiffness is kept as point samples at the output instants only (`pick` below), and
+    // not at all when the caller does not read it (a first sample past the end).
+    let with_stiffness = outputs.is_none_or(|o| o.mesh_stiffness);
     let simulate::FineRun {
         sim: fine,
         integral,
@@ -407,7 +411,7 @@ pub fn simulate_outputs(
         op,
         &fine_sim,
         simulate::StiffnessSamples {
-            first: left,
+            first: if with_stiffness { left } else { usize::MAX },
             stride: r,
         },
         outputs,
@@ -484,11 +488,14 @@ pub fn simulate_outputs(
         acceleration: filt(&integral, 2, &g3),
         mesh_names: fine.mesh_names.clone(),
         mesh_force: offset(filt(&impulse_integral, 3, &g2), &force_ref),
-        mesh_stiffness: fine
-            .mesh_stiffness
-            .iter()
-            .map(|x| x[..n_out].to_vec())
-            .collect(),
+        mesh_stiffness: if with_stiffness {
+            fine.mesh_stiffness
+                .iter()
+                .map(|x| x[..n_out].to_vec())
+                .collect()
+        } else {
+            Vec::new()
+        },
         carrier_angle: pick(&fine.carrier_angle),
         sun_angle: pick(&fine.sun_angle),
         planet_angles: fine.planet_angles.clone(),
@@ -583,6 +590,47 @@ mod tests {
             err = err.max((v - (2.0 * PI * 1000.0 * t).sin()).abs());
         }
         assert!(err < 2e-3, "max deviation from the in-band tone {err}");
+    }
+
+    /// With an output set that does not ask for them, the mesh stiffnesses are left out and
+    /// every other series keeps its bits; asked for, they are there at every output sample.
+    #[test]
+    fn mesh_stiffness_samples_only_on_request() {
+        let cfg = crate::config::ConfigFile::chen2013();
+        let gb = cfg.gearbox().unwrap();
+        let op = cfg.operating().unwrap();
+        let mut sim = cfg.simulation().unwrap();
+        sim.duration_s = 0.01;
+        sim.settle_s = 0.01;
+        let tables = crate::stiffness::fault_tables(&gb, None).unwrap();
+        let aa = AntiAlias::default();
+        let mut outputs = crate::sensor::required_outputs(&Default::default(), gb.planets);
+        assert!(!outputs.mesh_stiffness);
+        let without = simulate_outputs(&gb, &tables, &op, &sim, &aa, Some(&outputs)).unwrap();
+        outputs.mesh_stiffness = true;
+        let with = simulate_outputs(&gb, &tables, &op, &sim, &aa, Some(&outputs)).unwrap();
+        assert!(without.mesh_stiffness.is_empty());
+        assert_eq!(with.mesh_stiffness.len(), 2 * gb.planets);
+        for k in &with.mesh_stiffness {
+            assert_eq!(k.len(), with.len());
+            assert!(
+                k.iter().all(|v| v.is_finite() && *v > 1e8),
+                "stiffness samples {k:?}"
+            );
+        }
+        let all = |r: &SimResult| -> Vec<f64> {
+            [&r.displacement, &r.velocity, &r.acceleration, &r.mesh_force]
+                .into_iter()
+                .flatten()
+                .flatten()
+                .chain(&r.carrier_angle)
+                .chain(&r.sun_angle)
+                .copied()
+                .collect()
+        };
+        let (a, b) = (all(&without), all(&with));
+        assert_eq!(a.len(), b.len());
+        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
     }
 
     #[test]

@@ -91,6 +91,9 @@ pub struct OutputSet {
     pub acceleration: Vec<String>,
     /// Meshes whose force is needed.
     pub mesh_force: Vec<String>,
+    /// Whether the mesh-stiffness point samples are needed (the sensor model does not read
+    /// them; each costs one evaluation of every mesh's stiffness at the reported state).
+    pub mesh_stiffness: bool,
 }
 
 impl OutputSet {

@@ -1295,7 +1295,7 @@ struct Band<'a> {
 }
 
 /// Which output samples of [`simulate_fine`] get a mesh-stiffness value: `first`,
-/// `first + stride`, `first + 2·stride`, …
+/// `first + stride`, `first + 2·stride`, … (none when `first` is past the last sample).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct StiffnessSamples {
     /// First sample.
