@@ -808,16 +808,24 @@ impl Phis4 {
         }
     }
 
+    /// The 16-term Taylor series Σ cᵢ xⁱ by Horner from the highest term, as [`phis`] and
+    /// [`phi5`] evaluate it.
+    #[inline(always)]
+    fn taylor(&self, coef: &[f64; 16]) -> ([f64; 4], [f64; 4]) {
+        let mut pr = [coef[15]; 4];
+        let mut pi = [0.0; 4];
+        for &c in coef[..15].iter().rev() {
+            self.horner_step(&mut pr, &mut pi, c);
+        }
+        (pr, pi)
+    }
+
     /// Fill `p` (φ₅ only when `with5`: the double integrals use it).
     #[inline(always)]
     fn series(&mut self, with5: bool) {
         const INV_FACT4: [f64; 16] = inverse_factorials(4);
         const INV_FACT5: [f64; 16] = inverse_factorials(5);
-        let mut pr = [INV_FACT4[15]; 4];
-        let mut pi = [0.0; 4];
-        for &c in INV_FACT4[..15].iter().rev() {
-            self.horner_step(&mut pr, &mut pi, c);
-        }
+        let (mut pr, mut pi) = self.taylor(&INV_FACT4);
         self.p[0][4] = pr;
         self.p[1][4] = pi;
         for (k, c) in [(3usize, 1.0 / 6.0), (2, 0.5), (1, 1.0), (0, 1.0)] {
@@ -826,13 +834,7 @@ impl Phis4 {
             self.p[1][k] = pi;
         }
         if with5 {
-            let mut pr = [INV_FACT5[15]; 4];
-            let mut pi = [0.0; 4];
-            for &c in INV_FACT5[..15].iter().rev() {
-                self.horner_step(&mut pr, &mut pi, c);
-            }
-            self.p[0][5] = pr;
-            self.p[1][5] = pi;
+            (self.p[0][5], self.p[1][5]) = self.taylor(&INV_FACT5);
         }
     }
 }
