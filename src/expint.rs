@@ -110,6 +110,14 @@
 //! h_vib dependence is physics (the transmission error follows the gear's actual angle) and
 //! stays in the model.
 //!
+//! Sub-pieces are contact changes and contact states of their own, and cost accordingly
+//! (callgrind, `sim_profile 2 exponential band constant` minus `1 …`, one simulated second with
+//! the states built, on a build with the experiment's switches): 1/120 000 s 1.083e9
+//! instructions, 1/80 000 s 7.92e8 (−27 %), with 2 sub-pieces 8.63e8 (−20 %), with 4 1.127e9
+//! (+4 %). With 2 sub-pieces and without the h_vib dependence, 1/80 000 s misses the contract
+//! only on the sun Crack2 H lines (1.09e-2), so more sub-pieces on the cracked tooth's own
+//! pieces alone might do.
+//!
 //! The grid and its fold at a housing accelerometer do not depend on the step (0.23 % of its
 //! RMS at R = 4 with either step, `examples/fold_at_sensor.rs`); a 60 kHz grid (R = 3, two
 //! steps of 1/120 000 s per point) would save ≈ 10 % more but fold 0.57 %, and was not taken.
