@@ -554,14 +554,23 @@ fn re_rows(c: &[C64], m: usize) -> Vec<f64> {
 /// (φ_{a+1}/2 + φ_{a+2}) s, (φ_{a+2} − φ_{a+1}/2) s), linear ((φ_a − φ_{a+1}) s, φ_{a+1} s, 0).
 #[inline(always)]
 fn input_weights(quadratic: bool, pa: C64, pb: C64, pc: C64, s: f64) -> (C64, C64, C64) {
+    let re = weight_parts(quadratic, pa.re, pb.re, pc.re, s);
+    let im = weight_parts(quadratic, pa.im, pb.im, pc.im, s);
+    (
+        C64::new(re[0], im[0]),
+        C64::new(re[1], im[1]),
+        C64::new(re[2], im[2]),
+    )
+}
+
+/// [`input_weights`] on one part (real or imaginary): the weights are complex φ's combined with
+/// real factors, so each part follows the same formula.
+#[inline(always)]
+fn weight_parts(quadratic: bool, a: f64, b: f64, c: f64, s: f64) -> [f64; 3] {
     if quadratic {
-        (
-            (pa - pc * 2.0) * s,
-            (pb * 0.5 + pc) * s,
-            (pc - pb * 0.5) * s,
-        )
+        [(a - c * 2.0) * s, (b * 0.5 + c) * s, (c - b * 0.5) * s]
     } else {
-        ((pa - pb) * s, pb * s, C64::new(0.0, 0.0))
+        [(a - b) * s, b * s, 0.0]
     }
 }
 
@@ -775,19 +784,14 @@ impl StepCoef {
     }
 }
 
-/// [`input_weights`] on one part (real or imaginary) of four modes: the complex weights are
-/// complex φ's combined with real factors, so each part follows the same formula.
+/// [`weight_parts`] for four modes (one part of each).
 #[inline(always)]
 fn weights4(quadratic: bool, pa: &[f64; 4], pb: &[f64; 4], pc: &[f64; 4], s: f64) -> [[f64; 4]; 3] {
     let mut w = [[0.0; 4]; 3];
     for l in 0..4 {
-        if quadratic {
-            w[0][l] = (pa[l] - pc[l] * 2.0) * s;
-            w[1][l] = (pb[l] * 0.5 + pc[l]) * s;
-            w[2][l] = (pc[l] - pb[l] * 0.5) * s;
-        } else {
-            w[0][l] = (pa[l] - pb[l]) * s;
-            w[1][l] = pb[l] * s;
+        let v = weight_parts(quadratic, pa[l], pb[l], pc[l], s);
+        for k in 0..3 {
+            w[k][l] = v[k];
         }
     }
     w
