@@ -136,26 +136,53 @@ impl StructuralResponse {
             let warm = warmup_len(&modes, fs, n);
             let (sa, ca) = gb.mesh_pressure_angle.sin_cos();
             // Generalised forces Q_c,n, Q_s,n of every mode: one sin/cos of φ_n per planet and
-            // sample, the orders n by complex powers e^{inφ} (modes sorted by order).
+            // sample, the orders n by complex powers e^{inφ} (modes sorted by order). Blocks of
+            // samples, so that the power recurrence and the sums run as vector loops over the
+            // samples of a block (each sample sees the same operations in the same order as a
+            // loop over modes per sample would give it, so the same bits).
             let mut order_of: Vec<usize> = (0..modes.len()).collect();
             order_of.sort_by_key(|&j| modes[j].order);
             let mut qc = vec![vec![0.0; n]; modes.len()];
             let mut qs = vec![vec![0.0; n]; modes.len()];
+            const BLOCK: usize = 256;
+            let mut b = [[0.0; BLOCK]; 6];
             for (p, f) in inputs.ring_mesh_force.iter().enumerate() {
                 let psi = sim.planet_angles[p];
-                for i in 0..n {
-                    let (s1, c1) = (psi + sim.carrier_angle[i]).sin_cos();
-                    let (mut c, mut s, mut k) = (1.0, 0.0, 0u32);
-                    let fr = f[i] * sa;
-                    let ft = -f[i] * ca;
+                for start in (0..n).step_by(BLOCK) {
+                    let len = BLOCK.min(n - start);
+                    let [c1, s1, fr, ft, c, s] = &mut b;
+                    let (c1, s1, fr, ft) = (
+                        &mut c1[..len],
+                        &mut s1[..len],
+                        &mut fr[..len],
+                        &mut ft[..len],
+                    );
+                    let (c, s) = (&mut c[..len], &mut s[..len]);
+                    let angle = &sim.carrier_angle[start..start + len];
+                    let force = &f[start..start + len];
+                    for l in 0..len {
+                        (s1[l], c1[l]) = (psi + angle[l]).sin_cos();
+                        fr[l] = force[l] * sa;
+                        ft[l] = -force[l] * ca;
+                        (c[l], s[l]) = (1.0, 0.0);
+                    }
+                    let mut k = 0u32;
                     for &j in &order_of {
                         while k < modes[j].order {
-                            (c, s) = (c * c1 - s * s1, s * c1 + c * s1);
+                            for l in 0..len {
+                                (c[l], s[l]) =
+                                    (c[l] * c1[l] - s[l] * s1[l], s[l] * c1[l] + c[l] * s1[l]);
+                            }
                             k += 1;
                         }
-                        let ft_n = ft / k as f64;
-                        qc[j][i] += fr * c - ft_n * s;
-                        qs[j][i] += fr * s + ft_n * c;
+                        let kf = k as f64;
+                        let qcj = &mut qc[j][start..start + len];
+                        let qsj = &mut qs[j][start..start + len];
+                        for l in 0..len {
+                            let ft_n = ft[l] / kf;
+                            qcj[l] += fr[l] * c[l] - ft_n * s[l];
+                            qsj[l] += fr[l] * s[l] + ft_n * c[l];
+                        }
                     }
                 }
             }
