@@ -207,9 +207,18 @@ def main():
     x[~np.isfinite(x)] = np.nan
     runs = labels["run_id"].astype(np.int64)
     sev = labels["severity_class"].astype(int)
-    chans = sorted({c for c in (channel_of(n) for n in names) if c})
-    print(f"{a.file}: {x.shape[0]} samples of {len(np.unique(runs))} runs, {x.shape[1]} features "
-          f"from channels {chans}")
+    # Feature prefixes that are vibration channels; the others (sun., planet., carrier. of the
+    # `angle` group) describe the tachometer angle grid of the time-synchronous averages.
+    prefixes = [channel_of(n) for n in names]
+    with h5py.File(a.file, "r") as f:
+        vib = f.get("signals/vibration")
+        vib = ([c.decode() if isinstance(c, bytes) else str(c) for c in vib.attrs["channels"]]
+               if vib is not None else sorted({c for c in prefixes if c}))
+    chans = [c for c in vib if c in set(prefixes)]
+    other = sum(1 for c in prefixes if c not in set(vib))
+    print(f"{a.file}: {x.shape[0]} samples of {len(np.unique(runs))} runs, {x.shape[1]} features"
+          + (f" ({other} of them the angle grid of the synchronous averages)" if other else "")
+          + f" from channels {chans}")
     for task, (y, rows, cnames) in tasks(labels).items():
         if task not in a.tasks.split(","):
             continue
