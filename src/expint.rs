@@ -165,11 +165,12 @@
 //! second of the point case (`sim_profile 2 … point constant` minus `1 …`: 6.075e8 → 5.297e8)
 //! and 11.6 % on the dataset path (9.175e8 → 8.110e8), with the accuracy contract's numbers
 //! unchanged to two digits (healthy 6.56e-4 / 2.74e-3, N = 5 1.60e-3 / 6.42e-3). But the
-//! criterion point case did not get faster on the AMD EPYC host: 67.6 / 66.4 ms without
-//! against 69.5 / 68.6 / 74.4 ms with, alternating. On that core a multiply and an add go to
-//! separate pipes, so fusing them saves instructions but not issue slots. Fusing would also
-//! change every file, and the portable path would need `f64::mul_add` to keep the same bits,
-//! a libm call on x86-64 CPUs without FMA.
+//! criterion point case did not get faster on the AMD EPYC host: 97.9 / 67.6 / 66.4 ms
+//! without against 69.5 / 68.6 / 74.4 ms with, alternating (the first round was the host
+//! waking up). A likely reason, not measured (no hardware counters here): AMD cores issue
+//! multiplies and adds to separate pipes, so fusing saves instructions, not issue slots.
+//! Fusing would also change every file, and the portable path would need `f64::mul_add` to
+//! keep the same bits, a libm call on x86-64 CPUs without FMA.
 //!
 //! A regular step was ≈ 5 700 instructions in 0.8.0 (≈ 4 000 flops: the mesh system, the
 //! predictor, the mesh input and the impulse quadrature, and every second step the outputs),
