@@ -80,7 +80,12 @@ def load(path, keep, drop, drop_groups=()):
         mask &= np.array([c not in drop for c in chans])
     labels = {k: f["labels"][k][()] for k in f["labels"].keys()}
     splits = {s: {p: f["splits"][s][p][()] for p in f["splits"][s].keys()} for s in f["splits"].keys()}
-    return x[:, mask], list(names[mask]), labels, splits
+    # The vibration channels; the other feature prefixes (sun., planet., carrier. of the `angle`
+    # group) describe the tachometer angle grid of the time-synchronous averages.
+    vib = f.get("signals/vibration")
+    vib = ([c.decode() if isinstance(c, bytes) else str(c) for c in vib.attrs["channels"]]
+           if vib is not None else sorted({c for c in chans if c}))
+    return x[:, mask], list(names[mask]), labels, splits, vib
 
 
 def tasks(labels):
@@ -203,17 +208,11 @@ def main():
     keep = set(filter(None, a.channels.split(",")))
     drop = set(filter(None, a.exclude_channels.split(",")))
     drop_groups = set(filter(None, a.exclude_groups.split(",")))
-    x, names, labels, splits = load(a.file, keep, drop, drop_groups)
+    x, names, labels, splits, vib = load(a.file, keep, drop, drop_groups)
     x[~np.isfinite(x)] = np.nan
     runs = labels["run_id"].astype(np.int64)
     sev = labels["severity_class"].astype(int)
-    # Feature prefixes that are vibration channels; the others (sun., planet., carrier. of the
-    # `angle` group) describe the tachometer angle grid of the time-synchronous averages.
     prefixes = [channel_of(n) for n in names]
-    with h5py.File(a.file, "r") as f:
-        vib = f.get("signals/vibration")
-        vib = ([c.decode() if isinstance(c, bytes) else str(c) for c in vib.attrs["channels"]]
-               if vib is not None else sorted({c for c in prefixes if c}))
     chans = [c for c in vib if c in set(prefixes)]
     other = sum(1 for c in prefixes if c not in set(vib))
     print(f"{a.file}: {x.shape[0]} samples of {len(np.unique(runs))} runs, {x.shape[1]} features"
