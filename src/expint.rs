@@ -143,7 +143,8 @@
 //!   `tests/exponential_integrator.rs`);
 //! - the speed terms' input extrapolated in input space, and r(t + τ) from per-state rows
 //!   acting on z (`Contact` `rg`, `rk`) instead of rebuilding (η, η̇) every step;
-//! - φ-functions by a backward recurrence, the mesh system without pivoting (`solve_dense`),
+//! - φ-functions by a backward recurrence, the mesh system without pivoting (`solve_dense`;
+//!   since 0.13 by its Neumann series, `solve_neumann`, below),
 //!   eigenvectors by inverse iteration on the m × m quadratic pencil (≈ 9.5 M instructions per
 //!   contact state instead of 18.7 M; ≈ 7.9 M since the eigenvector residual is taken on the
 //!   pencil and the conditioning of V checked on a probe vector instead of the full V⁻¹ V,
@@ -171,6 +172,29 @@
 //! multiplies and adds to separate pipes, so fusing saves instructions, not issue slots.
 //! Fusing would also change every file, and the portable path would need `f64::mul_add` to
 //! keep the same bits, a libm call on x86-64 CPUs without FMA.
+//!
+//! **The mesh solve** (gearsynth 0.13, measured 2026-12-24 on the AMD EPYC (Zen 5) host,
+//! criterion point case, alternating builds). Timing only, with wrong results: skipping the
+//! 8 × 8 elimination took 65.2 / 64.5 ms to 45.5 / 45.5 ms, −30 % of the wall time for
+//! ≈ 11 % of the instructions (its source lines in a callgrind profile). Each step's mesh
+//! system sits on the chain of dependent operations from one step to the next
+//! (z → δ* → δ → u → z), and elimination is a chain of its own: eight pivots, each a
+//! division and a row update, then eight dependent back-substitution divisions. The step is bound by that chain, not by arithmetic: a build
+//! for the host's own CPU (`-C target-cpu=native`, AVX-512) ran 59.3 / 61.9 ms against
+//! 61.6 / 59.9 ms, and FMA (above) saved instructions but no time. The Neumann series
+//! (`solve_neumann`, 6.4 matrix–vector products a step on average, each with a short
+//! tree of additions) replaced it: 66.7 / 66.0 / 63.8 ms → 56.3 / 57.3 / 51.4 ms (−15 %);
+//! instructions for one warm simulated second (`sim_profile 2 …` minus `1 …`) point
+//! 6.075e8 → 5.617e8 (−7.5 %), dataset path 9.174e8 → 8.717e8 (−5.0 %), benchmark-v1 with 4
+//! runs 3.294e10 → 3.179e10 (−3.5 %). The series stops at 1e-16 of the right-hand side, so it
+//! gives elimination's answer to rounding: the accuracy contract's numbers are unchanged to
+//! three digits (healthy 6.56e-4 / 2.74e-3, N = 5 1.60e-3 / 6.42e-3), and the quickstart's
+//! float32 vibration differs in the last bit of 11 % of its samples (1.1e-7 of its RMS), but
+//! that changes the files, hence the version. Not taken: the product form
+//! (I − A)(I + A²)(I + A⁴), fewer dependent steps but two 8 × 8 matrix products, was slower
+//! (69.5 / 68.7 / 70.4 ms against 64.8 / 62.4 / 62.5 ms); and making k and e independent of
+//! h_vib, which would take their evaluation off the chain, gained ≈ 3 % (timing only,
+//! 53.9 / 53.1 → 52.7 / 51.1 ms), so it is not the next limit.
 //!
 //! A regular step was ≈ 5 700 instructions in 0.8.0 (≈ 4 000 flops: the mesh system, the
 //! predictor, the mesh input and the impulse quadrature, and every second step the outputs),
@@ -1437,16 +1461,93 @@ fn cached_contact(md: &ModalModel, fp: u64, key: &[u16], kf: &[f64], h: f64) -> 
     Ok(c)
 }
 
+/// Largest row-sum norm ‖G diag(Δk)‖∞ for which [`solve_neumann`] sums the series (at most
+/// 12 terms to reach 1e-16); above it the mesh system is eliminated ([`solve_dense`]).
+const NEUMANN_MAX_NORM: f64 = 0.05;
+
+/// Solve the mesh system (I + A) δ = x, A = G diag(Δk), by its Neumann series
+/// δ = Σ_{i≥0} (−A)ⁱ x, summed as the fixed-point iteration δ ← x − A δ from δ = x.
+///
+/// `gt` holds the columns of G (nm × nm), `dk` the stiffness offsets Δk_j = k_j − k̂_j (N/m),
+/// `x` the right-hand side (m), overwritten with δ. With ρ = ‖A‖∞ (row sums of |A|) the
+/// truncation error after t steps is at most ρ^{t+1}/(1 − ρ) ‖x‖∞; t is the smallest count
+/// that makes it ≤ 1e-16 ‖x‖∞, i.e. the elimination's answer to rounding (3 to 7 steps for
+/// the norms 1e-5 to 1e-2 of 99.5 % of the steps, [`solve_dense`]; 6.4 on average on the
+/// quickstart and on benchmark-v1). Each step is a matrix–vector product whose additions
+/// form a short tree, so the integrator step's chain of dependent operations is much
+/// shorter than with elimination and its sixteen dependent divisions and row updates
+/// (module doc, "The mesh solve"). Returns
+/// false, leaving `x` untouched, for ρ > [`NEUMANN_MAX_NORM`], a non-finite ρ or a mesh
+/// count without a fixed-size path.
+#[inline(always)]
+fn solve_neumann(gt: &[f64], dk: &[f64], x: &mut [f64], n: usize) -> bool {
+    match n {
+        6 => neumann_fixed::<6>(gt, dk, x),
+        8 => neumann_fixed::<8>(gt, dk, x),
+        10 => neumann_fixed::<10>(gt, dk, x),
+        12 => neumann_fixed::<12>(gt, dk, x),
+        _ => false,
+    }
+}
+
+/// [`solve_neumann`] for N meshes (a compile-time size, so every loop is unrolled or a
+/// fixed-length vector loop).
+#[inline(always)]
+fn neumann_fixed<const N: usize>(gt: &[f64], dk: &[f64], x: &mut [f64]) -> bool {
+    // Columns of A = G diag(Δk), and the row sums of |A|.
+    let mut a = [[0.0f64; N]; N];
+    let mut rows = [0.0f64; N];
+    for b in 0..N {
+        let col = &gt[b * N..(b + 1) * N];
+        for i in 0..N {
+            a[b][i] = col[i] * dk[b];
+            rows[i] += a[b][i].abs();
+        }
+    }
+    // (`<=` is false for NaN, which `f64::max` would drop.)
+    if !rows.iter().all(|&v| v <= NEUMANN_MAX_NORM) {
+        return false;
+    }
+    let rho = rows.iter().fold(0.0f64, |m, &v| m.max(v));
+    // Smallest t with ρ^{t+1} ≤ 1e-16 (1 − ρ).
+    let (mut steps, mut bound) = (1, rho * rho);
+    while bound > 1e-16 * (1.0 - rho) {
+        bound *= rho;
+        steps += 1;
+    }
+    let mut x0 = [0.0f64; N];
+    x0.copy_from_slice(&x[..N]);
+    let mut y = x0;
+    for _ in 0..steps {
+        // A y with four partial sums over the columns.
+        let mut acc = [[0.0f64; N]; 4];
+        for b in 0..N {
+            let w = y[b];
+            let q = &mut acc[b % 4];
+            for i in 0..N {
+                q[i] += a[b][i] * w;
+            }
+        }
+        for i in 0..N {
+            y[i] = x0[i] - ((acc[0][i] + acc[1][i]) + (acc[2][i] + acc[3][i]));
+        }
+    }
+    x[..N].copy_from_slice(&y);
+    true
+}
+
 /// Solve the dense n × n system A x = b in place (A is destroyed, x in b). Returns false when
 /// a pivot vanishes.
 ///
 /// The mesh system of a step is I + G diag(Δk) with ‖G diag(Δk)‖ of order (ω τ)² Δk/k ≪ 1
 /// (row-sum norm on the quickstart recipe, 2026-12-24: below 1e-3 in 13 % of the steps,
 /// 1e-3 to 1e-2 in 86 %, 1e-2 to 1e-1 in 0.5 %), so it is strongly diagonally dominant and
-/// needs no pivoting (a Neumann series would need about 7 terms for full precision at
-/// 5e-3, more work than the elimination): the mesh counts of 3 to 6 planets (6, 8, 10, 12)
-/// are eliminated without row exchanges on a fixed-size stack copy that the compiler
-/// unrolls, and any other size, or a matrix with a pivot below 1/2 in magnitude, goes to
+/// needs no pivoting. Since gearsynth 0.13 a step solves it by its Neumann series
+/// ([`solve_neumann`]) and comes here only where that converges slowly (‖G diag(Δk)‖∞ above
+/// [`NEUMANN_MAX_NORM`]: no step of the quickstart's 2.5 M or benchmark-v1's 3.1 M) or the
+/// mesh count has no fixed-size path. The mesh counts of 3 to 6 planets (6, 8, 10, 12) are
+/// eliminated without row exchanges on a fixed-size stack copy that the compiler unrolls,
+/// and any other size, or a matrix with a pivot below 1/2 in magnitude, goes to
 /// [`solve_general`] (partial pivoting).
 #[inline(always)]
 fn solve_dense(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
@@ -1920,12 +2021,16 @@ impl ExpIntegrator {
         for b in 0..nm {
             K::axpy(delta, s[b], &gt[b * nm..(b + 1) * nm]);
         }
-        for a in 0..nm {
-            let arow = &mut amat[a * nm..(a + 1) * nm];
-            K::mul(arow, &gmat[a * nm..(a + 1) * nm], dk);
-            arow[a] += 1.0;
-        }
-        if !solve_dense(amat, delta, nm) {
+        // Almost always by its Neumann series (`solve_neumann`); elimination where that
+        // would converge slowly or the size has no fixed-size path.
+        if !solve_neumann(gt, dk, delta, nm) && {
+            for a in 0..nm {
+                let arow = &mut amat[a * nm..(a + 1) * nm];
+                K::mul(arow, &gmat[a * nm..(a + 1) * nm], dk);
+                arow[a] += 1.0;
+            }
+            !solve_dense(amat, delta, nm)
+        } {
             return Err(Error::Numerical(format!(
                 "exponential integrator: singular mesh system at t = {t1:.9e} s"
             )));
@@ -2642,6 +2747,60 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn neumann_solve_matches_elimination() {
+        // G from a fixed pattern, Δk scaled to a range of norms ‖G diag(Δk)‖∞.
+        for n in [6usize, 8, 10, 12] {
+            let g: Vec<f64> = (0..n * n)
+                .map(|i| {
+                    let (r, c) = (i / n, i % n);
+                    let v = (((r * 7 + c * 3) % 11) as f64 - 5.0) / 5.0;
+                    if r == c {
+                        2.0 + v.abs()
+                    } else {
+                        v
+                    }
+                })
+                .collect();
+            let gt: Vec<f64> = (0..n * n).map(|i| g[(i % n) * n + i / n]).collect();
+            let norm1: f64 = (0..n)
+                .map(|r| (0..n).map(|c| g[r * n + c].abs()).sum::<f64>())
+                .fold(0.0, f64::max);
+            let x0: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin() + 0.1).collect();
+            for target in [1e-6, 1e-4, 3e-3, 1e-2, 0.049] {
+                let dk: Vec<f64> = (0..n)
+                    .map(|j| target / norm1 * if j % 3 == 1 { -1.0 } else { 1.0 })
+                    .collect();
+                let mut a: Vec<f64> = (0..n * n)
+                    .map(|i| g[i] * dk[i % n] + if i % (n + 1) == 0 { 1.0 } else { 0.0 })
+                    .collect();
+                let mut exact = x0.clone();
+                assert!(solve_dense(&mut a, &mut exact, n));
+                let mut x = x0.clone();
+                assert!(solve_neumann(&gt, &dk, &mut x, n), "n = {n}, ρ = {target}");
+                let scale = x0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for i in 0..n {
+                    assert!(
+                        (x[i] - exact[i]).abs() <= 1e-15 * scale,
+                        "n = {n}, ρ = {target}, {i}: {} vs {}",
+                        x[i],
+                        exact[i]
+                    );
+                }
+            }
+            // Above the norm limit, or with a non-finite Δk: elimination's job, x untouched.
+            for bad in [0.06 / norm1, f64::NAN] {
+                let dk = vec![bad; n];
+                let mut x = x0.clone();
+                assert!(!solve_neumann(&gt, &dk, &mut x, n));
+                assert_eq!(x, x0);
+            }
+        }
+        // No fixed-size path for other mesh counts.
+        let mut x = vec![1.0; 4];
+        assert!(!solve_neumann(&[0.0; 16], &[0.0; 4], &mut x, 4));
     }
 
     #[test]
