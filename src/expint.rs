@@ -179,9 +179,10 @@
 //! ≈ 11 % of the instructions (its source lines in a callgrind profile). Each step's mesh
 //! system sits on the chain of dependent operations from one step to the next
 //! (z → δ* → δ → u → z), and elimination is a chain of its own: eight pivots, each a
-//! division and a row update, then eight dependent back-substitution divisions. The step is bound by that chain, not by arithmetic: a build
-//! for the host's own CPU (`-C target-cpu=native`, AVX-512) ran 59.3 / 61.9 ms against
-//! 61.6 / 59.9 ms, and FMA (above) saved instructions but no time. The Neumann series
+//! division and a row update, then eight dependent back-substitution divisions. The step is
+//! bound by that chain, not by arithmetic: a build for the host's own CPU
+//! (`-C target-cpu=native`, AVX-512) ran 59.3 / 61.9 ms against 61.6 / 59.9 ms, and FMA
+//! (above) saved instructions but no time. The Neumann series
 //! (`solve_neumann`, 6.4 matrix–vector products a step on average, each with a short
 //! tree of additions) replaced it: 66.7 / 66.0 / 63.8 ms → 56.3 / 57.3 / 51.4 ms (−15 %);
 //! instructions for one warm simulated second (`sim_profile 2 …` minus `1 …`) point
@@ -1469,16 +1470,16 @@ const NEUMANN_MAX_NORM: f64 = 0.05;
 /// δ = Σ_{i≥0} (−A)ⁱ x, summed as the fixed-point iteration δ ← x − A δ from δ = x.
 ///
 /// `gt` holds the columns of G (nm × nm), `dk` the stiffness offsets Δk_j = k_j − k̂_j (N/m),
-/// `x` the right-hand side (m), overwritten with δ. With ρ = ‖A‖∞ (row sums of |A|) the
-/// truncation error after t steps is at most ρ^{t+1}/(1 − ρ) ‖x‖∞; t is the smallest count
+/// `x` the right-hand side, nm deflections (m), overwritten with δ. With ρ = ‖A‖∞ (row sums
+/// of |A|) the truncation error after t steps is at most ρ^{t+1}/(1 − ρ) ‖x‖∞; t is the
+/// smallest count
 /// that makes it ≤ 1e-16 ‖x‖∞, i.e. the elimination's answer to rounding (3 to 7 steps for
 /// the norms 1e-5 to 1e-2 of 99.5 % of the steps, [`solve_dense`]; 6.4 on average on the
 /// quickstart and on benchmark-v1). Each step is a matrix–vector product whose additions
 /// form a short tree, so the integrator step's chain of dependent operations is much
 /// shorter than with elimination and its sixteen dependent divisions and row updates
-/// (module doc, "The mesh solve"). Returns
-/// false, leaving `x` untouched, for ρ > [`NEUMANN_MAX_NORM`], a non-finite ρ or a mesh
-/// count without a fixed-size path.
+/// (module doc, "The mesh solve"). Returns false, leaving `x` untouched, for
+/// ρ > [`NEUMANN_MAX_NORM`], a non-finite ρ or a mesh count without a fixed-size path.
 #[inline(always)]
 fn solve_neumann(gt: &[f64], dk: &[f64], x: &mut [f64], n: usize) -> bool {
     match n {
