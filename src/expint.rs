@@ -2024,14 +2024,15 @@ impl ExpIntegrator {
         }
         // Almost always by its Neumann series (`solve_neumann`); elimination where that
         // would converge slowly or the size has no fixed-size path.
-        if !solve_neumann(gt, dk, delta, nm) && {
+        let solved = solve_neumann(gt, dk, delta, nm) || {
             for a in 0..nm {
                 let arow = &mut amat[a * nm..(a + 1) * nm];
                 K::mul(arow, &gmat[a * nm..(a + 1) * nm], dk);
                 arow[a] += 1.0;
             }
-            !solve_dense(amat, delta, nm)
-        } {
+            solve_dense(amat, delta, nm)
+        };
+        if !solved {
             return Err(Error::Numerical(format!(
                 "exponential integrator: singular mesh system at t = {t1:.9e} s"
             )));
