@@ -774,8 +774,16 @@ impl PlanetarySystem {
             c2,
         } = self.drive(t, q);
         self.fill_errors(t);
-        let ks: [f64; NP] = std::array::from_fn(|p| self.mesh_k(p, h_ref, h_true));
-        let kr: [f64; NP] = std::array::from_fn(|p| self.mesh_k(NP + p, h_ref, h_true));
+        // Plain loops rather than `std::array::from_fn`, whose closure is compiled apart from
+        // this function and so without its instruction set (the table's `floor` became a libm
+        // call there).
+        let (mut ks, mut kr) = ([0.0; NP], [0.0; NP]);
+        for (p, k) in ks.iter_mut().enumerate() {
+            *k = self.mesh_k(p, h_ref, h_true);
+        }
+        for (p, k) in kr.iter_mut().enumerate() {
+            *k = self.mesh_k(NP + p, h_ref, h_true);
+        }
         let qc = block(q, CARRIER);
         let qr = block(q, RING);
         let qs = block(q, SUN);
