@@ -633,6 +633,51 @@ mod tests {
         assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
     }
 
+    /// The housing sensors read the ring-planet mesh forces only: the integrator then carries
+    /// the impulse integrals of those meshes alone, and every series they read has the bits
+    /// it has with all outputs computed (sun Crack2 H, so that the contact states are many).
+    #[test]
+    fn mesh_force_series_only_where_read() {
+        let cfg = crate::config::ConfigFile::chen2013();
+        let gb = cfg.gearbox().unwrap();
+        let op = cfg.operating().unwrap();
+        let mut sim = cfg.simulation().unwrap();
+        sim.duration_s = 0.02;
+        sim.settle_s = 0.01;
+        let fault = cfg.fault("sun:crack2.H").unwrap();
+        let tables = crate::stiffness::fault_tables(&gb, fault.as_ref()).unwrap();
+        let aa = AntiAlias::default();
+        let outputs = crate::sensor::required_outputs(&Default::default(), gb.planets);
+        let read = simulate_outputs(&gb, &tables, &op, &sim, &aa, Some(&outputs)).unwrap();
+        let full = simulate_outputs(&gb, &tables, &op, &sim, &aa, None).unwrap();
+        let ring = |name: &str| name.starts_with("ring-planet");
+        let mut ring_meshes = 0;
+        for (j, name) in read.mesh_names.iter().enumerate() {
+            if ring(name) {
+                ring_meshes += 1;
+                let (a, b) = (&read.mesh_force[j], &full.mesh_force[j]);
+                assert_eq!(a.len(), read.len(), "{name}");
+                assert!(
+                    a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{name}: the force differs from the full run's"
+                );
+            } else {
+                assert!(read.mesh_force[j].is_empty(), "{name} was not asked for");
+                assert_eq!(full.mesh_force[j].len(), full.len());
+            }
+        }
+        assert_eq!(ring_meshes, gb.planets);
+        for (d, name) in read.dof_names.iter().enumerate() {
+            let (a, b) = (&read.acceleration[d], &full.acceleration[d]);
+            if !a.is_empty() {
+                assert!(
+                    a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{name}: the acceleration differs from the full run's"
+                );
+            }
+        }
+    }
+
     #[test]
     fn derivative_taps_differentiate_in_band_and_stop_the_rest() {
         // d/dt of sin(2π f t) is 2π f cos(2π f t), d²/dt² is −(2π f)² sin(2π f t) and d³/dt³

@@ -136,7 +136,11 @@
 //! - only the outputs the caller reads ([`Integrator::select_outputs`],
 //!   [`Integrator::select_integrals`]): on the band-limited path the integrals Q of the DOFs
 //!   the sensors derive series from, the displacements of the sun and carrier rotations only,
-//!   no velocities;
+//!   no velocities; and (since 2026-12-24, after 0.13.0) J and K of only the meshes whose
+//!   force is read, the N ring-planet meshes of the housing sensors instead of all 2N (N dot
+//!   products fewer at every point of the 80 kHz grid and 2N at every contact change:
+//!   `sim_profile 2 … band constant` minus `1 …` 8.717e8 → 8.321e8 instructions, −4.5 %;
+//!   benchmark-v1 with 4 runs 3.179e10 → 3.069e10, −3.5 %; same bits);
 //! - the step compiled for the model's size (3 to 6 planets, so every loop count is a
 //!   constant), split complex storage (`split`) and AVX2 kernels for its dot products and
 //!   updates (`Kernels`; same summation order as the portable code, so the same bits:
@@ -1710,6 +1714,10 @@ pub struct ExpIntegrator {
     /// list for the current call.
     int_select: Option<Vec<usize>>,
     int_list: Vec<usize>,
+    /// The same for the meshes whose K (and so J, which only K reads when the integrals are
+    /// carried) is wanted.
+    k_select: Option<Vec<usize>>,
+    k_list: Vec<usize>,
     yout: Vec<f64>,
     key: Vec<u16>,
     kf: Vec<f64>,
@@ -2292,7 +2300,7 @@ impl ExpIntegrator {
         let row = |rows: &[f64], r: usize, v: &[f64]| K::dot(&rows[r * m2..(r + 1) * m2], v);
         match fold {
             Fold::State => {
-                for j in 0..nm {
+                for &j in &self.k_list {
                     let js = self.impulse[j];
                     if self.with_integrals {
                         self.kint[j] += (js - self.fref[j] * self.t_s) * d
@@ -2318,7 +2326,7 @@ impl ExpIntegrator {
                 if self.with_integrals {
                     yj.fill(0.0);
                     let (yq, yk) = rest.split_at_mut(n);
-                    for j in 0..nm {
+                    for &j in &self.k_list {
                         yk[j] = self.kint[j] + (self.impulse[j] - self.fref[j] * self.t_s) * d
                             - 0.5 * self.fref[j] * d * d
                             + c.k_frozen[j] * row(&c.czr, j, s2)
@@ -2392,13 +2400,17 @@ impl<S: ContactSystem + ?Sized> Integrator<S> for ExpIntegrator {
         self.no_velocity = !velocity;
     }
 
-    fn select_integrals(&mut self, dofs: &[bool], force_ref: &[f64]) {
+    fn select_integrals(&mut self, dofs: &[bool], meshes: &[bool], force_ref: &[f64]) {
         self.fref = force_ref.to_vec();
-        self.int_select = if dofs.iter().all(|&k| k) {
-            None
-        } else {
-            Some((0..dofs.len()).filter(|&d| dofs[d]).collect())
+        let list = |sel: &[bool]| -> Option<Vec<usize>> {
+            if sel.iter().all(|&k| k) {
+                None
+            } else {
+                Some((0..sel.len()).filter(|&d| sel[d]).collect())
+            }
         };
+        self.int_select = list(dofs);
+        self.k_select = list(meshes);
     }
 }
 
@@ -2534,6 +2546,26 @@ impl ExpIntegrator {
             for d in 0..n {
                 if !self.int_list.contains(&d) {
                     self.qint[d] = 0.0;
+                }
+            }
+        }
+        // J and K of the wanted meshes (all unless the integrals are carried: J alone is
+        // reported for every mesh).
+        self.k_list = match (&self.k_select, with_integrals) {
+            (Some(l), true) => l.clone(),
+            _ => (0..nm).collect(),
+        };
+        if let Some(&j) = self.k_list.iter().find(|&&j| j >= nm) {
+            return Err(Error::input(
+                "select_integrals",
+                format!("mesh {j} selected, the system has {nm}"),
+            ));
+        }
+        if with_integrals {
+            // Unselected impulse integrals are reported as zero.
+            for j in 0..nm {
+                if !self.k_list.contains(&j) {
+                    self.kint[j] = 0.0;
                 }
             }
         }

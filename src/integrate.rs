@@ -128,12 +128,12 @@ pub trait Integrator<S: ?Sized> {
     /// When the state carries integrals after [q, q̇, J] — the displacement integrals
     /// Q_d = ∫ (q_d − q_d(t0)) dt, then the impulse integrals K_j = ∫ (J_j − F_ref,j t) dt (see
     /// [`crate::simulate::simulate_fine`]) — the caller reads only the Q_d with
-    /// `dofs[d]` true (the others may be left at zero), and `force_ref` are the reference
-    /// forces F_ref (N, one per mesh) of K, for an integrator that computes K itself. The
-    /// default (an integrator that takes every rate from the system's right-hand side)
-    /// integrates and reports everything and ignores `force_ref`.
-    fn select_integrals(&mut self, dofs: &[bool], force_ref: &[f64]) {
-        let _ = (dofs, force_ref);
+    /// `dofs[d]` true and the K_j with `meshes[j]` true (the others may be left at zero), and
+    /// `force_ref` are the reference forces F_ref (N, one per mesh) of K, for an integrator
+    /// that computes K itself. The default (an integrator that takes every rate from the
+    /// system's right-hand side) integrates and reports everything and ignores `force_ref`.
+    fn select_integrals(&mut self, dofs: &[bool], meshes: &[bool], force_ref: &[f64]) {
+        let _ = (dofs, meshes, force_ref);
     }
 }
 

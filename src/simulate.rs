@@ -1658,7 +1658,9 @@ fn run(
     let kept: Vec<usize> = (0..n).filter(|&d| keep[d]).collect();
     let integrated: Vec<usize> = (0..n).filter(|&d| integ[d]).collect();
     integrator.select_outputs(&keep, !impulse);
-    integrator.select_integrals(&integ, &system.force_ref);
+    // The impulse integrals K of the meshes whose force is wanted (each a second derivative).
+    let integ_mesh: Vec<bool> = (0..nm).map(|j| impulse && wanted(3, j)).collect();
+    integrator.select_integrals(&integ, &integ_mesh, &system.force_ref);
     let series = |on: bool| if on { vec![0.0; ns] } else { Vec::new() };
     let mut displacement: Vec<Vec<f64>> = keep.iter().map(|&k| series(k)).collect();
     let mut velocity: Vec<Vec<f64>> = (0..n).map(|_| series(!impulse)).collect();
