@@ -1277,8 +1277,9 @@ pub struct FineRun {
     /// Displacement integrals Q_d (m·s) per DOF in `dof_names` order: filled for the DOFs
     /// with a wanted series, empty otherwise.
     pub integral: Vec<Vec<f64>>,
-    /// Impulse integrals K_j = ∫₀ᵗ (J_j − F_ref,j s) ds (N·s²) per mesh (F_ref the mesh
-    /// forces of the initial state).
+    /// Impulse integrals K_j = ∫₀ᵗ (J_j − F_ref,j s) ds (N·s²) per mesh in `mesh_names` order
+    /// (F_ref the mesh forces of the initial state): filled for the meshes with a wanted force
+    /// series, empty otherwise.
     pub impulse_integral: Vec<Vec<f64>>,
     /// F_ref (N) per mesh: K_j'' = F_j − F_ref,j.
     pub force_ref: Vec<f64>,
@@ -1687,11 +1688,12 @@ fn run(
     let mut carrier_angle = vec![0.0; ns];
     let mut sun_angle = vec![0.0; ns];
     let mut integral: Vec<Vec<f64>> = integ.iter().map(|&k| series(k)).collect();
-    let mut impulse_integral = if impulse {
-        vec![vec![0.0; ns]; nm]
+    let mut impulse_integral: Vec<Vec<f64>> = if impulse {
+        integ_mesh.iter().map(|&k| series(k)).collect()
     } else {
         Vec::new()
     };
+    let integrated_meshes: Vec<usize> = (0..nm).filter(|&j| integ_mesh[j]).collect();
     let mut dy = vec![0.0; 2 * n];
     let (r_s, r_c) = radii;
     let name = case_name(gb, op, &system);
@@ -1730,8 +1732,8 @@ fn run(
             for &d in &integrated {
                 integral[d][i] = y[2 * n + nm + d];
             }
-            for (j, series) in impulse_integral.iter_mut().enumerate() {
-                series[i] = y[3 * n + nm + j];
+            for &j in &integrated_meshes {
+                impulse_integral[j][i] = y[3 * n + nm + j];
             }
         })
         .map_err(|e| match e {
