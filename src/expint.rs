@@ -183,10 +183,11 @@
 //! ≈ 11 % of the instructions (its source lines in a callgrind profile). Each step's mesh
 //! system sits on the chain of dependent operations from one step to the next
 //! (z → δ* → δ → u → z), and elimination is a chain of its own: eight pivots, each a
-//! division and a row update, then eight dependent back-substitution divisions. The step is
-//! bound by that chain, not by arithmetic: a build for the host's own CPU
-//! (`-C target-cpu=native`, AVX-512) ran 59.3 / 61.9 ms against 61.6 / 59.9 ms, and FMA
-//! (above) saved instructions but no time. The Neumann series
+//! division and a row update, then eight dependent back-substitution divisions. Wider
+//! vectors did not help: a build for the host's own CPU (`-C target-cpu=native`, AVX-512) ran
+//! 59.3 / 61.9 ms against 61.6 / 59.9 ms, and FMA (above) saved instructions but no time.
+//! (That the step as a whole waits on its chain was refuted later: "Two runs side by side",
+//! below.) The Neumann series
 //! (`solve_neumann`, 6.4 matrix–vector products a step on average, each with a short
 //! tree of additions) replaced it: 66.7 / 66.0 / 63.8 ms → 56.3 / 57.3 / 51.4 ms (−15 %);
 //! instructions for one warm simulated second (`sim_profile 2 …` minus `1 …`) point
@@ -213,6 +214,27 @@
 //! errors in a vector loop, and the φ-functions four modes at a time (`Phis4`): one simulated
 //! second with the contact states built, point 6.78e8 → 6.07e8, dataset path 1.01e9 → 9.40e8
 //! (−10.4 % and −7.3 %; benchmark-v1 with 4 runs 3.640e10 → 3.416e10).
+//!
+//! After 0.13.0, with the same bits (2026-12-24): rows of dot products against one vector four
+//! at a time (`Kernels::dot4`: the vector loaded once for four rows and the four partial-sum
+//! registers reduced together, each row's additions in the order of `Kernels::dot`) wherever a
+//! step, a contact change or an output takes many (the mesh deflections, the speed terms, the
+//! rotation between states, the outputs and the integrals, the G of a split step), and sums of
+//! columns four at a time (`Kernels::axpy4`: y loaded and stored once for four updates, each
+//! element's additions in order) for G s, B_m u and the input at a contact change; with the
+//! two output changes above and the right-hand side's mesh stiffnesses in plain loops
+//! (`crate::simulate`): one warm simulated second, point 5.617e8 → 5.108e8 (−9.1 %), dataset
+//! path 8.717e8 → 7.750e8 (−11.1 %), +200 rpm ramp 1.087e9 → 9.71e8 (dot4 alone); benchmark-v1
+//! with 4 runs 3.179e10 → 2.898e10 (−8.8 %), the files identical.
+//!
+//! **Two runs side by side, measured and not kept** (2026-12-24). If the step were bound by its
+//! chain of dependent operations (above), two independent runs stepped in one loop, phase by
+//! phase in turn (predictor, mesh state, solve, update, history; the same bits per run), would
+//! fill the idle issue slots. They do not: the pair took 1.85× the time of one run on the
+//! point case (two copies of it: 95–121 ms against 53–62 ms alone) and 2.07× on the dataset path
+//! (174–181 ms against 83–88 ms), alternating, three rounds. So the core is busy, and what a
+//! step costs is its instruction count; the 30 % that skipping the solve saved was more than
+//! its chain.
 
 // Index loops over several parallel arrays are the clearest form of this numerical code.
 #![allow(clippy::needless_range_loop)]
@@ -436,8 +458,16 @@ pub static KERNEL_CHOICE: std::sync::atomic::AtomicU8 = std::sync::atomic::Atomi
 trait Kernels {
     /// Σ aᵢ bᵢ exactly as [`dot`].
     fn dot(a: &[f64], b: &[f64]) -> f64;
+    /// The four dot products Σ a_r,i bᵢ (r = 0 … 3, every a_r as long as b), each exactly as
+    /// [`Kernels::dot`]: the AVX2 form loads b once for all four rows and reduces the four
+    /// partial-sum registers together.
+    fn dot4(a: [&[f64]; 4], b: &[f64]) -> [f64; 4];
     /// y ← y + α x (y and x of equal length).
     fn axpy(y: &mut [f64], alpha: f64, x: &[f64]);
+    /// y ← y + α₀ x₀, then + α₁ x₁, + α₂ x₂, + α₃ x₃: element for element the four
+    /// [`Kernels::axpy`]s in turn (every x_r as long as y); the AVX2 form loads and stores y
+    /// once for the four.
+    fn axpy4(y: &mut [f64], alpha: [f64; 4], x: [&[f64]; 4]);
     /// out ← a ⊙ b, element by element (all of equal length).
     fn mul(out: &mut [f64], a: &[f64], b: &[f64]);
 }
@@ -452,9 +482,21 @@ impl Kernels for Portable {
     }
 
     #[inline(always)]
+    fn dot4(a: [&[f64]; 4], b: &[f64]) -> [f64; 4] {
+        [dot(a[0], b), dot(a[1], b), dot(a[2], b), dot(a[3], b)]
+    }
+
+    #[inline(always)]
     fn axpy(y: &mut [f64], alpha: f64, x: &[f64]) {
         for (v, w) in y.iter_mut().zip(x) {
             *v += alpha * w;
+        }
+    }
+
+    #[inline(always)]
+    fn axpy4(y: &mut [f64], alpha: [f64; 4], x: [&[f64]; 4]) {
+        for r in 0..4 {
+            Self::axpy(y, alpha[r], x[r]);
         }
     }
 
@@ -480,9 +522,21 @@ impl Kernels for Avx2 {
     }
 
     #[inline(always)]
+    fn dot4(a: [&[f64]; 4], b: &[f64]) -> [f64; 4] {
+        // SAFETY: as in `dot`.
+        unsafe { dot4_avx2(a, b) }
+    }
+
+    #[inline(always)]
     fn axpy(y: &mut [f64], alpha: f64, x: &[f64]) {
         // SAFETY: as in `dot`.
         unsafe { axpy_avx2(y, alpha, x) }
+    }
+
+    #[inline(always)]
+    fn axpy4(y: &mut [f64], alpha: [f64; 4], x: [&[f64]; 4]) {
+        // SAFETY: as in `dot`.
+        unsafe { axpy4_avx2(y, alpha, x) }
     }
 
     #[inline(always)]
@@ -525,6 +579,108 @@ unsafe fn dot_avx2(a: &[f64], b: &[f64]) -> f64 {
     s
 }
 
+/// Four [`dot_avx2`]s against one b: per row the same products, the same 256-bit partial
+/// sums in the same order, and the same reduction (t₀ + t₁) + (t₂ + t₃) — `hadd` forms
+/// t₀ + t₁ and t₂ + t₃ of two rows at once — then the same scalar tail; so the same bits, for
+/// 13 instructions per four elements of four rows instead of 16, and one reduction instead
+/// of four.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn dot4_avx2(a: [&[f64]; 4], b: &[f64]) -> [f64; 4] {
+    use std::arch::x86_64::*;
+    let n = b.len();
+    let (a0, a1, a2, a3) = (&a[0][..n], &a[1][..n], &a[2][..n], &a[3][..n]);
+    let chunks = n / 4;
+    let (mut c0, mut c1, mut c2, mut c3) = (
+        _mm256_setzero_pd(),
+        _mm256_setzero_pd(),
+        _mm256_setzero_pd(),
+        _mm256_setzero_pd(),
+    );
+    for i in 0..chunks {
+        // SAFETY: 4i + 3 < n for all five slices.
+        unsafe {
+            let y = _mm256_loadu_pd(b.as_ptr().add(4 * i));
+            c0 = _mm256_add_pd(
+                c0,
+                _mm256_mul_pd(_mm256_loadu_pd(a0.as_ptr().add(4 * i)), y),
+            );
+            c1 = _mm256_add_pd(
+                c1,
+                _mm256_mul_pd(_mm256_loadu_pd(a1.as_ptr().add(4 * i)), y),
+            );
+            c2 = _mm256_add_pd(
+                c2,
+                _mm256_mul_pd(_mm256_loadu_pd(a2.as_ptr().add(4 * i)), y),
+            );
+            c3 = _mm256_add_pd(
+                c3,
+                _mm256_mul_pd(_mm256_loadu_pd(a3.as_ptr().add(4 * i)), y),
+            );
+        }
+    }
+    // [t₀ + t₁ of rows 0, 1, t₂ + t₃ of rows 0, 1] and the same for rows 2, 3; then the
+    // halves added: (t₀ + t₁) + (t₂ + t₃) of every row.
+    let h01 = _mm256_hadd_pd(c0, c1);
+    let h23 = _mm256_hadd_pd(c2, c3);
+    let lo = _mm256_permute2f128_pd::<0x20>(h01, h23);
+    let hi = _mm256_permute2f128_pd::<0x31>(h01, h23);
+    let mut s = [0.0f64; 4];
+    // SAFETY: s holds four f64.
+    unsafe { _mm256_storeu_pd(s.as_mut_ptr(), _mm256_add_pd(lo, hi)) };
+    for i in 4 * chunks..n {
+        s[0] += a0[i] * b[i];
+        s[1] += a1[i] * b[i];
+        s[2] += a2[i] * b[i];
+        s[3] += a3[i] * b[i];
+    }
+    s
+}
+
+/// out_r = [`Kernels::dot`] of row r of `rows` (rows of `v.len()` numbers) with v, for r in
+/// 0 … out.len() − 1, four rows at a time ([`Kernels::dot4`]).
+#[inline(always)]
+fn dot_rows<K: Kernels>(rows: &[f64], v: &[f64], out: &mut [f64]) {
+    let len = v.len();
+    let row = |r: usize| &rows[r * len..(r + 1) * len];
+    let n = out.len();
+    let mut r = 0;
+    while r + 4 <= n {
+        out[r..r + 4].copy_from_slice(&K::dot4([row(r), row(r + 1), row(r + 2), row(r + 3)], v));
+        r += 4;
+    }
+    for r in r..n {
+        out[r] = K::dot(row(r), v);
+    }
+}
+
+/// `put(i, d)` with d = [`Kernels::dot`] of row i of `rows` (rows of `v.len()` numbers) with
+/// v, for every i in `idx` in order, four rows at a time ([`Kernels::dot4`]).
+#[inline(always)]
+fn dot_rows_at<K: Kernels>(
+    rows: &[f64],
+    idx: &[usize],
+    v: &[f64],
+    mut put: impl FnMut(usize, f64),
+) {
+    let len = v.len();
+    let row = |r: usize| &rows[r * len..(r + 1) * len];
+    let mut groups = idx.chunks_exact(4);
+    for g in &mut groups {
+        let d = K::dot4([row(g[0]), row(g[1]), row(g[2]), row(g[3])], v);
+        for (&i, d) in g.iter().zip(d) {
+            put(i, d);
+        }
+    }
+    for &i in groups.remainder() {
+        put(i, K::dot(row(i), v));
+    }
+}
+
 /// y ← y + α x with 256-bit registers, element for element as [`Portable::axpy`].
 ///
 /// # Safety
@@ -551,6 +707,78 @@ unsafe fn axpy_avx2(y: &mut [f64], alpha: f64, x: &[f64]) {
     }
     for i in 4 * chunks..n {
         y[i] += alpha * x[i];
+    }
+}
+
+/// Four [`axpy_avx2`]s in turn with one load and one store of y per four elements: element
+/// for element (((y + α₀x₀) + α₁x₁) + α₂x₂) + α₃x₃, as the four calls, so the same bits.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn axpy4_avx2(y: &mut [f64], alpha: [f64; 4], x: [&[f64]; 4]) {
+    use std::arch::x86_64::*;
+    let n = y.len();
+    let (x0, x1, x2, x3) = (&x[0][..n], &x[1][..n], &x[2][..n], &x[3][..n]);
+    let chunks = n / 4;
+    let (a0, a1, a2, a3) = (
+        _mm256_set1_pd(alpha[0]),
+        _mm256_set1_pd(alpha[1]),
+        _mm256_set1_pd(alpha[2]),
+        _mm256_set1_pd(alpha[3]),
+    );
+    for i in 0..chunks {
+        // SAFETY: 4i + 3 < n for all five slices.
+        unsafe {
+            let p = y.as_mut_ptr().add(4 * i);
+            let mut v = _mm256_loadu_pd(p);
+            v = _mm256_add_pd(
+                v,
+                _mm256_mul_pd(a0, _mm256_loadu_pd(x0.as_ptr().add(4 * i))),
+            );
+            v = _mm256_add_pd(
+                v,
+                _mm256_mul_pd(a1, _mm256_loadu_pd(x1.as_ptr().add(4 * i))),
+            );
+            v = _mm256_add_pd(
+                v,
+                _mm256_mul_pd(a2, _mm256_loadu_pd(x2.as_ptr().add(4 * i))),
+            );
+            v = _mm256_add_pd(
+                v,
+                _mm256_mul_pd(a3, _mm256_loadu_pd(x3.as_ptr().add(4 * i))),
+            );
+            _mm256_storeu_pd(p, v);
+        }
+    }
+    for i in 4 * chunks..n {
+        let mut v = y[i];
+        v += alpha[0] * x0[i];
+        v += alpha[1] * x1[i];
+        v += alpha[2] * x2[i];
+        v += alpha[3] * x3[i];
+        y[i] = v;
+    }
+}
+
+/// y ← y + Σ_c α_c x_c over the columns c of `cols` (columns of `y.len()` numbers) in order,
+/// element for element as one [`Kernels::axpy`] per column, four columns at a time
+/// ([`Kernels::axpy4`]).
+#[inline(always)]
+fn axpy_cols<K: Kernels>(y: &mut [f64], alpha: &[f64], cols: &[f64]) {
+    let len = y.len();
+    let col = |c: usize| &cols[c * len..(c + 1) * len];
+    let n = alpha.len();
+    let mut c = 0;
+    while c + 4 <= n {
+        let a = [alpha[c], alpha[c + 1], alpha[c + 2], alpha[c + 3]];
+        K::axpy4(y, a, [col(c), col(c + 1), col(c + 2), col(c + 3)]);
+        c += 4;
+    }
+    for c in c..n {
+        K::axpy(y, alpha[c], col(c));
     }
 }
 
@@ -745,9 +973,7 @@ impl StepCoef {
         } else {
             (0.5 * tau, 0.5 * tau, 0.0)
         };
-        for (g, p) in self.g.iter_mut().zip(c.pg.chunks_exact(2 * m)) {
-            *g = K::dot(p, &self.a1);
-        }
+        dot_rows::<K>(&c.pg, &self.a1, &mut self.g);
         debug_assert_eq!(self.g.len(), nm * nm);
         for a in 0..nm {
             for b in 0..nm {
@@ -1667,6 +1893,9 @@ pub struct ExpIntegrator {
     delta: Vec<f64>,
     amat: Vec<f64>,
     y: Vec<f64>,
+    /// Work vectors of max(m, nm) for rows of dot products ([`dot_rows`]).
+    wa: Vec<f64>,
+    wb: Vec<f64>,
     /// Speed terms r at the last two times they were evaluated, t_e and t_e − Δ_e (m, module
     /// doc): every second lattice point and every contact change ([`SPEED_STRIDE`]).
     r: Vec<f64>,
@@ -1790,6 +2019,8 @@ impl ExpIntegrator {
             *v = vec![0.0; nm];
         }
         self.amat = vec![0.0; nm * nm];
+        self.wa = vec![0.0; m.max(nm)];
+        self.wb = vec![0.0; m.max(nm)];
         self.r = vec![0.0; m];
         self.r_prev = vec![0.0; m];
         self.yout = vec![0.0; 3 * n + 2 * nm];
@@ -1838,11 +2069,9 @@ impl ExpIntegrator {
         self.hist = false;
         let c = &self.states[idx];
         let m = md.modes;
-        for i in 0..m {
-            let row = i * 2 * m..(i + 1) * 2 * m;
-            self.z[i] = K::dot(&c.lre[row.clone()], &self.y);
-            self.z[m + i] = K::dot(&c.lim[row], &self.y);
-        }
+        let (zr, zi) = self.z.split_at_mut(m);
+        dot_rows::<K>(&c.lre[..2 * m * m], &self.y, zr);
+        dot_rows::<K>(&c.lim[..2 * m * m], &self.y, zi);
         self.input_at::<S, K>(sys, t);
         Ok(())
     }
@@ -1857,32 +2086,28 @@ impl ExpIntegrator {
         let hv = K::dot(&c.chr, &self.z);
         let torque = sys.torque(t);
         sys.mesh_state(t, hv, &mut self.k, &mut self.e);
+        let dz = &mut self.wa[..nm];
+        dot_rows::<K>(&c.czr[..2 * m * nm], &self.z, dz);
         for j in 0..nm {
-            let d = K::dot(&c.czr[2 * j * m..2 * (j + 1) * m], &self.z);
-            self.u0[j] = -(self.k[j] - c.k_frozen[j]) * d + self.k[j] * self.e[j];
+            self.u0[j] = -(self.k[j] - c.k_frozen[j]) * dz[j] + self.k[j] * self.e[j];
         }
         for (g, b) in self.g0.iter_mut().zip(&c.bt) {
             *g = b * torque;
         }
         if !constant {
             // The speed part in this state's coordinates, now and one step back.
-            for i in 0..m {
-                let row = i * m..(i + 1) * m;
-                self.gs0[i] = K::dot(&c.lvre[row.clone()], &self.r);
-                self.gs0[m + i] = K::dot(&c.lvim[row.clone()], &self.r);
-                self.gsp[i] = K::dot(&c.lvre[row.clone()], &self.r_prev);
-                self.gsp[m + i] = K::dot(&c.lvim[row], &self.r_prev);
-            }
+            let (lvre, lvim) = (&c.lvre[..m * m], &c.lvim[..m * m]);
+            let (g0r, g0i) = self.gs0.split_at_mut(m);
+            dot_rows::<K>(lvre, &self.r, g0r);
+            dot_rows::<K>(lvim, &self.r, g0i);
+            let (gpr, gpi) = self.gsp.split_at_mut(m);
+            dot_rows::<K>(lvre, &self.r_prev, gpr);
+            dot_rows::<K>(lvim, &self.r_prev, gpi);
             for (g, v) in self.g0.iter_mut().zip(&self.gs0) {
                 *g += v;
             }
         }
-        for j in 0..nm {
-            let u = self.u0[j];
-            for (g, b) in self.g0.iter_mut().zip(&c.bmc[2 * j * m..2 * (j + 1) * m]) {
-                *g += b * u;
-            }
-        }
+        axpy_cols::<K>(&mut self.g0, &self.u0[..nm], &c.bmc[..2 * m * nm]);
     }
 
     /// Speed terms r = −(Ω − Ω_r) Ĝ η̇ + (Ω² − Ω_r²) K̂_Ω η at t from y, into `self.r`.
@@ -1903,10 +2128,7 @@ impl ExpIntegrator {
     #[inline(always)]
     fn state_y<K: Kernels>(&mut self) {
         let c = &self.states[self.cur];
-        let m2 = self.z.len();
-        for (y, row) in self.y.iter_mut().zip(c.vyr.chunks_exact(m2)) {
-            *y = K::dot(row, &self.z);
-        }
+        dot_rows::<K>(&c.vyr, &self.z, &mut self.y);
     }
 
     /// One step of length τ to t1 (module doc). `regular` uses the cached coefficients of the
@@ -1975,6 +2197,8 @@ impl ExpIntegrator {
             u2h,
             scratch,
             hist,
+            wa,
+            wb,
             ..
         } = self;
         let c = &states[*cur];
@@ -2024,12 +2248,8 @@ impl ExpIntegrator {
         // a row-by-row loop, so the same bits, but as vector loops over a and over b.
         let (gmat, gt) = (&co.g[..nm * nm], &co.gt[..nm * nm]);
         let czr = &c.czr[..nm * m2];
-        for a in 0..nm {
-            delta[a] = K::dot(&czr[a * m2..(a + 1) * m2], zs);
-        }
-        for b in 0..nm {
-            K::axpy(delta, s[b], &gt[b * nm..(b + 1) * nm]);
-        }
+        dot_rows::<K>(czr, zs, delta);
+        axpy_cols::<K>(delta, s, gt);
         // Almost always by its Neumann series (`solve_neumann`); elimination where that
         // would converge slowly or the size has no fixed-size path.
         let solved = solve_neumann(gt, dk, delta, nm) || {
@@ -2057,9 +2277,7 @@ impl ExpIntegrator {
         // Mesh part of g₁: B_m u₁; then g₁ = g₁' + B_m u₁ (into gk).
         let bu = &mut bu[..m2];
         bu.fill(0.0);
-        for (j, &u) in u1s.iter().enumerate() {
-            K::axpy(bu, u, &c.bmc[j * m2..(j + 1) * m2]);
-        }
+        axpy_cols::<K>(bu, u1s, &c.bmc[..nm * m2]);
         for (g, b) in gk.iter_mut().zip(bu.iter()) {
             *g += b;
         }
@@ -2170,18 +2388,18 @@ impl ExpIntegrator {
             let dw2 = om * om - md.omega_ref * md.omega_ref;
             std::mem::swap(r_prev, r);
             let (r, z) = (&mut r[..m], &z[..m2]);
+            let (gz, kz) = (&mut wa[..m], &mut wb[..m]);
+            dot_rows::<K>(&c.rg[..m * m2], z, gz);
+            dot_rows::<K>(&c.rk[..m * m2], z, kz);
             for i in 0..m {
-                let row = i * m2..(i + 1) * m2;
-                r[i] = -dw * K::dot(&c.rg[row.clone()], z) + dw2 * K::dot(&c.rk[row], z);
+                r[i] = -dw * gz[i] + dw2 * kz[i];
             }
             // gs₋ ← gs₀, gs₀ ← L₊,η̇ r(t1); g(t1) += gs₀ − gs_extrapolated.
             std::mem::swap(gsp, gs0);
             let (gs0, gse, g0) = (&mut gs0[..m2], &gse[..m2], &mut g0v[..m2]);
-            for i in 0..m {
-                let row = i * m..(i + 1) * m;
-                gs0[i] = K::dot(&c.lvre[row.clone()], r);
-                gs0[m + i] = K::dot(&c.lvim[row], r);
-            }
+            let (g0r, g0i) = gs0.split_at_mut(m);
+            dot_rows::<K>(&c.lvre[..m * m], r, g0r);
+            dot_rows::<K>(&c.lvim[..m * m], r, g0i);
             for i in 0..m2 {
                 g0[i] += gs0[i] - gse[i];
             }
@@ -2257,20 +2475,14 @@ impl ExpIntegrator {
         let c = &self.states[self.cur];
         let m2 = 2 * dim::<M>(self.z.len() / 2);
         let z = &self.z[..m2];
-        let row = |rows: &[f64], d: usize| K::dot(&rows[d * m2..(d + 1) * m2], z);
+        let yout = &mut self.yout;
         if self.out_dofs.is_empty() {
-            for d in 0..n {
-                self.yout[d] = row(&c.oqr, d);
-            }
+            dot_rows::<K>(&c.oqr[..n * m2], z, &mut yout[..n]);
         } else {
-            for &d in &self.out_dofs {
-                self.yout[d] = row(&c.oqr, d);
-            }
+            dot_rows_at::<K>(&c.oqr, &self.out_dofs, z, |d, v| yout[d] = v);
         }
         if !self.no_velocity {
-            for d in 0..n {
-                self.yout[n + d] = row(&c.ovr, d);
-            }
+            dot_rows::<K>(&c.ovr[..n * m2], z, &mut yout[n..2 * n]);
         }
         if self.with_impulse {
             self.integrals_at::<K>(self.t_now, Fold::Output { n });
@@ -2294,26 +2506,29 @@ impl ExpIntegrator {
     fn integrals_at<K: Kernels>(&mut self, t: f64, fold: Fold) {
         let c = &self.states[self.cur];
         let m2 = self.z.len();
-        let nm = self.impulse.len();
         let d = t - self.t_s;
         let (s1, s2) = (&self.s1[..m2], &self.s2[..m2]);
-        let row = |rows: &[f64], r: usize, v: &[f64]| K::dot(&rows[r * m2..(r + 1) * m2], v);
+        let (ks, fref, t_s) = (&c.k_frozen, &self.fref, self.t_s);
         match fold {
             Fold::State => {
-                for &j in &self.k_list {
-                    let js = self.impulse[j];
-                    if self.with_integrals {
-                        self.kint[j] += (js - self.fref[j] * self.t_s) * d
-                            - 0.5 * self.fref[j] * d * d
-                            + c.k_frozen[j] * row(&c.czr, j, s2)
-                            - self.u2s[j];
-                    }
-                    self.impulse[j] = js + c.k_frozen[j] * row(&c.czr, j, s1) - self.u1s[j];
-                }
+                // K from the J at t_s, then J (so every K reads its J before it moves on).
                 if self.with_integrals {
-                    for &q in &self.int_list {
-                        self.qint[q] += row(&c.oqr, q, s1) - self.q0[q] * d;
-                    }
+                    let (kint, impulse, u2s) = (&mut self.kint, &self.impulse, &self.u2s);
+                    dot_rows_at::<K>(&c.czr, &self.k_list, s2, |j, cz| {
+                        kint[j] += (impulse[j] - fref[j] * t_s) * d - 0.5 * fref[j] * d * d
+                            + ks[j] * cz
+                            - u2s[j];
+                    });
+                }
+                let (impulse, u1s) = (&mut self.impulse, &self.u1s);
+                dot_rows_at::<K>(&c.czr, &self.k_list, s1, |j, cz| {
+                    impulse[j] = impulse[j] + ks[j] * cz - u1s[j];
+                });
+                if self.with_integrals {
+                    let (qint, q0) = (&mut self.qint, &self.q0);
+                    dot_rows_at::<K>(&c.oqr, &self.int_list, s1, |q, oq| {
+                        qint[q] += oq - q0[q] * d;
+                    });
                 }
                 self.s1.fill(0.0);
                 self.s2.fill(0.0);
@@ -2322,23 +2537,27 @@ impl ExpIntegrator {
                 self.t_s = t;
             }
             Fold::Output { n } => {
+                let nm = self.impulse.len();
                 let (yj, rest) = self.yout[2 * n..].split_at_mut(nm);
+                let impulse = &self.impulse;
                 if self.with_integrals {
                     yj.fill(0.0);
                     let (yq, yk) = rest.split_at_mut(n);
-                    for &j in &self.k_list {
-                        yk[j] = self.kint[j] + (self.impulse[j] - self.fref[j] * self.t_s) * d
-                            - 0.5 * self.fref[j] * d * d
-                            + c.k_frozen[j] * row(&c.czr, j, s2)
-                            - self.u2s[j];
-                    }
-                    for &q in &self.int_list {
-                        yq[q] = self.qint[q] + row(&c.oqr, q, s1) - self.q0[q] * d;
-                    }
+                    let (kint, u2s) = (&self.kint, &self.u2s);
+                    dot_rows_at::<K>(&c.czr, &self.k_list, s2, |j, cz| {
+                        yk[j] = kint[j] + (impulse[j] - fref[j] * t_s) * d - 0.5 * fref[j] * d * d
+                            + ks[j] * cz
+                            - u2s[j];
+                    });
+                    let (qint, q0) = (&self.qint, &self.q0);
+                    dot_rows_at::<K>(&c.oqr, &self.int_list, s1, |q, oq| {
+                        yq[q] = qint[q] + oq - q0[q] * d;
+                    });
                 } else {
-                    for j in 0..nm {
-                        yj[j] = self.impulse[j] + c.k_frozen[j] * row(&c.czr, j, s1) - self.u1s[j];
-                    }
+                    let u1s = &self.u1s;
+                    dot_rows_at::<K>(&c.czr, &self.k_list, s1, |j, cz| {
+                        yj[j] = impulse[j] + ks[j] * cz - u1s[j];
+                    });
                 }
             }
         }
@@ -2779,6 +2998,89 @@ mod tests {
                         args[l]
                     );
                 }
+            }
+        }
+    }
+
+    /// The four-row kernel gives every row the bits of the one-row kernel, for every length
+    /// (each tail of 0–3), in both kernel sets, and so do the row helpers built on it; the
+    /// four-column update gives the bits of one update per column.
+    #[test]
+    fn four_row_and_four_column_kernels_have_the_bits_of_one() {
+        // Values of mixed sign and size, so that the order of the additions shows.
+        let val = |i: usize| {
+            let x = ((i * 7919) % 1009) as f64 / 1009.0 - 0.5;
+            x * 10f64.powi((i % 13) as i32 - 6)
+        };
+        for len in 0..=47 {
+            let rows: Vec<f64> = (0..9 * len).map(val).collect();
+            let v: Vec<f64> = (0..len).map(|i| val(i + 5000)).collect();
+            let row = |r: usize| &rows[r * len..(r + 1) * len];
+            let check = |got: [f64; 4], want: [f64; 4], kind: &str| {
+                for (g, w) in got.iter().zip(&want) {
+                    assert_eq!(g.to_bits(), w.to_bits(), "{kind}, length {len}");
+                }
+            };
+            let one = [0, 1, 2, 3].map(|r| dot(row(r), &v));
+            check(
+                Portable::dot4([row(0), row(1), row(2), row(3)], &v),
+                one,
+                "portable",
+            );
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                let one = [0, 1, 2, 3].map(|r| Avx2::dot(row(r), &v));
+                check(
+                    Avx2::dot4([row(0), row(1), row(2), row(3)], &v),
+                    one,
+                    "avx2",
+                );
+                for (a, b) in one.iter().zip([0, 1, 2, 3].map(|r| dot(row(r), &v))) {
+                    assert_eq!(
+                        a.to_bits(),
+                        b.to_bits(),
+                        "avx2 against portable, length {len}"
+                    );
+                }
+            }
+            // All 9 rows (two groups of four and one more), and a list of 7 of them.
+            let mut out = vec![0.0; 9];
+            dot_rows::<Portable>(&rows, &v, &mut out);
+            for (r, o) in out.iter().enumerate() {
+                assert_eq!(
+                    o.to_bits(),
+                    dot(row(r), &v).to_bits(),
+                    "row {r}, length {len}"
+                );
+            }
+            let idx = [8usize, 0, 3, 5, 1, 7, 2];
+            let mut seen = Vec::new();
+            dot_rows_at::<Portable>(&rows, &idx, &v, |i, d| seen.push((i, d)));
+            assert_eq!(seen.iter().map(|p| p.0).collect::<Vec<_>>(), idx);
+            for (i, d) in seen {
+                assert_eq!(
+                    d.to_bits(),
+                    dot(row(i), &v).to_bits(),
+                    "row {i}, length {len}"
+                );
+            }
+            // Nine columns added to v: one axpy per column in order, against the four-column
+            // kernels.
+            let alpha: Vec<f64> = (0..9).map(|c| val(c + 9000)).collect();
+            let mut want = v.clone();
+            for (c, &a) in alpha.iter().enumerate() {
+                Portable::axpy(&mut want, a, row(c));
+            }
+            let mut got = v.clone();
+            axpy_cols::<Portable>(&mut got, &alpha, &rows);
+            let same =
+                |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+            assert!(same(&got, &want), "portable columns, length {len}");
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                let mut got = v.clone();
+                axpy_cols::<Avx2>(&mut got, &alpha, &rows);
+                assert!(same(&got, &want), "avx2 columns, length {len}");
             }
         }
     }
