@@ -223,9 +223,9 @@
 //! columns four at a time (`Kernels::axpy4`: y loaded and stored once for four updates, each
 //! element's additions in order) for G s, B_m u and the input at a contact change; with the
 //! two output changes above and the right-hand side's mesh stiffnesses in plain loops
-//! (`crate::simulate`): one warm simulated second, point 5.617e8 → 5.108e8 (−9.1 %), dataset
-//! path 8.717e8 → 7.750e8 (−11.1 %), +200 rpm ramp 1.087e9 → 9.71e8 (dot4 alone); benchmark-v1
-//! with 4 runs 3.179e10 → 2.898e10 (−8.8 %), the files identical.
+//! (`crate::simulate`): one warm simulated second, point 5.617e8 → 5.120e8 (−8.8 %), dataset
+//! path 8.717e8 → 7.757e8 (−11.0 %), +200 rpm ramp 1.087e9 → 9.71e8 (before the column sums);
+//! benchmark-v1 with 4 runs 3.179e10 → 2.897e10 (−8.9 %), the files identical.
 //!
 //! **Two runs side by side, measured and not kept** (2026-12-24). If the step were bound by its
 //! chain of dependent operations (above), two independent runs stepped in one loop, phase by
@@ -593,36 +593,22 @@ unsafe fn dot_avx2(a: &[f64], b: &[f64]) -> f64 {
 unsafe fn dot4_avx2(a: [&[f64]; 4], b: &[f64]) -> [f64; 4] {
     use std::arch::x86_64::*;
     let n = b.len();
-    let (a0, a1, a2, a3) = (&a[0][..n], &a[1][..n], &a[2][..n], &a[3][..n]);
+    let rows = [&a[0][..n], &a[1][..n], &a[2][..n], &a[3][..n]];
     let chunks = n / 4;
-    let (mut c0, mut c1, mut c2, mut c3) = (
-        _mm256_setzero_pd(),
-        _mm256_setzero_pd(),
-        _mm256_setzero_pd(),
-        _mm256_setzero_pd(),
-    );
+    let mut c = [_mm256_setzero_pd(); 4];
     for i in 0..chunks {
         // SAFETY: 4i + 3 < n for all five slices.
         unsafe {
             let y = _mm256_loadu_pd(b.as_ptr().add(4 * i));
-            c0 = _mm256_add_pd(
-                c0,
-                _mm256_mul_pd(_mm256_loadu_pd(a0.as_ptr().add(4 * i)), y),
-            );
-            c1 = _mm256_add_pd(
-                c1,
-                _mm256_mul_pd(_mm256_loadu_pd(a1.as_ptr().add(4 * i)), y),
-            );
-            c2 = _mm256_add_pd(
-                c2,
-                _mm256_mul_pd(_mm256_loadu_pd(a2.as_ptr().add(4 * i)), y),
-            );
-            c3 = _mm256_add_pd(
-                c3,
-                _mm256_mul_pd(_mm256_loadu_pd(a3.as_ptr().add(4 * i)), y),
-            );
+            for (c, row) in c.iter_mut().zip(rows) {
+                *c = _mm256_add_pd(
+                    *c,
+                    _mm256_mul_pd(_mm256_loadu_pd(row.as_ptr().add(4 * i)), y),
+                );
+            }
         }
     }
+    let [c0, c1, c2, c3] = c;
     // [t₀ + t₁ of rows 0, 1, t₂ + t₃ of rows 0, 1] and the same for rows 2, 3; then the
     // halves added: (t₀ + t₁) + (t₂ + t₃) of every row.
     let h01 = _mm256_hadd_pd(c0, c1);
@@ -633,10 +619,9 @@ unsafe fn dot4_avx2(a: [&[f64]; 4], b: &[f64]) -> [f64; 4] {
     // SAFETY: s holds four f64.
     unsafe { _mm256_storeu_pd(s.as_mut_ptr(), _mm256_add_pd(lo, hi)) };
     for i in 4 * chunks..n {
-        s[0] += a0[i] * b[i];
-        s[1] += a1[i] * b[i];
-        s[2] += a2[i] * b[i];
-        s[3] += a3[i] * b[i];
+        for (s, row) in s.iter_mut().zip(rows) {
+            *s += row[i] * b[i];
+        }
     }
     s
 }
@@ -721,44 +706,33 @@ unsafe fn axpy_avx2(y: &mut [f64], alpha: f64, x: &[f64]) {
 unsafe fn axpy4_avx2(y: &mut [f64], alpha: [f64; 4], x: [&[f64]; 4]) {
     use std::arch::x86_64::*;
     let n = y.len();
-    let (x0, x1, x2, x3) = (&x[0][..n], &x[1][..n], &x[2][..n], &x[3][..n]);
+    let cols = [&x[0][..n], &x[1][..n], &x[2][..n], &x[3][..n]];
     let chunks = n / 4;
-    let (a0, a1, a2, a3) = (
+    let av = [
         _mm256_set1_pd(alpha[0]),
         _mm256_set1_pd(alpha[1]),
         _mm256_set1_pd(alpha[2]),
         _mm256_set1_pd(alpha[3]),
-    );
+    ];
     for i in 0..chunks {
         // SAFETY: 4i + 3 < n for all five slices.
         unsafe {
             let p = y.as_mut_ptr().add(4 * i);
             let mut v = _mm256_loadu_pd(p);
-            v = _mm256_add_pd(
-                v,
-                _mm256_mul_pd(a0, _mm256_loadu_pd(x0.as_ptr().add(4 * i))),
-            );
-            v = _mm256_add_pd(
-                v,
-                _mm256_mul_pd(a1, _mm256_loadu_pd(x1.as_ptr().add(4 * i))),
-            );
-            v = _mm256_add_pd(
-                v,
-                _mm256_mul_pd(a2, _mm256_loadu_pd(x2.as_ptr().add(4 * i))),
-            );
-            v = _mm256_add_pd(
-                v,
-                _mm256_mul_pd(a3, _mm256_loadu_pd(x3.as_ptr().add(4 * i))),
-            );
+            for (a, col) in av.iter().zip(cols) {
+                v = _mm256_add_pd(
+                    v,
+                    _mm256_mul_pd(*a, _mm256_loadu_pd(col.as_ptr().add(4 * i))),
+                );
+            }
             _mm256_storeu_pd(p, v);
         }
     }
     for i in 4 * chunks..n {
         let mut v = y[i];
-        v += alpha[0] * x0[i];
-        v += alpha[1] * x1[i];
-        v += alpha[2] * x2[i];
-        v += alpha[3] * x3[i];
+        for (a, col) in alpha.iter().zip(cols) {
+            v += a * col[i];
+        }
         y[i] = v;
     }
 }
