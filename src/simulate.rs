@@ -1659,7 +1659,7 @@ fn run(
     let kept: Vec<usize> = (0..n).filter(|&d| keep[d]).collect();
     let integrated: Vec<usize> = (0..n).filter(|&d| integ[d]).collect();
     integrator.select_outputs(&keep, !impulse);
-    // The impulse integrals K of the meshes whose force is wanted (each a second derivative).
+    // The impulse integrals K of the meshes whose force is wanted (the force is K'' + F_ref).
     let integ_mesh: Vec<bool> = (0..nm).map(|j| impulse && wanted(3, j)).collect();
     integrator.select_integrals(&integ, &integ_mesh, &system.force_ref);
     let series = |on: bool| if on { vec![0.0; ns] } else { Vec::new() };
