@@ -594,15 +594,26 @@ mod tests {
 
     /// With an output set that does not ask for them, the mesh stiffnesses are left out and
     /// every other series keeps its bits; asked for, they are there at every output sample.
-    #[test]
-    fn mesh_stiffness_samples_only_on_request() {
+    /// The chen2013 case for `duration_s` after 0.01 s of settling, with `fault` (a named case
+    /// or None): its gearbox, condition, simulation settings and stiffness tables.
+    fn short_chen2013(
+        duration_s: f64,
+        fault: Option<&str>,
+    ) -> (Gearbox, Operating, Simulation, FaultTables) {
         let cfg = crate::config::ConfigFile::chen2013();
         let gb = cfg.gearbox().unwrap();
         let op = cfg.operating().unwrap();
         let mut sim = cfg.simulation().unwrap();
-        sim.duration_s = 0.01;
+        sim.duration_s = duration_s;
         sim.settle_s = 0.01;
-        let tables = crate::stiffness::fault_tables(&gb, None).unwrap();
+        let fault = fault.and_then(|f| cfg.fault(f).unwrap());
+        let tables = crate::stiffness::fault_tables(&gb, fault.as_ref()).unwrap();
+        (gb, op, sim, tables)
+    }
+
+    #[test]
+    fn mesh_stiffness_samples_only_on_request() {
+        let (gb, op, sim, tables) = short_chen2013(0.01, None);
         let aa = AntiAlias::default();
         let mut outputs = crate::sensor::required_outputs(&Default::default(), gb.planets);
         assert!(!outputs.mesh_stiffness);
@@ -638,14 +649,7 @@ mod tests {
     /// it has with all outputs computed (sun Crack2 H, so that the contact states are many).
     #[test]
     fn mesh_force_series_only_where_read() {
-        let cfg = crate::config::ConfigFile::chen2013();
-        let gb = cfg.gearbox().unwrap();
-        let op = cfg.operating().unwrap();
-        let mut sim = cfg.simulation().unwrap();
-        sim.duration_s = 0.02;
-        sim.settle_s = 0.01;
-        let fault = cfg.fault("sun:crack2.H").unwrap();
-        let tables = crate::stiffness::fault_tables(&gb, fault.as_ref()).unwrap();
+        let (gb, op, sim, tables) = short_chen2013(0.02, Some("sun:crack2.H"));
         let aa = AntiAlias::default();
         let outputs = crate::sensor::required_outputs(&Default::default(), gb.planets);
         let read = simulate_outputs(&gb, &tables, &op, &sim, &aa, Some(&outputs)).unwrap();
