@@ -236,7 +236,12 @@ impl AngleResampler {
     /// of once per channel. The sums run point-major in `scratch` (contiguous writes) and are
     /// transposed at the end. Returns false and fills NaN when the plan holds no whole
     /// revolution.
-    pub fn average_all(&self, xs: &[Vec<f32>], out: &mut Vec<f64>, scratch: &mut Vec<f64>) -> bool {
+    pub fn average_all<T: AsRef<[f32]>>(
+        &self,
+        xs: &[T],
+        out: &mut Vec<f64>,
+        scratch: &mut Vec<f64>,
+    ) -> bool {
         let p = self.points_per_rev;
         let nch = xs.len();
         out.clear();
@@ -252,7 +257,7 @@ impl AngleResampler {
             for ((row, &i0), w) in scratch.chunks_exact_mut(nch).zip(idx).zip(w) {
                 let i0 = i0 as usize;
                 for (o, x) in row.iter_mut().zip(xs) {
-                    let s = &x[i0..i0 + 4];
+                    let s = &x.as_ref()[i0..i0 + 4];
                     *o += (w[0] * s[0] + w[1] * s[1] + w[2] * s[2] + w[3] * s[3]) as f64;
                 }
             }
@@ -388,6 +393,7 @@ fn windowed_average(
     let mut spec = fwd.make_output_vec();
     let (mut num, mut den) = (vec![0.0; p], vec![0.0; p]);
     let (mut a, mut b) = (vec![0.0; p], vec![0.0; p]);
+    let (mut ab, mut scratch) = (Vec::with_capacity(2 * p), Vec::with_capacity(2 * p));
     // The sense of θ_s − θ_c on the plan's grid (the resampler averages in increasing angle).
     let sense = resampler.sense();
     for k in 0..planets {
@@ -395,9 +401,10 @@ fn windowed_average(
             continue;
         }
         let psi = 2.0 * PI * k as f64 / n;
-        let (wx, w) = (&win.wx[k], &win.w[k]);
-        resampler.average(wx, &mut a);
-        resampler.average(w, &mut b);
+        // Both averages in one pass over the plan (the same values as two `average` calls).
+        resampler.average_all(&[&win.wx[k][..], &win.w[k][..]], &mut ab, &mut scratch);
+        a.copy_from_slice(&ab[..p]);
+        b.copy_from_slice(&ab[p..]);
         // g[j] = f[j + s], s = ψ_n P / 2π grid steps along the plan's sense (none for one
         // planet's own average).
         let shift = if only.is_some() {
