@@ -200,7 +200,12 @@
 //! (I − A)(I + A²)(I + A⁴), fewer dependent steps but two 8 × 8 matrix products, was slower
 //! (69.5 / 68.7 / 70.4 ms against 64.8 / 62.4 / 62.5 ms); and making k and e independent of
 //! h_vib, which would take their evaluation off the chain, gained ≈ 3 % (timing only,
-//! 53.9 / 53.1 → 52.7 / 51.1 ms), so it is not the next limit.
+//! 53.9 / 53.1 → 52.7 / 51.1 ms), so it is not the next limit. Measured later and not kept
+//! either: stopping at a bitwise fixed point of the iteration (the same bits by construction)
+//! cost +0.9 % on the dataset path (`sim_profile 2 … band constant` minus `1 …`, 7.757e8 →
+//! 7.826e8), because the iteration almost never stalls before its bound; and a stop at 1e-12
+//! instead of 1e-16, −1.3 % there, changes the files and waits for a version that changes them
+//! anyway.
 //!
 //! A regular step was ≈ 5 700 instructions in 0.8.0 (≈ 4 000 flops: the mesh system, the
 //! predictor, the mesh input and the impulse quadrature, and every second step the outputs),
