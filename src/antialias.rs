@@ -405,7 +405,7 @@ pub fn simulate_outputs(
         impulse_integral,
         force_ref,
         integral_ref,
-    } = simulate::simulate_fine(
+    } = simulate::simulate_fine_sampled(
         gb,
         tables,
         op,
@@ -414,11 +414,24 @@ pub fn simulate_outputs(
             first: if with_stiffness { left } else { usize::MAX },
             stride: r,
         },
+        // The angles, point samples, only where they are kept.
+        simulate::StiffnessSamples {
+            first: left,
+            stride: r,
+        },
         outputs,
     )?;
-    if fine.len() < n_fine {
+    // Every filtered series (the integrals) spans the oversampled record.
+    let fine_len = integral
+        .iter()
+        .chain(&impulse_integral)
+        .map(Vec::len)
+        .find(|&l| l > 0)
+        .unwrap_or(n_fine);
+    if fine_len < n_fine || fine.len() < n_out {
         return Err(Error::Numerical(format!(
-            "anti-aliasing: simulation returned {} samples, {n_fine} needed",
+            "anti-aliasing: simulation returned {fine_len} samples and {} angles, {n_fine} and \
+             {n_out} needed",
             fine.len()
         )));
     }
@@ -448,7 +461,8 @@ pub fn simulate_outputs(
             fir_decimate(&padded, taps, r, margin, n_out)
         }
     };
-    let pick = |x: &[f64]| -> Vec<f64> { (0..n_out).map(|k| x[left + k * r]).collect() };
+    // The angles of output k are sample k of the angle series (grid sample left + k·r).
+    let pick = |x: &[f64]| -> Vec<f64> { x[..n_out].to_vec() };
     let masks = outputs.map(|o| o.masks(&fine.dof_names, &fine.mesh_names));
     let want = |family: usize, i: usize| masks.as_ref().is_none_or(|m| m[family][i]);
     // Filter the wanted series of one family with `taps`; the others stay empty.
@@ -642,6 +656,56 @@ mod tests {
         let (a, b) = (all(&without), all(&with));
         assert_eq!(a.len(), b.len());
         assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
+
+    /// Angles computed only at the kept samples are the full record's angles there, to the
+    /// bit, and the integrals (what the filters read) do not move.
+    #[test]
+    fn angles_only_at_the_kept_samples() {
+        let (gb, op, sim, tables) = short_chen2013(0.01, Some("sun:crack2.H"));
+        let every = simulate::StiffnessSamples {
+            first: 0,
+            stride: 1,
+        };
+        let kept = simulate::StiffnessSamples {
+            first: 7,
+            stride: 4,
+        };
+        let full = simulate::simulate_fine(&gb, &tables, &op, &sim, every, None).unwrap();
+        let part =
+            simulate::simulate_fine_sampled(&gb, &tables, &op, &sim, every, kept, None).unwrap();
+        let n = full.sim.len();
+        assert_eq!(part.sim.len(), (n - 1 - 7) / 4 + 1);
+        for (m, (c, s)) in part
+            .sim
+            .carrier_angle
+            .iter()
+            .zip(&part.sim.sun_angle)
+            .enumerate()
+        {
+            assert_eq!(
+                c.to_bits(),
+                full.sim.carrier_angle[7 + 4 * m].to_bits(),
+                "{m}"
+            );
+            assert_eq!(s.to_bits(), full.sim.sun_angle[7 + 4 * m].to_bits(), "{m}");
+        }
+        let bits = |r: &simulate::FineRun| -> Vec<u64> {
+            r.integral
+                .iter()
+                .chain(&r.impulse_integral)
+                .flatten()
+                .map(|v| v.to_bits())
+                .collect()
+        };
+        assert_eq!(bits(&part), bits(&full));
+        let stride0 = simulate::StiffnessSamples {
+            first: 0,
+            stride: 0,
+        };
+        assert!(
+            simulate::simulate_fine_sampled(&gb, &tables, &op, &sim, every, stride0, None).is_err()
+        );
     }
 
     /// The housing sensors read the ring-planet mesh forces only: the integrator then carries

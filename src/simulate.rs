@@ -1256,8 +1256,36 @@ pub fn simulate_fine(
     stiffness: StiffnessSamples,
     outputs: Option<&OutputSet>,
 ) -> Result<FineRun> {
+    let every = StiffnessSamples {
+        first: 0,
+        stride: 1,
+    };
+    simulate_fine_sampled(gb, tables, op, sim, stiffness, every, outputs)
+}
+
+/// [`simulate_fine`] with the carrier and sun angles, like the stiffness, only at the samples
+/// `angles.first + m·angles.stride` of the grid (m = 0, 1, …; `carrier_angle` and `sun_angle`
+/// of the returned `SimResult` hold those, so its `len()` counts them): each the same number as
+/// at that sample of a full record. A decimating caller keeps one sample in R; computing the
+/// angles at the other R − 1 (the speed profile's closed form, with a sine under a sinusoidal
+/// speed) cost 0.5 % of benchmark-v1's instructions (callgrind, `runs = 4`, one thread:
+/// 2.8927e10 → 2.8780e10; the files are identical). The length of the oversampled record is
+/// that of its integral series.
+pub fn simulate_fine_sampled(
+    gb: &Gearbox,
+    tables: &FaultTables,
+    op: &Operating,
+    sim: &Simulation,
+    stiffness: StiffnessSamples,
+    angles: StiffnessSamples,
+    outputs: Option<&OutputSet>,
+) -> Result<FineRun> {
     let prep = prepare(gb, &tables.sun_planet, &tables.ring_planet, op, sim)?;
-    let band = Band { stiffness, outputs };
+    let band = Band {
+        stiffness,
+        angles,
+        outputs,
+    };
     let (sim, fine) = run(prep, gb, op, sim, Some(band))?;
     let fine = fine.unwrap_or_default();
     Ok(FineRun {
@@ -1300,11 +1328,13 @@ struct Fine {
 #[derive(Debug, Clone, Copy)]
 struct Band<'a> {
     stiffness: StiffnessSamples,
+    angles: StiffnessSamples,
     outputs: Option<&'a OutputSet>,
 }
 
-/// Which output samples of [`simulate_fine`] get a mesh-stiffness value: `first`,
-/// `first + stride`, `first + 2·stride`, … (none when `first` is past the last sample).
+/// Which output samples of [`simulate_fine`] get a mesh-stiffness value (and, in
+/// [`simulate_fine_sampled`], an angle): `first`, `first + stride`, `first + 2·stride`, …
+/// (none when `first` is past the last sample).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct StiffnessSamples {
     /// First sample.
@@ -1581,13 +1611,12 @@ fn run(
     sim: &Simulation,
     band: Option<Band>,
 ) -> Result<(SimResult, Option<Fine>)> {
-    let k_samples = band.map_or(
-        StiffnessSamples {
-            first: 0,
-            stride: 1,
-        },
-        |b| b.stiffness,
-    );
+    let every = StiffnessSamples {
+        first: 0,
+        stride: 1,
+    };
+    let k_samples = band.map_or(every, |b| b.stiffness);
+    let a_samples = band.map_or(every, |b| b.angles);
     let impulse = band.is_some();
     let Prepared {
         mut system,
@@ -1679,14 +1708,21 @@ fn run(
     if k_samples.stride == 0 {
         return Err(Error::input("stiffness.stride", "must be at least 1"));
     }
-    let n_k = if k_samples.first < ns {
-        (ns - 1 - k_samples.first) / k_samples.stride + 1
-    } else {
-        0
+    if a_samples.stride == 0 {
+        return Err(Error::input("angles.stride", "must be at least 1"));
+    }
+    let count = |s: StiffnessSamples| {
+        if s.first < ns {
+            (ns - 1 - s.first) / s.stride + 1
+        } else {
+            0
+        }
     };
+    let n_k = count(k_samples);
     let mut mesh_stiffness = vec![vec![0.0; n_k]; nm];
-    let mut carrier_angle = vec![0.0; ns];
-    let mut sun_angle = vec![0.0; ns];
+    let n_a = count(a_samples);
+    let mut carrier_angle = vec![0.0; n_a];
+    let mut sun_angle = vec![0.0; n_a];
     let mut integral: Vec<Vec<f64>> = integ.iter().map(|&k| series(k)).collect();
     let mut impulse_integral: Vec<Vec<f64>> = if impulse {
         integ_mesh.iter().map(|&k| series(k)).collect()
@@ -1727,8 +1763,11 @@ fn run(
                     s[m] = *k;
                 }
             }
-            carrier_angle[i] = probe.nominal.theta_c(t) + y[dof(CARRIER, 2)] / r_c;
-            sun_angle[i] = probe.nominal.theta_s(t) + y[dof(SUN, 2)] / r_s;
+            if i >= a_samples.first && (i - a_samples.first) % a_samples.stride == 0 {
+                let m = (i - a_samples.first) / a_samples.stride;
+                carrier_angle[m] = probe.nominal.theta_c(t) + y[dof(CARRIER, 2)] / r_c;
+                sun_angle[m] = probe.nominal.theta_s(t) + y[dof(SUN, 2)] / r_s;
+            }
             for &d in &integrated {
                 integral[d][i] = y[2 * n + nm + d];
             }
