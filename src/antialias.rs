@@ -663,10 +663,7 @@ mod tests {
     #[test]
     fn angles_only_at_the_kept_samples() {
         let (gb, op, sim, tables) = short_chen2013(0.01, Some("sun:crack2.H"));
-        let every = simulate::StiffnessSamples {
-            first: 0,
-            stride: 1,
-        };
+        let every = simulate::StiffnessSamples::EVERY;
         let kept = simulate::StiffnessSamples {
             first: 7,
             stride: 4,

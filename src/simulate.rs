@@ -1256,10 +1256,7 @@ pub fn simulate_fine(
     stiffness: StiffnessSamples,
     outputs: Option<&OutputSet>,
 ) -> Result<FineRun> {
-    let every = StiffnessSamples {
-        first: 0,
-        stride: 1,
-    };
+    let every = StiffnessSamples::EVERY;
     simulate_fine_sampled(gb, tables, op, sim, stiffness, every, outputs)
 }
 
@@ -1341,6 +1338,14 @@ pub struct StiffnessSamples {
     pub first: usize,
     /// Distance between samples (≥ 1).
     pub stride: usize,
+}
+
+impl StiffnessSamples {
+    /// Every sample.
+    pub const EVERY: Self = Self {
+        first: 0,
+        stride: 1,
+    };
 }
 
 /// Simulate one run (contract of the brief): `tables` from [`crate::stiffness::fault_tables`].
@@ -1611,10 +1616,7 @@ fn run(
     sim: &Simulation,
     band: Option<Band>,
 ) -> Result<(SimResult, Option<Fine>)> {
-    let every = StiffnessSamples {
-        first: 0,
-        stride: 1,
-    };
+    let every = StiffnessSamples::EVERY;
     let k_samples = band.map_or(every, |b| b.stiffness);
     let a_samples = band.map_or(every, |b| b.angles);
     let impulse = band.is_some();
