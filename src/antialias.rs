@@ -503,10 +503,7 @@ pub fn simulate_outputs(
         mesh_names: fine.mesh_names.clone(),
         mesh_force: offset(filt(&impulse_integral, 3, &g2), &force_ref),
         mesh_stiffness: if with_stiffness {
-            fine.mesh_stiffness
-                .iter()
-                .map(|x| x[..n_out].to_vec())
-                .collect()
+            fine.mesh_stiffness.iter().map(|x| pick(x)).collect()
         } else {
             Vec::new()
         },

@@ -1346,6 +1346,23 @@ impl StiffnessSamples {
         first: 0,
         stride: 1,
     };
+
+    /// The position m of grid sample i among the selected ones, if it is one of them
+    /// (stride ≥ 1).
+    #[inline]
+    fn index(self, i: usize) -> Option<usize> {
+        (i >= self.first && (i - self.first) % self.stride == 0)
+            .then(|| (i - self.first) / self.stride)
+    }
+
+    /// How many of `n` grid samples are selected (stride ≥ 1).
+    fn count(self, n: usize) -> usize {
+        if self.first < n {
+            (n - 1 - self.first) / self.stride + 1
+        } else {
+            0
+        }
+    }
 }
 
 /// Simulate one run (contract of the brief): `tables` from [`crate::stiffness::fault_tables`].
@@ -1713,16 +1730,9 @@ fn run(
     if a_samples.stride == 0 {
         return Err(Error::input("angles.stride", "must be at least 1"));
     }
-    let count = |s: StiffnessSamples| {
-        if s.first < ns {
-            (ns - 1 - s.first) / s.stride + 1
-        } else {
-            0
-        }
-    };
-    let n_k = count(k_samples);
+    let n_k = k_samples.count(ns);
     let mut mesh_stiffness = vec![vec![0.0; n_k]; nm];
-    let n_a = count(a_samples);
+    let n_a = a_samples.count(ns);
     let mut carrier_angle = vec![0.0; n_a];
     let mut sun_angle = vec![0.0; n_a];
     let mut integral: Vec<Vec<f64>> = integ.iter().map(|&k| series(k)).collect();
@@ -1745,9 +1755,9 @@ fn run(
                     velocity[d][i] = y[n + d];
                 }
             }
-            let k_here = i >= k_samples.first && (i - k_samples.first) % k_samples.stride == 0;
+            let k_here = k_samples.index(i);
             if impulse {
-                if k_here {
+                if k_here.is_some() {
                     probe.mesh_stiffness_at(t, &y[..n]);
                 }
             } else {
@@ -1759,14 +1769,12 @@ fn run(
                     f[i] = k * d;
                 }
             }
-            if k_here {
-                let m = (i - k_samples.first) / k_samples.stride;
+            if let Some(m) = k_here {
                 for (s, k) in mesh_stiffness.iter_mut().zip(&probe.k_last) {
                     s[m] = *k;
                 }
             }
-            if i >= a_samples.first && (i - a_samples.first) % a_samples.stride == 0 {
-                let m = (i - a_samples.first) / a_samples.stride;
+            if let Some(m) = a_samples.index(i) {
                 carrier_angle[m] = probe.nominal.theta_c(t) + y[dof(CARRIER, 2)] / r_c;
                 sun_angle[m] = probe.nominal.theta_s(t) + y[dof(SUN, 2)] / r_s;
             }
