@@ -118,6 +118,40 @@
 //! only on the sun Crack2 H lines (1.09e-2), so more sub-pieces on the cracked tooth's own
 //! pieces alone might do.
 //!
+//! **Longer steps, tried on 2026-12-25 and not shipped** (a build with switches for each
+//! variant; worst mesh-line error over the channels of the accuracy contract at 1/80 000 s for
+//! healthy / sun Crack2 H / N = 5, every waveform error ≤ 4.6e-3):
+//!
+//! | variant at 1/80 000 s | healthy | sun Crack2 H | N = 5 | cases over 1 % |
+//! |---|---|---|---|---|
+//! | quadratic input (as shipped) | 7.3e-3 | 1.93e-2 | 1.37e-2 | 2 |
+//! | each mode's diagonal self-term κ_i = −½ Σ_j B_m,ij Δk_j C_z,ji in its exponent, φ's per step | 8.0e-3 | 1.45e-2 | 1.67e-2 | 2 |
+//! | the same with the h_vib term, or with κ extrapolated to the middle of the step | 7.9–8.0e-3 | 1.45–1.46e-2 | 1.62–1.67e-2 | 2 |
+//! | the linear-form steps (first after a contact change, split steps) as 4 sub-steps | 6.7e-3 | 1.93e-2 | 1.30e-2 | 2 |
+//! | h_vib at the corrected end state (a second mesh solve per step) | 3.6e-3 | 1.94e-2 | 1.19e-2 | 2 |
+//! | cubic input (history g(t − 2τ) too) | 6.1e-3 | 1.14e-2 | 1.18e-2 | 2 |
+//! | quartic input (g(t − 3τ) too) | 2.7e-3 | 1.16e-2 | 1.06e-2 | 2 |
+//! | quartic input and the second mesh solve | 2.7e-3 | 1.15e-2 | 4.5e-3 | 1 (sun Crack2 H) |
+//!
+//! So the resonant self-interaction of the high modes is not what limits the step (the
+//! self-term moved the waveform errors by −20 to −35 % and the lines either way), nor are
+//! the low-order steps at contact changes (10 % of the steps at 1/80 000 s). A higher-order
+//! input helps the healthy cases (the error at their worst line, a weak harmonic at 5–8 kHz,
+//! goes down with the order), but the sun Crack2 H lines stay at 1.15e-2 whatever the order:
+//! with the quartic input and the second solve they are 1.15e-2, 6.8e-3 and 1.1e-3 at
+//! 1/80 000, 1/120 000 and 1/160 000 s, worst at weak harmonics (7–18 % of the largest)
+//! next to the crack's sidebands. The mesh tables are not the cause either: their cubic
+//! pieces meet at the cell boundaries to 1.6e-9 of the mean stiffness.
+//!
+//! Even if 1/80 000 s met the contract it would save less than its step count suggests
+//! (callgrind, `sim_profile 2 … band constant` minus `1 …`, same build): 7.95e8 instructions
+//! at 1/120 000 s, 5.78e8 at 1/80 000 s with the quadratic input (−27 %: a third fewer steps
+//! and no midpoint output, while the 80 kHz grid's outputs and integrals stay), 7.07e8 and
+//! 7.02e8 with the cubic and quartic input as built there (−11 %, about 1 500 instructions a
+//! step more than the quadratic form, not tuned), 8.82e8 with the quartic input and the
+//! second solve (+11 %). A tuned quartic form would be near −20 % on the dataset path, about
+//! −15 % on benchmark-v1, half of what its goal needs.
+//!
 //! The grid and its fold at a housing accelerometer do not depend on the step (0.23 % of its
 //! RMS at R = 4 with either step, `examples/fold_at_sensor.rs`); a 60 kHz grid (R = 3, two
 //! steps of 1/120 000 s per point) would save ≈ 10 % more but fold 0.57 %, and was not taken.
