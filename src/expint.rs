@@ -139,9 +139,16 @@
 //! input helps the healthy cases (the error at their worst line, a weak harmonic at 5–8 kHz,
 //! goes down with the order), but the sun Crack2 H lines stay at 1.15e-2 whatever the order:
 //! with the quartic input and the second solve they are 1.15e-2, 6.8e-3 and 1.1e-3 at
-//! 1/80 000, 1/120 000 and 1/160 000 s, worst at weak harmonics (7–18 % of the largest)
-//! next to the crack's sidebands. The mesh tables are not the cause either: their cubic
-//! pieces meet at the cell boundaries to 1.6e-9 of the mean stiffness.
+//! 1/80 000, 1/120 000 and 1/160 000 s, and move either way with changes that improve every
+//! other case (sub-stepping the contact-change steps as well: 1.86e-2). That worst line is
+//! hardly a line: at 1/80 000 s it is acc sun.y at 18 f_m = 6 300 Hz, whose bin (3.3e-3 in
+//! the channel's units) lies between two crack sidebands 17 and 19 times stronger (6 290 and
+//! 6 310 Hz; sidebands every ≈ 24 Hz). The contract's peak over three bins picks the 6 305 Hz
+//! bin on the flank of the 6 310 Hz sideband, off by +1.15 %, while the six sideband peaks
+//! from 6 240 to 6 360 Hz are within +0.3 to +0.8 %. So in the cracked cases the line
+//! criterion partly measures sideband flanks, where a tiny shift in frequency or phase reads
+//! as a large relative error. The mesh tables are not the cause either: their cubic pieces
+//! meet at the cell boundaries to 1.6e-9 of the mean stiffness.
 //!
 //! Even if 1/80 000 s met the contract it would save less than its step count suggests
 //! (callgrind, `sim_profile 2 … band constant` minus `1 …`, same build): 7.95e8 instructions
