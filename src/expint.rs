@@ -132,6 +132,7 @@
 //! | cubic input (history g(t − 2τ) too) | 6.1e-3 | 1.14e-2 | 1.18e-2 | 2 |
 //! | quartic input (g(t − 3τ) too) | 2.7e-3 | 1.16e-2 | 1.06e-2 | 2 |
 //! | quartic input and the second mesh solve | 2.7e-3 | 1.15e-2 | 4.5e-3 | 1 (sun Crack2 H) |
+//! | quartic input, k and e again at the corrected h_vib with δ kept (no second solve) | 2.8e-3 | 1.15e-2 | 4.6e-3 | 1 (sun Crack2 H) |
 //!
 //! So the resonant self-interaction of the high modes is not what limits the step (the
 //! self-term moved the waveform errors by −20 to −35 % and the lines either way), nor are
@@ -153,11 +154,14 @@
 //! Even if 1/80 000 s met the contract it would save less than its step count suggests
 //! (callgrind, `sim_profile 2 … band constant` minus `1 …`, same build): 7.95e8 instructions
 //! at 1/120 000 s, 5.78e8 at 1/80 000 s with the quadratic input (−27 %: a third fewer steps
-//! and no midpoint output, while the 80 kHz grid's outputs and integrals stay), 7.07e8 and
-//! 7.02e8 with the cubic and quartic input as built there (−11 %, about 1 500 instructions a
-//! step more than the quadratic form, not tuned), 8.82e8 with the quartic input and the
-//! second solve (+11 %). A tuned quartic form would be near −20 % on the dataset path, about
-//! −15 % on benchmark-v1, half of what its goal needs.
+//! and no midpoint output, while the 80 kHz grid's outputs and integrals stay); with the
+//! quartic input 6.22e8 (−22 %; ≈ 550 instructions a step more than the quadratic form), with
+//! it and k, e at the corrected h_vib 7.42e8 (−7 %; the second evaluation of the mesh state
+//! and of B_m u costs ≈ 1 500 instructions a step as built), with it and the second solve
+//! 8.82e8 (+11 %, measured before the quartic terms were tuned). So the one variant that
+//! meets the contract but for the sideband flank would save ≈ 7 % of the dataset path, ≈ 5 %
+//! of benchmark-v1; the quartic input alone, which misses N = 5 too, ≈ 17 % of benchmark-v1,
+//! about half of what its goal needs.
 //!
 //! The grid and its fold at a housing accelerometer do not depend on the step (0.23 % of its
 //! RMS at R = 4 with either step, `examples/fold_at_sensor.rs`); a 60 kHz grid (R = 3, two
