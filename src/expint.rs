@@ -148,7 +148,12 @@
 //! bin on the flank of the 6 310 Hz sideband, off by +1.15 %, while the six sideband peaks
 //! from 6 240 to 6 360 Hz are within +0.3 to +0.8 %. So in the cracked cases the line
 //! criterion partly measures sideband flanks, where a tiny shift in frequency or phase reads
-//! as a large relative error. The mesh tables are not the cause either: their cubic pieces
+//! as a large relative error. Counting a harmonic only where the reference spectrum has a
+//! local peak in its three bins (a change of the contract, not made): sun Crack2 H lines
+//! 2.9e-3 at 1/120 000 s (5.1e-3 now) and 7.7e-3 at 1/80 000 s with the quadratic input, which
+//! then fails on N = 5 alone (1.37e-2), as does the quartic input (1.06e-2); the quartic input
+//! with k, e at the corrected h_vib meets it in all nine cases (worst lines 5.5e-3, planet-1
+//! Crack2 H; waveforms ≤ 3.4e-3). The mesh tables are not the cause either: their cubic pieces
 //! meet at the cell boundaries to 1.6e-9 of the mean stiffness.
 //!
 //! Even if 1/80 000 s met the contract it would save less than its step count suggests
