@@ -479,6 +479,63 @@ fn cmul_sum<const K: usize>(out: &mut [f64], m: usize, terms: [(&[f64], &[f64]);
     }
 }
 
+/// Element-wise `outs[k][j] ← f(ins[·][j], outs[·][j])[k]` for j < n, in chunks of four:
+/// each chunk's elements are loaded into locals, computed and then stored, so that LLVM's
+/// superword vectoriser turns a chunk into vector instructions. The step's buffers are
+/// fields of one struct, which LLVM cannot prove disjoint once `step` is inlined, and the
+/// plain loops over them stayed scalar (eight mesh values or 2m modal ones a loop). Every
+/// element sees exactly the operations of `f`, so the results are bit for bit those of the
+/// plain loop.
+#[inline(always)]
+fn lanes<const I: usize, const O: usize>(
+    n: usize,
+    ins: [&[f64]; I],
+    outs: [&mut [f64]; O],
+    f: impl Fn([f64; I], [f64; O]) -> [f64; O],
+) {
+    // (A length check instead of re-slicing by `map`, which LLVM does not always inline.)
+    assert!(ins.iter().all(|v| v.len() >= n) && outs.iter().all(|v| v.len() >= n));
+    let mut j = 0;
+    while j + 4 <= n {
+        let mut x = [[0.0; I]; 4];
+        let mut y = [[0.0; O]; 4];
+        for l in 0..4 {
+            for k in 0..I {
+                x[l][k] = ins[k][j + l];
+            }
+            for k in 0..O {
+                y[l][k] = outs[k][j + l];
+            }
+        }
+        for l in 0..4 {
+            y[l] = f(x[l], y[l]);
+        }
+        // Output by output, so that a chunk's four stores to one output are adjacent
+        // (combining stores interleaved with another output's would need the two disjoint).
+        for k in 0..O {
+            for l in 0..4 {
+                outs[k][j + l] = y[l][k];
+            }
+        }
+        j += 4;
+    }
+    while j < n {
+        let mut x = [0.0; I];
+        let mut y = [0.0; O];
+        for k in 0..I {
+            x[k] = ins[k][j];
+        }
+        for k in 0..O {
+            y[k] = outs[k][j];
+        }
+        let y = f(x, y);
+        for k in 0..O {
+            outs[k][j] = y[k];
+        }
+        j += 1;
+    }
+}
+
 /// Σ aᵢ bᵢ with four independent partial sums (the compiler keeps the order of a single
 /// floating-point sum, so one accumulator would be latency-bound).
 #[inline(always)]
@@ -2241,9 +2298,7 @@ impl ExpIntegrator {
         // two previous steps; replaced by its actual value after the step).
         {
             let gk = &mut gkv[..m2];
-            for (g, b) in gk.iter_mut().zip(&c.bt[..m2]) {
-                *g = b * torque;
-            }
+            lanes(m2, [&c.bt[..m2]], [gk], |[b], _| [b * torque]);
             if !constant {
                 let a = (t1 - *t_speed) / *dt_speed;
                 let (gse, gs0, gsp) = (&mut gse[..m2], &gs0[..m2], &gsp[..m2]);
@@ -2266,10 +2321,9 @@ impl ExpIntegrator {
         let (k, e) = (&mut k[..nm], &mut e[..nm]);
         sys.mesh_state(t1, hv, k, e);
         let (dk, s) = (&mut dk[..nm], &mut s[..nm]);
-        for j in 0..nm {
-            dk[j] = k[j] - c.k_frozen[j];
-            s[j] = k[j] * e[j];
-        }
+        lanes(nm, [k, e, &c.k_frozen[..nm]], [dk, s], |[k, e, kf], _| {
+            [k - kf, k * e]
+        });
         // (I + G diag(dk)) δ = δ* + G s.
         let (delta, amat) = (&mut delta[..nm], &mut amat[..nm * nm]);
         // δ*_a + Σ_b G_ab s_b is summed over b in order for every a at once (columns of G,
@@ -2295,9 +2349,7 @@ impl ExpIntegrator {
             )));
         }
         let u1s = &mut u1[..nm];
-        for j in 0..nm {
-            u1s[j] = s[j] - dk[j] * delta[j];
-        }
+        lanes(nm, [s, dk, delta], [u1s], |[s, dk, d], _| [s - dk * d]);
         if !u1s.iter().all(|v| v.is_finite()) {
             return Err(Error::Numerical(format!(
                 "exponential integrator: non-finite (NaN/inf) mesh force at t = {t1:.9e} s"
@@ -2345,20 +2397,24 @@ impl ExpIntegrator {
                 if *with_integrals {
                     let s2h = &mut s2h[..m2];
                     weigh4(s2h, m, [&mc.k0, &mc.kb0, &mc.kb1, &mc.kbm], v);
-                    for i in 0..m2 {
-                        s2h[i] += s2[i] + mc.h * s1[i];
-                    }
+                    let h = mc.h;
+                    lanes(m2, [&s2[..m2], s1], [s2h], |[s2, s1], [o]| {
+                        [o + (s2 + h * s1)]
+                    });
                 }
-                for i in 0..m2 {
-                    s1h[i] += s1[i];
-                }
-                let (u0, um) = (&u0[..nm], &um[..nm]);
-                let ([w0, w1, wm], [v0, v1, vm]) = (mc.w, mc.v);
-                for j in 0..nm {
-                    let a = u1s_acc[j];
-                    u1h[j] = a + (w0 * u0[j] + w1 * u1s[j] + wm * um[j]);
-                    u2h[j] = u2s_acc[j] + mc.h * a + (v0 * u0[j] + v1 * u1s[j] + vm * um[j]);
-                }
+                lanes(m2, [s1], [s1h], |[s1], [o]| [o + s1]);
+                let ([w0, w1, wm], [v0, v1, vm], h) = (mc.w, mc.v, mc.h);
+                lanes(
+                    nm,
+                    [&u1s_acc[..nm], &u2s_acc[..nm], u0, u1s, um],
+                    [&mut u1h[..nm], &mut u2h[..nm]],
+                    |[a, a2, x0, x1, xm], _| {
+                        [
+                            a + (w0 * x0 + w1 * x1 + wm * xm),
+                            a2 + h * a + (v0 * x0 + v1 * x1 + vm * xm),
+                        ]
+                    },
+                );
             }
         }
         // z₁ = z* + a₁ ⊙ B_m u₁.
@@ -2386,18 +2442,22 @@ impl ExpIntegrator {
                     s1[i] = a + iz[i];
                 }
                 let (v0, v1, vm) = (co.v0, co.v1, co.vm);
-                for j in 0..nm {
-                    let a = u1acc[j];
-                    u2acc[j] += tau * a + (v0 * u0[j] + v1 * u1s[j] + vm * um[j]);
-                    u1acc[j] = a + (w0 * u0[j] + w1 * u1s[j] + wm * um[j]);
-                }
+                lanes(
+                    nm,
+                    [u0, u1s, um],
+                    [u1acc, u2acc],
+                    |[x0, x1, xm], [a, a2]| {
+                        [
+                            a + (w0 * x0 + w1 * x1 + wm * xm),
+                            a2 + (tau * a + (v0 * x0 + v1 * x1 + vm * xm)),
+                        ]
+                    },
+                );
             } else {
-                for i in 0..m2 {
-                    s1[i] += iz[i];
-                }
-                for j in 0..nm {
-                    u1acc[j] += w0 * u0[j] + w1 * u1s[j] + wm * um[j];
-                }
+                lanes(m2, [iz], [s1], |[iz], [a]| [a + iz]);
+                lanes(nm, [u0, u1s, um], [u1acc], |[x0, x1, xm], [a]| {
+                    [a + (w0 * x0 + w1 * x1 + wm * xm)]
+                });
             }
         }
         *hist = regular;
@@ -2420,9 +2480,7 @@ impl ExpIntegrator {
             let (gz, kz) = (&mut wa[..m], &mut wb[..m]);
             dot_rows::<K>(&c.rg[..m * m2], z, gz);
             dot_rows::<K>(&c.rk[..m * m2], z, kz);
-            for i in 0..m {
-                r[i] = -dw * gz[i] + dw2 * kz[i];
-            }
+            lanes(m, [&*gz, &*kz], [r], |[g, k], _| [-dw * g + dw2 * k]);
             // gs₋ ← gs₀, gs₀ ← L₊,η̇ r(t1); g(t1) += gs₀ − gs_extrapolated.
             std::mem::swap(gsp, gs0);
             let (gs0, gse, g0) = (&mut gs0[..m2], &gse[..m2], &mut g0v[..m2]);
@@ -3110,6 +3168,46 @@ mod tests {
                 let mut got = v.clone();
                 axpy_cols::<Avx2>(&mut got, &alpha, &rows);
                 assert!(same(&got, &want), "avx2 columns, length {len}");
+            }
+        }
+    }
+
+    #[test]
+    fn lanes_has_the_bits_of_the_plain_loop() {
+        // Every length around the chunk size, two outputs updated in place from three inputs
+        // (the form of the step's mesh sums), against the same expression in a plain loop.
+        let val = |i: usize, k: usize| ((i * 7 + k * 13) as f64 * 0.37).sin() * 1e3 + 0.1;
+        for n in 0..=13 {
+            let ins: Vec<Vec<f64>> = (0..3)
+                .map(|k| (0..n + 2).map(|i| val(i, k)).collect())
+                .collect();
+            let start: Vec<Vec<f64>> = (3..5)
+                .map(|k| (0..n + 1).map(|i| val(i, k)).collect())
+                .collect();
+            let (w, tau) = ([0.3, -1.7, 2.9e-3], 8.3e-6);
+            let f = |[x0, x1, xm]: [f64; 3], [a, a2]: [f64; 2]| {
+                [
+                    a + (w[0] * x0 + w[1] * x1 + w[2] * xm),
+                    a2 + (tau * a + (w[2] * x0 - w[0] * x1 + w[1] * xm)),
+                ]
+            };
+            let (mut o1, mut o2) = (start[0].clone(), start[1].clone());
+            lanes(n, [&ins[0], &ins[1], &ins[2]], [&mut o1, &mut o2], f);
+            for i in 0..n + 1 {
+                let want = if i < n {
+                    f(
+                        [ins[0][i], ins[1][i], ins[2][i]],
+                        [start[0][i], start[1][i]],
+                    )
+                } else {
+                    // Past n nothing is touched.
+                    [start[0][i], start[1][i]]
+                };
+                assert_eq!(
+                    [o1[i].to_bits(), o2[i].to_bits()],
+                    want.map(f64::to_bits),
+                    "n {n} i {i}"
+                );
             }
         }
     }
