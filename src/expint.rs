@@ -282,6 +282,15 @@
 //! path 8.717e8 → 7.757e8 (−11.0 %), +200 rpm ramp 1.087e9 → 9.71e8 (before the column sums);
 //! benchmark-v1 with 4 runs 3.179e10 → 2.897e10 (−8.9 %), the files identical.
 //!
+//! Then (2026-12-25, same bits): the step's element-wise loops (the mesh sums and their
+//! midpoint values, Δk and s, u₁, the input ĝ T, the speed terms' r) were scalar, because
+//! LLVM cannot prove the work buffers disjoint once `step` is inlined (they are fields of one
+//! struct), so it neither vectorised them nor reordered their stores. Through `lanes`, which
+//! loads a chunk of four into locals, computes and stores output by output, they are vector
+//! loops: one warm simulated second 7.736e8 → 7.157e8 instructions on the dataset path
+//! (−7.5 %), point 5.120e8 → 4.932e8 (−3.7 %), +200 rpm ramp 9.905e8 → 9.537e8 (−3.7 %);
+//! benchmark-v1 with 4 runs 2.878e10 → 2.745e10 (−4.6 %), the files identical.
+//!
 //! **Two runs side by side, measured and not kept** (2026-12-24). If the step were bound by its
 //! chain of dependent operations (above), two independent runs stepped in one loop, phase by
 //! phase in turn (predictor, mesh state, solve, update, history; the same bits per run), would
