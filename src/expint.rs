@@ -290,6 +290,14 @@
 //! loops: one warm simulated second 7.736e8 → 7.157e8 instructions on the dataset path
 //! (−7.5 %), point 5.120e8 → 4.932e8 (−3.7 %), +200 rpm ramp 9.905e8 → 9.537e8 (−3.7 %);
 //! benchmark-v1 with 4 runs 2.878e10 → 2.745e10 (−4.6 %), the files identical.
+//! Measured and not kept (a draft build, the same day): ∫z and ∬z from z itself, exact for
+//! ż = λz + g over a contact state, S₁ = (z − z_s − G₁)/λ and S₂ = (S₁ − D z_s − G₂)/λ with
+//! G₁ = ∫g, G₂ = ∬g real-weighted sums of the input, evaluated where read. It leaves the
+//! accuracy contract's numbers unchanged to three digits and the quickstart's float32
+//! vibration in its last bit (13 % of the samples), and removes 8 of the step's 12 complex
+//! products a mode (≈ 900 → 310 instructions a step); but its five- and eight-input loops
+//! stayed scalar with their values spilled (≈ +680), so the dataset path rose 7.157e8 →
+//! 7.788e8. As kernels of their own it might save ≈ 5 %, in a version that changes the files.
 //!
 //! **Two runs side by side, measured and not kept** (2026-12-24). If the step were bound by its
 //! chain of dependent operations (above), two independent runs stepped in one loop, phase by
