@@ -297,7 +297,9 @@
 //! vibration in its last bit (13 % of the samples), and removes 8 of the step's 12 complex
 //! products a mode (≈ 900 → 310 instructions a step); but its five- and eight-input loops
 //! stayed scalar with their values spilled (≈ +680), so the dataset path rose 7.157e8 →
-//! 7.788e8. As kernels of their own it might save ≈ 5 %, in a version that changes the files.
+//! 7.788e8. As AVX2 kernels with every slice an argument of its own (so known disjoint) it
+//! gives 6.770e8 (−5.4 %; benchmark-v1 with 4 runs 2.745e10 → 2.644e10, −3.7 %), for a
+//! version that changes the files.
 //!
 //! **Two runs side by side, measured and not kept** (2026-12-24). If the step were bound by its
 //! chain of dependent operations (above), two independent runs stepped in one loop, phase by
