@@ -2411,18 +2411,17 @@ impl ExpIntegrator {
             let v = [&*z, &*g0, &*gk, &*gm];
             weigh4(&mut zh[..m2], m, [&mc.e, &mc.b0, &mc.b1, &mc.bm], v);
             if *with_impulse {
+                let ([w0, w1, wm], [v0, v1, vm], h) = (mc.w, mc.v, mc.h);
                 let (s1h, s1) = (&mut s1h[..m2], &s1[..m2]);
                 weigh4(s1h, m, [&mc.j0, &mc.jb0, &mc.jb1, &mc.jbm], v);
                 if *with_integrals {
                     let s2h = &mut s2h[..m2];
                     weigh4(s2h, m, [&mc.k0, &mc.kb0, &mc.kb1, &mc.kbm], v);
-                    let h = mc.h;
                     lanes(m2, [&s2[..m2], s1], [s2h], |[s2, s1], [o]| {
                         [o + (s2 + h * s1)]
                     });
                 }
                 lanes(m2, [s1], [s1h], |[s1], [o]| [o + s1]);
-                let ([w0, w1, wm], [v0, v1, vm], h) = (mc.w, mc.v, mc.h);
                 lanes(
                     nm,
                     [&u1s_acc[..nm], &u2s_acc[..nm], u0, u1s, um],
