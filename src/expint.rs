@@ -1798,8 +1798,15 @@ fn cached_contact(md: &ModalModel, fp: u64, key: &[u16], kf: &[f64], h: f64) -> 
 }
 
 /// Largest row-sum norm ‖G diag(Δk)‖∞ for which [`solve_neumann`] sums the series (at most
-/// 12 terms to reach 1e-16); above it the mesh system is eliminated ([`solve_dense`]).
+/// 10 terms to reach [`NEUMANN_TOL`]); above it the mesh system is eliminated ([`solve_dense`]).
 const NEUMANN_MAX_NORM: f64 = 0.05;
+
+/// Where [`solve_neumann`] stops: a truncation error of at most 1e-12 ‖x‖∞ in the mesh
+/// deflections, 1e-9 of the integrator's own in-band error (≈ 1e-3) and 1e-5 of the float32
+/// resolution of every stored series. Until gearsynth 0.13.0 it was 1e-16 (elimination's
+/// answer to rounding), which took 1.8 more matrix–vector products a step (6.4 on average
+/// against 4.6 on benchmark-v1) for digits no output keeps.
+const NEUMANN_TOL: f64 = 1e-12;
 
 /// Solve the mesh system (I + A) δ = x, A = G diag(Δk), by its Neumann series
 /// δ = Σ_{i≥0} (−A)ⁱ x, summed as the fixed-point iteration δ ← x − A δ from δ = x.
@@ -1808,9 +1815,8 @@ const NEUMANN_MAX_NORM: f64 = 0.05;
 /// `x` the right-hand side, nm deflections (m), overwritten with δ. With ρ = ‖A‖∞ (row sums
 /// of |A|) the truncation error after t steps is at most ρ^{t+1}/(1 − ρ) ‖x‖∞; t is the
 /// smallest count
-/// that makes it ≤ 1e-16 ‖x‖∞, i.e. the elimination's answer to rounding (3 to 7 steps for
-/// the norms 1e-5 to 1e-2 of 99.5 % of the steps, [`solve_dense`]; 6.4 on average on the
-/// quickstart and on benchmark-v1). Each step is a matrix–vector product whose additions
+/// that makes it ≤ [`NEUMANN_TOL`] ‖x‖∞ (2 to 5 steps for the norms 1e-5 to 1e-2 of 99.5 % of
+/// the steps). Each step is a matrix–vector product whose additions
 /// form a short tree, so the integrator step's chain of dependent operations is much
 /// shorter than with elimination and its sixteen dependent divisions and row updates
 /// (module doc, "The mesh solve"). Returns false, leaving `x` untouched, for
@@ -1845,9 +1851,9 @@ fn neumann_fixed<const N: usize>(gt: &[f64], dk: &[f64], x: &mut [f64]) -> bool 
         return false;
     }
     let rho = rows.iter().fold(0.0f64, |m, &v| m.max(v));
-    // Smallest t with ρ^{t+1} ≤ 1e-16 (1 − ρ).
+    // Smallest t with ρ^{t+1} ≤ NEUMANN_TOL (1 − ρ).
     let (mut steps, mut bound) = (1, rho * rho);
-    while bound > 1e-16 * (1.0 - rho) {
+    while bound > NEUMANN_TOL * (1.0 - rho) {
         bound *= rho;
         steps += 1;
     }
@@ -3264,7 +3270,8 @@ mod tests {
                 let scale = x0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
                 for i in 0..n {
                     assert!(
-                        (x[i] - exact[i]).abs() <= 1e-15 * scale,
+                        // The truncation bound plus elimination's rounding.
+                        (x[i] - exact[i]).abs() <= (NEUMANN_TOL + 1e-15) * scale,
                         "n = {n}, ρ = {target}, {i}: {} vs {}",
                         x[i],
                         exact[i]

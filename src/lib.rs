@@ -35,6 +35,7 @@ pub mod sensor;
 pub mod signals;
 pub mod simulate;
 pub mod stiffness;
+pub mod trig;
 pub mod units;
 
 pub use error::{Error, InputError, Result};

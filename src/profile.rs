@@ -22,6 +22,7 @@ use std::f64::consts::PI;
 use crate::config::{Gearbox, Operating, SpeedProfileKind};
 use crate::error::{Error, Result};
 use crate::stiffness::MeshTable;
+use crate::trig::{sin_cos_cycles, sin_cycles};
 
 /// rpm → rad/s.
 const RPM: f64 = 2.0 * PI / 60.0;
@@ -50,6 +51,8 @@ pub struct SpeedProfile {
     amp: f64,
     /// 2πf (rad/s): sinusoid angular frequency.
     big_omega: f64,
+    /// f (Hz): sinusoid frequency, the argument of [`crate::trig`]'s functions in cycles.
+    freq_hz: f64,
 }
 
 fn speed_rpm(field: &str, rpm: f64) -> Result<f64> {
@@ -75,6 +78,7 @@ impl SpeedProfile {
             alpha: 0.0,
             amp: 0.0,
             big_omega: 0.0,
+            freq_hz: 0.0,
         })
     }
 
@@ -96,6 +100,7 @@ impl SpeedProfile {
             alpha: (w1 - w0) / duration_s,
             amp: 0.0,
             big_omega: 0.0,
+            freq_hz: 0.0,
         })
     }
 
@@ -129,6 +134,7 @@ impl SpeedProfile {
             alpha: 0.0,
             amp,
             big_omega,
+            freq_hz,
         })
     }
 
@@ -165,7 +171,7 @@ impl SpeedProfile {
                     self.omega0 + self.alpha * t
                 }
             }
-            SpeedProfileKind::Sinusoidal => self.omega0 + self.amp * (self.big_omega * t).sin(),
+            SpeedProfileKind::Sinusoidal => self.omega0 + self.amp * sin_cycles(self.freq_hz * t),
         }
     }
 
@@ -181,7 +187,9 @@ impl SpeedProfile {
                     0.0
                 }
             }
-            SpeedProfileKind::Sinusoidal => self.amp * self.big_omega * (self.big_omega * t).cos(),
+            SpeedProfileKind::Sinusoidal => {
+                self.amp * self.big_omega * sin_cos_cycles(self.freq_hz * t).1
+            }
         }
     }
 
@@ -205,7 +213,7 @@ impl SpeedProfile {
                     self.omega0 * t
                 } else {
                     // 1 − cos x = 2 sin²(x/2), without cancellation for small x.
-                    let s = (0.5 * self.big_omega * t).sin();
+                    let s = sin_cycles(0.5 * self.freq_hz * t);
                     self.omega0 * t + self.amp / self.big_omega * 2.0 * s * s
                 }
             }
@@ -365,7 +373,7 @@ impl TorqueProfile {
     /// T_s(t) (N·m).
     #[inline]
     pub fn torque(&self, t: f64) -> f64 {
-        self.mean_nm + self.amplitude_nm * (2.0 * PI * self.freq_hz * t).sin()
+        self.mean_nm + self.amplitude_nm * sin_cycles(self.freq_hz * t)
     }
 }
 

@@ -72,6 +72,7 @@ use crate::model::{dof, mesh_phasing, modal_basis, Spring, CARRIER, RING, SUN};
 use crate::profile::{carrier_ratio, SpeedProfile, TorqueProfile};
 use crate::signals::{OutputSet, SimResult};
 use crate::stiffness::{FaultTables, MeshTable};
+use crate::trig::{self, sin_cos_cycles};
 
 const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
 
@@ -209,55 +210,6 @@ fn cpu_has_avx2() -> bool {
     #[cfg(not(target_arch = "x86_64"))]
     {
         false
-    }
-}
-
-/// (sin 2πx, cos 2πx) for any real x (cycles), inline and branch-free, to ≈ 1e-15 absolute.
-///
-/// Reduction: x − round(x) ∈ [−½, ½], then quarter turns n = round(4r) and θ = 2π(r − n/4) ∈
-/// [−π/4, π/4]; sin θ, cos θ from their Taylor series to θ¹⁵/θ¹⁴ (truncation
-/// < (π/4)¹⁶/16! ≈ 4e-16); the quarter turns rotate (sin, cos) exactly. Replaces the libm call
-/// (≈ 1/7 of the RHS time) for the transmission-error phase; same code on every CPU build.
-#[inline(always)]
-fn sin_cos_cycles(x: f64) -> (f64, f64) {
-    let r = x - x.round();
-    let nq = (4.0 * r).round();
-    let th = TWO_PI * (r - 0.25 * nq);
-    let t2 = th * th;
-    // Horner in θ²: sin θ = θ (1 − θ²/3! (1 − θ²/(4·5) (1 − …))), cos likewise.
-    let s = th
-        * (1.0
-            - t2 * (1.0 / 6.0)
-                * (1.0
-                    - t2 * (1.0 / 20.0)
-                        * (1.0
-                            - t2 * (1.0 / 42.0)
-                                * (1.0
-                                    - t2 * (1.0 / 72.0)
-                                        * (1.0
-                                            - t2 * (1.0 / 110.0)
-                                                * (1.0
-                                                    - t2 * (1.0 / 156.0)
-                                                        * (1.0 - t2 * (1.0 / 210.0))))))));
-    let c = 1.0
-        - t2 * (1.0 / 2.0)
-            * (1.0
-                - t2 * (1.0 / 12.0)
-                    * (1.0
-                        - t2 * (1.0 / 30.0)
-                            * (1.0
-                                - t2 * (1.0 / 56.0)
-                                    * (1.0
-                                        - t2 * (1.0 / 90.0)
-                                            * (1.0
-                                                - t2 * (1.0 / 132.0)
-                                                    * (1.0 - t2 * (1.0 / 182.0)))))));
-    // nq ∈ {−2, −1, 0, 1, 2}: rotate by nq quarter turns.
-    match (nq as i64).rem_euclid(4) {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
     }
 }
 
@@ -592,7 +544,7 @@ impl PlanetarySystem {
         if self.runout_ab.is_empty() {
             return;
         }
-        let (s, c) = (self.nominal.rel(t) + self.runout_phase).sin_cos();
+        let (s, c) = trig::sin_cos(self.nominal.rel(t) + self.runout_phase);
         for ((e, p), (a, b)) in self.e_add.iter_mut().zip(&self.e_pos).zip(&self.runout_ab) {
             *e = p + a * c + b * s;
         }
@@ -2008,17 +1960,5 @@ mod tests {
                 assert_eq!(fixed.d_last, sized.d_last);
             }
         }
-    }
-
-    #[test]
-    fn sin_cos_cycles_matches_libm() {
-        let mut worst = 0.0f64;
-        for i in 0..200_001 {
-            let x = -1234.5 + i as f64 * 0.012_345_678_9;
-            let (s, c) = sin_cos_cycles(x);
-            let (s0, c0) = (TWO_PI * (x - x.floor())).sin_cos();
-            worst = worst.max((s - s0).abs()).max((c - c0).abs());
-        }
-        assert!(worst < 5e-15, "worst error {worst:e}");
     }
 }

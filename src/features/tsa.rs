@@ -21,6 +21,8 @@
 
 use std::f64::consts::PI;
 
+use crate::trig;
+
 /// The angle a TSA is synchronous with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Domain {
@@ -346,7 +348,7 @@ impl PlanetWindows {
             // wrap(θ_c − θ_k) ∈ [−π, π); Δ_n = that + ψ_n, wrapped by subtraction.
             let d0 = (c - sensor_angle + PI).rem_euclid(2.0 * PI) - PI;
             let base_cos = if even {
-                (0.5 * n * (c - sensor_angle)).cos()
+                trig::sin_cos(0.5 * n * (c - sensor_angle)).1
             } else {
                 0.0
             };
@@ -361,7 +363,7 @@ impl PlanetWindows {
                     let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
                     0.5 * (1.0 + sign * base_cos)
                 } else {
-                    0.5 * (1.0 + (0.5 * n * d).cos())
+                    0.5 * (1.0 + trig::sin_cos(0.5 * n * d).1)
                 };
                 w[k][i] = v as f32;
                 wx[k][i] = (v * xi as f64) as f32;

@@ -87,6 +87,7 @@ use structure::{StructuralResponse, StructureInputs};
 use crate::config::Gearbox;
 use crate::error::{Error, Result};
 use crate::signals::{OutputSet, SimResult};
+use crate::trig;
 
 /// What the sensors recorded for one simulated run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -825,8 +826,8 @@ pub fn measure_referenced(
 
     // cos θ_c, sin θ_c once; per sensor and planet, angle-addition gives cos/sin of θ_k − θ_c
     // and of Δ_n = θ_k − ψ_n − θ_c without further trigonometry in the sample loop.
-    let cos_c: Vec<f64> = sim.carrier_angle.iter().map(|c| c.cos()).collect();
-    let sin_c: Vec<f64> = sim.carrier_angle.iter().map(|c| c.sin()).collect();
+    let (sin_c, cos_c): (Vec<f64>, Vec<f64>) =
+        sim.carrier_angle.iter().map(|&c| trig::sin_cos(c)).unzip();
     let planets_on = !planet_acc.is_empty() || !planet_force.is_empty();
     let mut cp = vec![0.0; np];
     let mut sp = vec![0.0; np];

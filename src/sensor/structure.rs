@@ -27,6 +27,7 @@ use super::path::{filter_warm, warmup_len, Mode, ThinRing};
 use crate::config::Gearbox;
 use crate::error::{Error, Result};
 use crate::signals::SimResult;
+use crate::trig;
 
 /// Ring modes of the path: the user's list, or thin-ring theory for orders 2..=max_order with
 /// f_n < 0.45 f_s (higher modes act only through their stiffness line ω²/(M_n ω_n²), < 4 % of
@@ -161,7 +162,7 @@ impl StructuralResponse {
                     let angle = &sim.carrier_angle[start..start + len];
                     let force = &f[start..start + len];
                     for l in 0..len {
-                        (s1[l], c1[l]) = (psi + angle[l]).sin_cos();
+                        (s1[l], c1[l]) = trig::sin_cos(psi + angle[l]);
                         fr[l] = force[l] * sa;
                         ft[l] = -force[l] * ca;
                         (c[l], s[l]) = (1.0, 0.0);
@@ -209,7 +210,7 @@ impl StructuralResponse {
                 (gb.carrier.bearing, inputs.carrier_xy),
             ];
             for i in 0..n {
-                let (s, c) = sim.carrier_angle[i].sin_cos();
+                let (s, c) = trig::sin_cos(sim.carrier_angle[i]);
                 for &(k, [x, y]) in &bearings {
                     fx[i] += k * (c * x[i] - s * y[i]);
                     fy[i] += k * (s * x[i] + c * y[i]);

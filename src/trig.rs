@@ -1,0 +1,147 @@
+//! Sine and cosine for the time loops: inline, branch-free and the same code on every CPU build.
+//!
+//! The simulation evaluates a sine or cosine at every integration step (the transmission-error
+//! phase, a torque or speed fluctuation) and the sensor model one per planet and output sample
+//! (the planets' angles). libm's `sin`/`sincos` cost ≈ 95–140 instructions a call there
+//! (callgrind, benchmark-v1); these ≈ 30, and, inlined, they stay in the caller's loop.
+//!
+//! Accuracy: ≈ 1e-15 absolute against libm for arguments in cycles (test below, also at
+//! ±1234 cycles). [`sin_cos`] takes radians through one multiplication by 1/2π, which adds a
+//! phase error of at most |x| · 2.2e-16 rad (the rounding of 1/2π and of the product; 2.2e-12 rad at
+//! 10⁴ rad, 40 s of the sun at 2400 rpm), far below the float32 precision of every stored series.
+
+/// 2π.
+const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
+/// 1/(2π).
+const INV_TWO_PI: f64 = 0.5 * std::f64::consts::FRAC_1_PI;
+
+/// (sin 2πx, cos 2πx) for any real x (cycles), to ≈ 1e-15 absolute.
+///
+/// Reduction: r = x − round(x) ∈ [−½, ½], then quarter turns n = round(4r) and
+/// θ = 2π(r − n/4) ∈ [−π/4, π/4]; sin θ and cos θ from their Taylor series to θ¹⁵ and θ¹⁴
+/// (truncation < (π/4)¹⁶/16! ≈ 4e-16); the quarter turns rotate (sin, cos) exactly.
+#[inline(always)]
+pub fn sin_cos_cycles(x: f64) -> (f64, f64) {
+    let r = x - round_near(x);
+    let nq = round_near(4.0 * r);
+    let th = TWO_PI * (r - 0.25 * nq);
+    let t2 = th * th;
+    // Horner in θ²: sin θ = θ (1 − θ²/3! (1 − θ²/(4·5) (1 − …))), cos likewise.
+    let s = th
+        * (1.0
+            - t2 * (1.0 / 6.0)
+                * (1.0
+                    - t2 * (1.0 / 20.0)
+                        * (1.0
+                            - t2 * (1.0 / 42.0)
+                                * (1.0
+                                    - t2 * (1.0 / 72.0)
+                                        * (1.0
+                                            - t2 * (1.0 / 110.0)
+                                                * (1.0
+                                                    - t2 * (1.0 / 156.0)
+                                                        * (1.0 - t2 * (1.0 / 210.0))))))));
+    let c = 1.0
+        - t2 * (1.0 / 2.0)
+            * (1.0
+                - t2 * (1.0 / 12.0)
+                    * (1.0
+                        - t2 * (1.0 / 30.0)
+                            * (1.0
+                                - t2 * (1.0 / 56.0)
+                                    * (1.0
+                                        - t2 * (1.0 / 90.0)
+                                            * (1.0
+                                                - t2 * (1.0 / 132.0)
+                                                    * (1.0 - t2 * (1.0 / 182.0)))))));
+    // nq ∈ {−2, −1, 0, 1, 2}: rotate by nq quarter turns.
+    match (nq as i64).rem_euclid(4) {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+/// x rounded to the nearest integer (ties to even) by adding and subtracting 1.5 · 2⁵²,
+/// which the floating-point addition rounds exactly there: two additions, where `f64::round`
+/// is a library call on CPUs without SSE4.1 (the portable x86-64 build). |x| ≥ 2⁵¹ is an
+/// integer already and returned as is.
+#[inline(always)]
+fn round_near(x: f64) -> f64 {
+    const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
+    if x.abs() < 2_251_799_813_685_248.0 {
+        (x + SHIFT) - SHIFT
+    } else {
+        x
+    }
+}
+
+/// sin 2πx for any real x (cycles): [`sin_cos_cycles`]'s sine.
+#[inline(always)]
+pub fn sin_cycles(x: f64) -> f64 {
+    sin_cos_cycles(x).0
+}
+
+/// (sin x, cos x) for x in radians: [`sin_cos_cycles`] of x/2π (module doc for the accuracy).
+#[inline(always)]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    sin_cos_cycles(x * INV_TWO_PI)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rounds_to_nearest() {
+        for (x, want) in [
+            (0.0, 0.0),
+            (0.49, 0.0),
+            (0.51, 1.0),
+            (-0.51, -1.0),
+            (2.5, 2.0),
+            (3.5, 4.0),
+            (-1234.4, -1234.0),
+            (1e15 + 0.75, 1e15 + 1.0),
+            (1e17, 1e17),
+            (-3e300, -3e300),
+        ] {
+            assert_eq!(round_near(x), want, "{x}");
+        }
+    }
+
+    #[test]
+    fn cycles_match_libm() {
+        let mut worst = 0.0f64;
+        for i in 0..200_001 {
+            let x = -1234.5 + i as f64 * 0.012_345_678_9;
+            let (s, c) = sin_cos_cycles(x);
+            let (s0, c0) = (TWO_PI * (x - x.floor())).sin_cos();
+            worst = worst.max((s - s0).abs()).max((c - c0).abs());
+            assert_eq!(sin_cycles(x), s);
+        }
+        assert!(worst < 5e-15, "worst error {worst:e}");
+    }
+
+    /// Radians: within 1e-15 + |x| · 2.2e-16 of libm (the 1/2π product's rounding), over the
+    /// angles a run reaches (10⁴ rad: 2400 rpm for 40 s), exact quarter turns included.
+    #[test]
+    fn radians_match_libm() {
+        let mut worst = 0.0f64;
+        for i in 0..200_001 {
+            let x = -1.0e4 + i as f64 * 0.100_000_123_4;
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            let tol = 1e-15 + x.abs() * 2.2e-16;
+            worst = worst.max(((s - s0).abs()).max((c - c0).abs()) / tol);
+        }
+        for k in -8..=8 {
+            let x = k as f64 * std::f64::consts::FRAC_PI_2;
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            assert!((s - s0).abs() < 1e-15 && (c - c0).abs() < 1e-15, "k = {k}");
+        }
+        assert!(worst <= 1.0, "worst error {worst} of its tolerance");
+    }
+}
