@@ -1804,8 +1804,10 @@ const NEUMANN_MAX_NORM: f64 = 0.05;
 /// Where [`solve_neumann`] stops: a truncation error of at most 1e-12 ‖x‖∞ in the mesh
 /// deflections, 1e-9 of the integrator's own in-band error (≈ 1e-3) and 1e-5 of the float32
 /// resolution of every stored series. Until gearsynth 0.13.0 it was 1e-16 (elimination's
-/// answer to rounding), which took 1.8 more matrix–vector products a step (6.4 on average
-/// against 4.6 on benchmark-v1) for digits no output keeps.
+/// answer to rounding), which took more matrix–vector products a step (6.4 on average on
+/// benchmark-v1; the count at 1e-12 was not measured) for digits no output keeps: the dataset
+/// path's instructions fell by 1.3 % (callgrind, `sim_profile 2 … band constant` minus `1 …`,
+/// 7.757e8 → 7.657e8 with this module's other changes of the same commit).
 const NEUMANN_TOL: f64 = 1e-12;
 
 /// Solve the mesh system (I + A) δ = x, A = G diag(Δk), by its Neumann series
@@ -1815,8 +1817,7 @@ const NEUMANN_TOL: f64 = 1e-12;
 /// `x` the right-hand side, nm deflections (m), overwritten with δ. With ρ = ‖A‖∞ (row sums
 /// of |A|) the truncation error after t steps is at most ρ^{t+1}/(1 − ρ) ‖x‖∞; t is the
 /// smallest count
-/// that makes it ≤ [`NEUMANN_TOL`] ‖x‖∞ (2 to 5 steps for the norms 1e-5 to 1e-2 of 99.5 % of
-/// the steps). Each step is a matrix–vector product whose additions
+/// that makes it ≤ [`NEUMANN_TOL`] ‖x‖∞. Each step is a matrix–vector product whose additions
 /// form a short tree, so the integrator step's chain of dependent operations is much
 /// shorter than with elimination and its sixteen dependent divisions and row updates
 /// (module doc, "The mesh solve"). Returns false, leaving `x` untouched, for
