@@ -2,8 +2,13 @@
 //!
 //! The simulation evaluates a sine or cosine at every integration step (the transmission-error
 //! phase, a torque or speed fluctuation) and the sensor model one per planet and output sample
-//! (the planets' angles). libm's `sin`/`sincos` cost ≈ 95–140 instructions a call there
-//! (callgrind, benchmark-v1); these ≈ 30, and, inlined, they stay in the caller's loop.
+//! (the planets' angles). libm's `sin` cost ≈ 94 instructions a call there and its `sincos`
+//! ≈ 140 (callgrind, benchmark-v1). Measured against libm on benchmark-v1 (callgrind, 4 runs,
+//! one thread) this series gains little where only a sine is needed and most where libm's
+//! `sincos` was called: ≈ −0.6 % of the run's instructions in all (derived: −1.6 % together
+//! with the Neumann change of the same commit, whose own share on the dataset path is −1.3 %).
+//! Its one firm advantage is that it is the same code everywhere, where libm's last bit
+//! depends on the C library.
 //!
 //! Accuracy: ≈ 1e-15 absolute against libm for arguments in cycles (test below, also at
 //! ±1234 cycles). [`sin_cos`] takes radians through one multiplication by 1/2π, which adds a
