@@ -33,14 +33,16 @@
 //! The mesh part of g(t + τ) depends on the new state through the mesh deflections: it is
 //! solved implicitly, an nm × nm linear system in the nm mesh deflections δ_j = w_jᵀη
 //! (nm = 2N meshes). The speed terms are small (Ω h ≈ 10⁻⁴) and taken explicitly: evaluated
-//! from z every [`SPEED_STRIDE`] = 2 lattice points (60 kHz at the 1/120 000 s step) and at every
+//! from z every [`SPEED_STRIDE`] = 4 lattice points (30 kHz at the 1/120 000 s step) and at every
 //! contact change, and linearly extrapolated from the last two evaluations in between. Their
-//! share of the response is of order 2(Ω − Ω_r)/ω ≈ 10⁻³ for a 1 kHz mode, so sampling them at
-//! half the step rate changed the accuracy contract's ramp and fluctuation cases by ≤ 1e-5
-//! (+200 rpm ramp waveform 3.42e-4 → 3.43e-4, ±50 rpm fluctuation lines 9.32e-4 → 9.43e-4) for
-//! 11.5 % fewer instructions on a ramp (callgrind, `sim_profile 1 exponential band ramp`:
-//! 1.888e9 → 1.671e9); every 4 lattice points costs visibly more accuracy (4.38e-4 and
-//! 1.33e-3) for another 6 %. The mesh impulses J_j = ∫ k_j (w_jᵀη − e_j) dt
+//! share of the response is of order 2(Ω − Ω_r)/ω ≈ 10⁻³ for a 1 kHz mode. Sampling them at
+//! half the step rate (gearsynth 0.11 to 0.13) changed the accuracy contract's ramp and
+//! fluctuation cases by ≤ 1e-5 (+200 rpm ramp waveform 3.42e-4 → 3.43e-4, ±50 rpm fluctuation
+//! lines 9.32e-4 → 9.43e-4) for 11.5 % fewer instructions on a ramp (callgrind,
+//! `sim_profile 1 exponential band ramp`: 1.888e9 → 1.671e9); every 4 lattice points (since
+//! 0.14) moves them to 4.38e-4 and 1.33e-3, a tenth of the contract's limits (5e-3, 1e-2), for
+//! another 6 % there and 3.0 % of benchmark-v1 (`generate` with `runs = 4`, one thread:
+//! 2.7454e10 → 2.6637e10 instructions). The mesh impulses J_j = ∫ k_j (w_jᵀη − e_j) dt
 //! are integrated with the same exactness: ∫ z = τ φ₁ z + τ² φ₂ g(t) + τ² φ₃ (g(t + τ) − g(t));
 //! on the band-limited path also the integrals whose derivatives `antialias` turns into the
 //! band-limited outputs, Q_d = ∫ (q_d − q_d(t₀)) dt of the DOFs read and
@@ -331,9 +333,9 @@ type C64 = Complex<f64>;
 pub const MAX_STEP_S: f64 = 1.0 / 120_000.0;
 
 /// Lattice points between evaluations of the speed terms (`rg`, `rk` and `lvre`, `lvim` of
-/// `Contact`): 2, i.e. at 60 kHz with the 1/120 000 s step; in between they are linearly
-/// extrapolated from the last two evaluations (module doc).
-pub const SPEED_STRIDE: i64 = 2;
+/// `Contact`): 4, i.e. at 30 kHz with the 1/120 000 s step; in between they are linearly
+/// extrapolated from the last two evaluations (module doc). 2 until gearsynth 0.13.
+pub const SPEED_STRIDE: i64 = 4;
 
 /// The reduced (elastic modal) linear model of [`ContactSystem`], see the module doc.
 /// Matrices are row-major.
@@ -2009,7 +2011,7 @@ pub struct ExpIntegrator {
     wa: Vec<f64>,
     wb: Vec<f64>,
     /// Speed terms r at the last two times they were evaluated, t_e and t_e − Δ_e (m, module
-    /// doc): every second lattice point and every contact change ([`SPEED_STRIDE`]).
+    /// doc): every [`SPEED_STRIDE`]-th lattice point and every contact change.
     r: Vec<f64>,
     r_prev: Vec<f64>,
     /// Their part of the input, L₊,η̇ r, at t_e and t_e − Δ_e, and extrapolated to the end of
