@@ -42,18 +42,31 @@
 //! `sim_profile 1 exponential band ramp`: 1.888e9 → 1.671e9); every 4 lattice points (since
 //! 0.14) moves them to 4.38e-4 and 1.33e-3, a tenth of the contract's limits (5e-3, 1e-2), for
 //! another 6 % there and 3.0 % of benchmark-v1 (`generate` with `runs = 4`, one thread:
-//! 2.7454e10 → 2.6637e10 instructions). The mesh impulses J_j = ∫ k_j (w_jᵀη − e_j) dt
-//! are integrated with the same exactness: ∫ z = τ φ₁ z + τ² φ₂ g(t) + τ² φ₃ (g(t + τ) − g(t));
+//! 2.7454e10 → 2.6637e10 instructions).
+//!
+//! The mesh impulses J_j = ∫ k_j (w_jᵀη − e_j) dt are integrated with the same exactness, and
 //! on the band-limited path also the integrals whose derivatives `antialias` turns into the
 //! band-limited outputs, Q_d = ∫ (q_d − q_d(t₀)) dt of the DOFs read and
-//! K_j = ∫ (J_j − F_ref,j t) dt of every mesh, through the double integral
-//! ∬ z = τ² φ₂ z + τ³ φ₃ g(t) + τ³ φ₄ (g(t + τ) − g(t)) (`StepCoef`).
-//! These are linear in the per-step ∫z and ∬z, so within a contact state the step only adds
-//! them to two modal sums (and the scalar quadratures of u to two per-mesh sums); J, Q and K
-//! are projected from the sums where they are read, at grid points and contact changes
-//! (`ExpIntegrator::integrals_at`), instead of 8 + 8 + (DOFs read) dot products every step:
-//! −4.8 % instructions at constant speed (callgrind, 1.424e9 → 1.355e9; mesh-by-mesh loops
-//! then rewritten, 1.340e9), the same accuracy-contract numbers to three digits.
+//! K_j = ∫ (J_j − F_ref,j t) dt of the meshes read. They are linear in ∫z and ∬z over the
+//! contact state, which follow from z itself: integrating ż = λz + g from the state's entry
+//! t_s, where z = z_s,
+//!
+//! ```text
+//! S₁ = ∫_{t_s}^t z = (z − z_s − G₁)/λ,    S₂ = ∬ z = (S₁ − (t − t_s) z_s − G₂)/λ
+//! G₁ = ∫_{t_s}^t g,  G₂ = ∬ g
+//! ```
+//!
+//! (every elastic mode has |λ| ≥ ω_i > 0). G₁ and G₂ are the integrals of the step's input
+//! polynomial, which real quadrature weights give exactly (those of ∫u and ∬u, `StepCoef`), so
+//! each step adds to two modal sums (and the same quadratures of u to two per-mesh sums), and
+//! J, Q and K are projected from S₁, S₂ where they are read, at grid points and contact changes
+//! (`ExpIntegrator::integrals_at`). Until gearsynth 0.13 each step integrated z itself,
+//! ∫z = τ φ₁ z + τ² φ₂ g(t) + τ² φ₃ (g(t + τ) − g(t)) and ∬z through φ₄, φ₅: 8 of its 12
+//! complex products a mode, and eight weight vectors per step length. The two forms are the
+//! same integral to rounding: the accuracy contract's numbers agree to three digits and the
+//! quickstart's float32 vibration in its last bit (13 % of the samples). Projecting from the
+//! sums instead of 8 + 8 + (DOFs read) dot products every step was −4.8 % instructions at
+//! constant speed in 0.10.0 (callgrind, 1.424e9 → 1.355e9).
 //!
 //! Steps are fixed: p equal steps of at most [`MAX_STEP_S`] per two output spacings, on a
 //! lattice anchored at the first grid point. On the 80 kHz grid of a 20 kHz output p = 3, so
@@ -292,16 +305,15 @@
 //! loops: one warm simulated second 7.736e8 → 7.157e8 instructions on the dataset path
 //! (−7.5 %), point 5.120e8 → 4.932e8 (−3.7 %), +200 rpm ramp 9.905e8 → 9.537e8 (−3.7 %);
 //! benchmark-v1 with 4 runs 2.878e10 → 2.745e10 (−4.6 %), the files identical.
-//! Measured and not kept (a draft build, the same day): ∫z and ∬z from z itself, exact for
-//! ż = λz + g over a contact state, S₁ = (z − z_s − G₁)/λ and S₂ = (S₁ − D z_s − G₂)/λ with
-//! G₁ = ∫g, G₂ = ∬g real-weighted sums of the input, evaluated where read. It leaves the
-//! accuracy contract's numbers unchanged to three digits and the quickstart's float32
-//! vibration in its last bit (13 % of the samples), and removes 8 of the step's 12 complex
-//! products a mode (≈ 900 → 310 instructions a step); but its five- and eight-input loops
-//! stayed scalar with their values spilled (≈ +680), so the dataset path rose 7.157e8 →
-//! 7.788e8. As AVX2 kernels with every slice an argument of its own (so known disjoint) it
-//! gives 6.770e8 (−5.4 %; benchmark-v1 with 4 runs 2.745e10 → 2.644e10, −3.7 %), for a
-//! version that changes the files.
+//! Then, for gearsynth 0.14.0 (changes the files in their last bits): ∫z and ∬z from z itself
+//! (above, S₁ and S₂), evaluated where read. It removes 8 of the step's 12 complex products a
+//! mode (≈ 900 → 310 instructions a step) and the eight ∫z, ∬z weight vectors of every step
+//! length. Its loops through `lanes` stayed scalar with their five to eight inputs spilled
+//! (≈ +680 instructions a step; the dataset path rose 7.157e8 → 7.788e8), so they are functions
+//! of their own with every slice a direct argument, which LLVM knows disjoint, compiled for
+//! AVX2 on that path (`input_sums`, `input_sums_mid`, `integrals_from_state`; slices passed
+//! in arrays cost 2.7 % more): 7.157e8 → 6.770e8 (−5.4 %) on the dataset path, and without
+//! the per-step ∫z, ∬z weights of split steps a further −1.5 %.
 //!
 //! **Two runs side by side, measured and not kept** (2026-12-24). If the step were bound by its
 //! chain of dependent operations (above), two independent runs stepped in one loop, phase by
@@ -394,7 +406,7 @@ pub trait ContactSystem {
     fn torque(&self, t: f64) -> f64;
 }
 
-/// |x|² below which [`phis`] and [`phi5`] sum the Taylor series (|x| < 1.2).
+/// |x|² below which [`phis`] sums the Taylor series (|x| < 1.2).
 const PHI_SERIES_R2: f64 = 1.44;
 
 /// φ₀..φ₄ of a complex argument (module doc; φ₄(x) = (eˣ − 1 − x − x²/2 − x³/6)/x⁴).
@@ -446,23 +458,6 @@ const fn inverse_factorials(k: usize) -> [f64; 16] {
         i += 1;
     }
     out
-}
-
-/// φ₅(x) = (φ₄(x) − 1/24)/x = Σᵢ xⁱ/(i + 5)!, given φ₄(x) from [`phis`] (same branches: the
-/// series for |x| < 1.2, the recurrence otherwise). Only the double integrals of the step use it
-/// ([`StepCoef`], [`MidCoef`]).
-fn phi5(x: C64, p4: C64) -> C64 {
-    /// 1/(i + 5)! for i = 0..16.
-    const INV_FACT5: [f64; 16] = inverse_factorials(5);
-    if x.norm_sqr() < PHI_SERIES_R2 {
-        let mut p5 = C64::new(INV_FACT5[15], 0.0);
-        for &c in INV_FACT5[..15].iter().rev() {
-            p5 = p5 * x + c;
-        }
-        p5
-    } else {
-        (p4 - 1.0 / 24.0) / x
-    }
 }
 
 /// Complex vectors are stored **split**: a vector v of m complex numbers is the 2m reals
@@ -557,6 +552,136 @@ fn lanes<const I: usize, const O: usize>(
     }
 }
 
+/// The modal input sums of a regular step, from the step's input polynomial
+/// (g₀ = g(t), g₁ = g(t + τ), g_m its history value; weights w, v of `StepCoef`):
+///
+/// ```text
+/// G₁ ← G₁ + (w₀ g₀ + w₁ g₁ + w_m g_m)                  ∫ g over the step
+/// G₂ ← G₂ + τ G₁,old + (v₀ g₀ + v₁ g₁ + v_m g_m)      ∬ g, the step's share and G₁'s
+/// ```
+///
+/// G₁, G₂ (split complex, 2m numbers) are the integrals of the modal input since the contact
+/// state was entered, so that ∫z and ∬z follow from z where they are read
+/// ([`integrals_from_state`]).
+#[inline(always)]
+fn input_sums(
+    g1: &mut [f64],
+    g2: &mut [f64],
+    x0: &[f64],
+    x1: &[f64],
+    xm: &[f64],
+    w: [f64; 3],
+    v: [f64; 3],
+    tau: f64,
+) {
+    let n = g1.len();
+    let (g2, x0, x1, xm) = (&mut g2[..n], &x0[..n], &x1[..n], &xm[..n]);
+    let ([w0, w1, wm], [v0, v1, vm]) = (w, v);
+    for i in 0..n {
+        let a = g1[i];
+        g1[i] = a + (w0 * x0[i] + w1 * x1[i] + wm * xm[i]);
+        g2[i] += tau * a + (v0 * x0[i] + v1 * x1[i] + vm * xm[i]);
+    }
+}
+
+/// The input sums at the middle of a step (`MidCoef`'s weights w, v over τ/2, h = τ/2), from
+/// the sums a₁ = G₁, a₂ = G₂ at its start, without moving them:
+/// o₁ = a₁ + Σ w_k g_k, o₂ = a₂ + h a₁ + Σ v_k g_k (as [`input_sums`]).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn input_sums_mid(
+    o1: &mut [f64],
+    o2: &mut [f64],
+    a1: &[f64],
+    a2: &[f64],
+    x0: &[f64],
+    x1: &[f64],
+    xm: &[f64],
+    w: [f64; 3],
+    v: [f64; 3],
+    h: f64,
+) {
+    let n = o1.len();
+    let (o2, a1, a2) = (&mut o2[..n], &a1[..n], &a2[..n]);
+    let (x0, x1, xm) = (&x0[..n], &x1[..n], &xm[..n]);
+    let ([w0, w1, wm], [v0, v1, vm]) = (w, v);
+    for i in 0..n {
+        o1[i] = a1[i] + (w0 * x0[i] + w1 * x1[i] + wm * xm[i]);
+        o2[i] = a2[i] + h * a1[i] + (v0 * x0[i] + v1 * x1[i] + vm * xm[i]);
+    }
+}
+
+/// One integral of the modal coordinates from the state itself (split complex, m modes):
+///
+/// ```text
+/// s = (a − e c − G) ⊙ (1/λ)
+/// ```
+///
+/// For ż = λz + g within a contact state entered at t_s with z(t_s) = z_s, integrating gives
+/// λ ∫z = z − z_s − ∫g, so a = z, c = z_s, e = 1, G = G₁ gives S₁ = ∫_{t_s}^t z; and
+/// λ ∬z = ∫z − (t − t_s) z_s − ∬g, so a = S₁, e = t − t_s, G = G₂ gives S₂ (exponential
+/// integrators, Hochbruck & Ostermann 2010, Sec. 2: the φ-function recursion
+/// φ_{k+1}(x) = (φ_k(x) − 1/k!)/x applied to the sums). Units: those of z times s (S₁) or s²
+/// (S₂). 1/λ is the contact state's `ilam`; every elastic mode has |λ| ≥ its ω > 0.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn integrals_from_state(
+    sr: &mut [f64],
+    si: &mut [f64],
+    ar: &[f64],
+    ai: &[f64],
+    cr: &[f64],
+    ci: &[f64],
+    gr: &[f64],
+    gi: &[f64],
+    mr: &[f64],
+    mi: &[f64],
+    e: f64,
+) {
+    let n = sr.len();
+    let si = &mut si[..n];
+    let (ar, ai, cr, ci) = (&ar[..n], &ai[..n], &cr[..n], &ci[..n]);
+    let (gr, gi, mr, mi) = (&gr[..n], &gi[..n], &mr[..n], &mi[..n]);
+    for i in 0..n {
+        let (br, bi) = (ar[i] - e * cr[i] - gr[i], ai[i] - e * ci[i] - gi[i]);
+        sr[i] = br * mr[i] - bi * mi[i];
+        si[i] = br * mi[i] + bi * mr[i];
+    }
+}
+
+/// Defines `$name`, the AVX2 build of `$body`, never inlined. Its output slices are then
+/// direct reference arguments, which LLVM knows disjoint from every input (noalias), so it
+/// vectorises the loop; inlined into the step, where the slices are fields of one struct, it
+/// stays scalar (module doc, "Then (2026-12-25 …)"). Inputs too are direct arguments: passed
+/// as an array of slices they cost 2.7 % more on the dataset path.
+macro_rules! avx2_build {
+    ($name:ident = $body:ident($($arg:ident: $ty:ty),*)) => {
+        /// The AVX2 build of the function of the same name without the suffix.
+        ///
+        /// # Safety
+        /// The CPU must support AVX2.
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        #[inline(never)]
+        #[allow(clippy::too_many_arguments)]
+        unsafe fn $name($($arg: $ty),*) {
+            $body($($arg),*)
+        }
+    };
+}
+
+avx2_build!(input_sums_avx2 = input_sums(
+    g1: &mut [f64], g2: &mut [f64], x0: &[f64], x1: &[f64], xm: &[f64], w: [f64; 3], v: [f64; 3], tau: f64
+));
+avx2_build!(input_sums_mid_avx2 = input_sums_mid(
+    o1: &mut [f64], o2: &mut [f64], a1: &[f64], a2: &[f64], x0: &[f64], x1: &[f64], xm: &[f64], w: [f64; 3],
+    v: [f64; 3], h: f64
+));
+avx2_build!(integrals_from_state_avx2 = integrals_from_state(
+    sr: &mut [f64], si: &mut [f64], ar: &[f64], ai: &[f64], cr: &[f64], ci: &[f64], gr: &[f64], gi: &[f64],
+    mr: &[f64], mi: &[f64], e: f64
+));
+
 /// Σ aᵢ bᵢ with four independent partial sums (the compiler keeps the order of a single
 /// floating-point sum, so one accumulator would be latency-bound).
 #[inline(always)]
@@ -603,6 +728,45 @@ trait Kernels {
     fn axpy4(y: &mut [f64], alpha: [f64; 4], x: [&[f64]; 4]);
     /// out ← a ⊙ b, element by element (all of equal length).
     fn mul(out: &mut [f64], a: &[f64], b: &[f64]);
+    /// [`input_sums`].
+    fn input_sums(
+        g1: &mut [f64],
+        g2: &mut [f64],
+        x0: &[f64],
+        x1: &[f64],
+        xm: &[f64],
+        w: [f64; 3],
+        v: [f64; 3],
+        tau: f64,
+    );
+    /// [`input_sums_mid`].
+    #[allow(clippy::too_many_arguments)]
+    fn input_sums_mid(
+        o1: &mut [f64],
+        o2: &mut [f64],
+        a1: &[f64],
+        a2: &[f64],
+        x0: &[f64],
+        x1: &[f64],
+        xm: &[f64],
+        w: [f64; 3],
+        v: [f64; 3],
+        h: f64,
+    );
+    /// [`integrals_from_state`].
+    fn integrals_from_state(
+        sr: &mut [f64],
+        si: &mut [f64],
+        ar: &[f64],
+        ai: &[f64],
+        cr: &[f64],
+        ci: &[f64],
+        gr: &[f64],
+        gi: &[f64],
+        mr: &[f64],
+        mi: &[f64],
+        e: f64,
+    );
 }
 
 /// Kernels in plain Rust.
@@ -638,6 +802,53 @@ impl Kernels for Portable {
         for ((o, x), y) in out.iter_mut().zip(a).zip(b) {
             *o = x * y;
         }
+    }
+
+    #[inline(always)]
+    fn input_sums(
+        g1: &mut [f64],
+        g2: &mut [f64],
+        x0: &[f64],
+        x1: &[f64],
+        xm: &[f64],
+        w: [f64; 3],
+        v: [f64; 3],
+        tau: f64,
+    ) {
+        input_sums(g1, g2, x0, x1, xm, w, v, tau)
+    }
+
+    #[inline(always)]
+    fn input_sums_mid(
+        o1: &mut [f64],
+        o2: &mut [f64],
+        a1: &[f64],
+        a2: &[f64],
+        x0: &[f64],
+        x1: &[f64],
+        xm: &[f64],
+        w: [f64; 3],
+        v: [f64; 3],
+        h: f64,
+    ) {
+        input_sums_mid(o1, o2, a1, a2, x0, x1, xm, w, v, h)
+    }
+
+    #[inline(always)]
+    fn integrals_from_state(
+        sr: &mut [f64],
+        si: &mut [f64],
+        ar: &[f64],
+        ai: &[f64],
+        cr: &[f64],
+        ci: &[f64],
+        gr: &[f64],
+        gi: &[f64],
+        mr: &[f64],
+        mi: &[f64],
+        e: f64,
+    ) {
+        integrals_from_state(sr, si, ar, ai, cr, ci, gr, gi, mr, mi, e)
     }
 }
 
@@ -676,6 +887,56 @@ impl Kernels for Avx2 {
     fn mul(out: &mut [f64], a: &[f64], b: &[f64]) {
         // SAFETY: as in `dot`.
         unsafe { mul_avx2(out, a, b) }
+    }
+
+    #[inline(always)]
+    fn input_sums(
+        g1: &mut [f64],
+        g2: &mut [f64],
+        x0: &[f64],
+        x1: &[f64],
+        xm: &[f64],
+        w: [f64; 3],
+        v: [f64; 3],
+        tau: f64,
+    ) {
+        // SAFETY: as in `dot`.
+        unsafe { input_sums_avx2(g1, g2, x0, x1, xm, w, v, tau) }
+    }
+
+    #[inline(always)]
+    fn input_sums_mid(
+        o1: &mut [f64],
+        o2: &mut [f64],
+        a1: &[f64],
+        a2: &[f64],
+        x0: &[f64],
+        x1: &[f64],
+        xm: &[f64],
+        w: [f64; 3],
+        v: [f64; 3],
+        h: f64,
+    ) {
+        // SAFETY: as in `dot`.
+        unsafe { input_sums_mid_avx2(o1, o2, a1, a2, x0, x1, xm, w, v, h) }
+    }
+
+    #[inline(always)]
+    fn integrals_from_state(
+        sr: &mut [f64],
+        si: &mut [f64],
+        ar: &[f64],
+        ai: &[f64],
+        cr: &[f64],
+        ci: &[f64],
+        gr: &[f64],
+        gi: &[f64],
+        mr: &[f64],
+        mi: &[f64],
+        e: f64,
+    ) {
+        // SAFETY: as in `dot`.
+        unsafe { integrals_from_state_avx2(sr, si, ar, ai, cr, ci, gr, gi, mr, mi, e) }
     }
 }
 
@@ -964,15 +1225,17 @@ fn weight_parts(quadratic: bool, a: f64, b: f64, c: f64, s: f64) -> [f64; 3] {
 /// ```
 ///
 /// and, for the double integrals ∫₀^τ∫₀^s (displacement-integral and impulse-integral outputs,
-/// [`crate::antialias`]), with ∫₀^τ sᵏ φₖ(sλ) ds = τ^{k+1} φ_{k+1}(τλ):
+/// [`crate::antialias`]):
 ///
 /// ```text
-/// linear:    ∬z = τ²φ₂ z₀ + τ³(φ₃ − φ₄) g₀ + τ³ φ₄ g₁,          ∬u ≈ τ² (2 u₀ + u₁)/6
-/// quadratic: ∬z = τ²φ₂ z₀ + τ³(φ₃ − 2φ₅) g₀ + τ³(φ₄/2 + φ₅) g₁ + τ³(φ₅ − φ₄/2) g₋
-///            ∬u ≈ τ² (10 u₀ + 3 u₁ − u₋)/24
+/// linear:    ∬u ≈ τ² (2 u₀ + u₁)/6
+/// quadratic: ∬u ≈ τ² (10 u₀ + 3 u₁ − u₋)/24
 /// ```
 ///
-/// (for λ → 0 the quadratic weights are the Adams–Moulton ones, 8/12, 5/12, −1/12).
+/// (for λ → 0 the quadratic weights are the Adams–Moulton ones, 8/12, 5/12, −1/12). The same
+/// real weights w of ∫u and v of ∬u integrate the modal input g itself ([`input_sums`]), from
+/// which ∫z and ∬z follow exactly ([`integrals_from_state`]): the modal ∫z and ∬z need no
+/// per-mode weights of their own (until gearsynth 0.13 they had eight, from φ₁ … φ₅).
 /// All per-mode weights are split complex vectors ([`split`]).
 #[derive(Debug, Clone, Default)]
 struct StepCoef {
@@ -982,20 +1245,11 @@ struct StepCoef {
     a0: Vec<f64>,
     a1: Vec<f64>,
     am: Vec<f64>,
-    /// Weights of z₀, g₀, g₁, g₋ in ∫z.
-    j0: Vec<f64>,
-    jg0: Vec<f64>,
-    jg1: Vec<f64>,
-    jgm: Vec<f64>,
-    /// Weights of u₀, u₁, u₋ in ∫u.
+    /// Weights of u₀, u₁, u₋ (and g₀, g₁, g₋) in ∫u (∫g).
     w0: f64,
     w1: f64,
     wm: f64,
-    /// Weights of z₀, g₀, g₁, g₋ in ∬z and of u₀, u₁, u₋ in ∬u.
-    k0: Vec<f64>,
-    kg0: Vec<f64>,
-    kg1: Vec<f64>,
-    kgm: Vec<f64>,
+    /// Weights of u₀, u₁, u₋ (and g₀, g₁, g₋) in ∬u (∬g).
     v0: f64,
     v1: f64,
     vm: f64,
@@ -1015,38 +1269,21 @@ impl StepCoef {
             e: z.clone(),
             a0: z.clone(),
             a1: z.clone(),
-            am: z.clone(),
-            j0: z.clone(),
-            jg0: z.clone(),
-            jg1: z.clone(),
-            jgm: z.clone(),
-            k0: z.clone(),
-            kg0: z.clone(),
-            kg1: z.clone(),
-            kgm: z,
+            am: z,
             g: vec![0.0; nm * nm],
             gt: vec![0.0; nm * nm],
             ..Self::default()
         }
     }
 
-    /// Fill for step τ and contact state `c`, linear or quadratic input (no allocation). The
-    /// weights of ∫z and ∬z only when `integrals` (a step without J, Q and K leaves them stale:
-    /// the φ₅ series and six of the twelve weight vectors are a third of the work).
+    /// Fill for step τ and contact state `c`, linear or quadratic input (no allocation).
     #[inline(always)]
-    fn fill<K: Kernels>(
-        &mut self,
-        tau: f64,
-        c: &Contact,
-        nm: usize,
-        quadratic: bool,
-        integrals: bool,
-    ) {
+    fn fill<K: Kernels>(&mut self, tau: f64, c: &Contact, nm: usize, quadratic: bool) {
         self.tau = tau;
         self.quadratic = quadratic;
         let m = c.lam.len();
         // Four modes at a time where all four take the series branch of `phis` (every
-        // regular and split step): `Phis4` does the operations of `phis` and `phi5` lane by
+        // regular and split step): `Phis4` does the operations of `phis` lane by
         // lane, so the weights have the same bits as from the mode-by-mode loop below, which
         // takes the rest (and any group with a longer argument).
         let mut i = 0;
@@ -1057,17 +1294,17 @@ impl StepCoef {
                 (x.xr[l], x.xi[l]) = (v.re, v.im);
             }
             if (0..4).all(|l| x.xr[l] * x.xr[l] + x.xi[l] * x.xi[l] < PHI_SERIES_R2) {
-                x.series(integrals);
-                self.put4(m, i, &x, tau, quadratic, integrals);
+                x.series();
+                self.put4(m, i, &x, tau, quadratic);
             } else {
                 for l in 0..4 {
-                    self.fill_mode(c, m, i + l, tau, quadratic, integrals);
+                    self.fill_mode(c, m, i + l, tau, quadratic);
                 }
             }
             i += 4;
         }
         for i in i..m {
-            self.fill_mode(c, m, i, tau, quadratic, integrals);
+            self.fill_mode(c, m, i, tau, quadratic);
         }
         let t2 = tau * tau;
         (self.v0, self.v1, self.vm) = if quadratic {
@@ -1091,46 +1328,20 @@ impl StepCoef {
 
     /// The weights of mode i (module doc of [`StepCoef`]).
     #[inline(always)]
-    fn fill_mode(
-        &mut self,
-        c: &Contact,
-        m: usize,
-        i: usize,
-        tau: f64,
-        quadratic: bool,
-        integrals: bool,
-    ) {
-        let t2 = tau * tau;
-        let [p0, p1, p2, p3, p4] = phis(c.lam[i] * tau);
+    fn fill_mode(&mut self, c: &Contact, m: usize, i: usize, tau: f64, quadratic: bool) {
+        let [p0, p1, p2, p3, _] = phis(c.lam[i] * tau);
         put(&mut self.e, m, i, p0);
         let (a0, a1, am) = input_weights(quadratic, p1, p2, p3, tau);
         put(&mut self.a0, m, i, a0);
         put(&mut self.a1, m, i, a1);
         put(&mut self.am, m, i, am);
-        if !integrals {
-            return;
-        }
-        let (jg0, jg1, jgm) = input_weights(quadratic, p2, p3, p4, t2);
-        put(&mut self.j0, m, i, p1 * tau);
-        put(&mut self.jg0, m, i, jg0);
-        put(&mut self.jg1, m, i, jg1);
-        put(&mut self.jgm, m, i, jgm);
-        let p5 = phi5(c.lam[i] * tau, p4);
-        let t3 = t2 * tau;
-        let (kg0, kg1, kgm) = input_weights(quadratic, p3, p4, p5, t3);
-        put(&mut self.k0, m, i, p2 * t2);
-        put(&mut self.kg0, m, i, kg0);
-        put(&mut self.kg1, m, i, kg1);
-        put(&mut self.kgm, m, i, kgm);
     }
 
     /// [`StepCoef::fill_mode`] for modes i … i + 3 from their φ-functions in `x`: the same
     /// operations on the real and the imaginary parts (the weights are complex φ's times real
     /// powers of τ), lane by lane.
     #[inline(always)]
-    fn put4(&mut self, m: usize, i: usize, x: &Phis4, tau: f64, quadratic: bool, integrals: bool) {
-        let t2 = tau * tau;
-        let t3 = t2 * tau;
+    fn put4(&mut self, m: usize, i: usize, x: &Phis4, tau: f64, quadratic: bool) {
         for (part, off) in [(0usize, i), (1, m + i)] {
             let p = &x.p[part];
             self.e[off..off + 4].copy_from_slice(&p[0]);
@@ -1138,21 +1349,6 @@ impl StepCoef {
             self.a0[off..off + 4].copy_from_slice(&a0);
             self.a1[off..off + 4].copy_from_slice(&a1);
             self.am[off..off + 4].copy_from_slice(&am);
-            if !integrals {
-                continue;
-            }
-            let [jg0, jg1, jgm] = weights4(quadratic, &p[2], &p[3], &p[4], t2);
-            for l in 0..4 {
-                self.j0[off + l] = p[1][l] * tau;
-                self.k0[off + l] = p[2][l] * t2;
-            }
-            self.jg0[off..off + 4].copy_from_slice(&jg0);
-            self.jg1[off..off + 4].copy_from_slice(&jg1);
-            self.jgm[off..off + 4].copy_from_slice(&jgm);
-            let [kg0, kg1, kgm] = weights4(quadratic, &p[3], &p[4], &p[5], t3);
-            self.kg0[off..off + 4].copy_from_slice(&kg0);
-            self.kg1[off..off + 4].copy_from_slice(&kg1);
-            self.kgm[off..off + 4].copy_from_slice(&kgm);
         }
     }
 }
@@ -1170,16 +1366,15 @@ fn weights4(quadratic: bool, pa: &[f64; 4], pb: &[f64; 4], pc: &[f64; 4], s: f64
     w
 }
 
-/// φ₀ … φ₅ of four arguments x = xr + i·xi by the series branch of [`phis`] and [`phi5`], as
-/// four-lane loops (vector code), each lane with exactly the operations of those functions
-/// (a complex product (a + ib)(c + id) = (ac − bd) + i(ad + bc), a real constant added to the
-/// real part), so with the same bits. `p[0]` holds the real parts of φ₀ … φ₅, `p[1]` the
-/// imaginary parts.
+/// φ₀ … φ₄ of four arguments x = xr + i·xi by the series branch of [`phis`], as four-lane
+/// loops (vector code), each lane with exactly the operations of that function (a complex
+/// product (a + ib)(c + id) = (ac − bd) + i(ad + bc), a real constant added to the real part),
+/// so with the same bits. `p[0]` holds the real parts of φ₀ … φ₄, `p[1]` the imaginary parts.
 #[derive(Default)]
 struct Phis4 {
     xr: [f64; 4],
     xi: [f64; 4],
-    p: [[[f64; 4]; 6]; 2],
+    p: [[[f64; 4]; 5]; 2],
 }
 
 impl Phis4 {
@@ -1193,8 +1388,8 @@ impl Phis4 {
         }
     }
 
-    /// The 16-term Taylor series Σ cᵢ xⁱ by Horner from the highest term, as [`phis`] and
-    /// [`phi5`] evaluate it.
+    /// The 16-term Taylor series Σ cᵢ xⁱ by Horner from the highest term, as [`phis`]
+    /// evaluates it.
     #[inline(always)]
     fn taylor(&self, coef: &[f64; 16]) -> ([f64; 4], [f64; 4]) {
         let mut pr = [coef[15]; 4];
@@ -1205,11 +1400,10 @@ impl Phis4 {
         (pr, pi)
     }
 
-    /// Fill `p` (φ₅ only when `with5`: the double integrals use it).
+    /// Fill `p` with φ₀ … φ₄.
     #[inline(always)]
-    fn series(&mut self, with5: bool) {
+    fn series(&mut self) {
         const INV_FACT4: [f64; 16] = inverse_factorials(4);
-        const INV_FACT5: [f64; 16] = inverse_factorials(5);
         let (mut pr, mut pi) = self.taylor(&INV_FACT4);
         self.p[0][4] = pr;
         self.p[1][4] = pi;
@@ -1217,9 +1411,6 @@ impl Phis4 {
             self.horner_step(&mut pr, &mut pi, c);
             self.p[0][k] = pr;
             self.p[1][k] = pi;
-        }
-        if with5 {
-            (self.p[0][5], self.p[1][5]) = self.taylor(&INV_FACT5);
         }
     }
 }
@@ -1265,17 +1456,7 @@ struct MidCoef {
     b0: Vec<f64>,
     b1: Vec<f64>,
     bm: Vec<f64>,
-    /// The same in ∫₀ʰz.
-    j0: Vec<f64>,
-    jb0: Vec<f64>,
-    jb1: Vec<f64>,
-    jbm: Vec<f64>,
-    /// The same in ∬₀ʰz.
-    k0: Vec<f64>,
-    kb0: Vec<f64>,
-    kb1: Vec<f64>,
-    kbm: Vec<f64>,
-    /// Weights of u₀, u₁, u₋ in ∫₀ʰu and in ∬₀ʰu.
+    /// Weights of u₀, u₁, u₋ in ∫₀ʰu and in ∬₀ʰu (and of g₀, g₁, g₋ in ∫₀ʰg, ∬₀ʰg).
     w: [f64; 3],
     v: [f64; 3],
     /// h (s).
@@ -1299,13 +1480,12 @@ impl MidCoef {
                 [x[0] - x[1] / tau, x[1] / tau, C64::new(0.0, 0.0)]
             }
         };
-        // [I, J, L] weights from φ₀..φ₅ of hλ.
-        let sets = |p: [C64; 6]| -> [[C64; 3]; 3] {
-            let (h2, h3, h4, h5) = (h * h, h * h * h, h * h * h * h, h * h * h * h * h);
+        // [I, J] weights from φ₁..φ₄ of hλ: z(h) and, for λ = 0, ∫₀ʰ.
+        let sets = |p: [C64; 5]| -> [[C64; 3]; 2] {
+            let (h2, h3, h4) = (h * h, h * h * h, h * h * h * h);
             [
                 weights([p[1] * h, p[2] * h2, p[3] * (2.0 * h3)]),
                 weights([p[2] * h2, p[3] * h3, p[4] * (2.0 * h4)]),
-                weights([p[3] * h3, p[4] * h4, p[5] * (2.0 * h5)]),
             ]
         };
         let z = vec![0.0; 2 * m];
@@ -1313,40 +1493,22 @@ impl MidCoef {
             e: z.clone(),
             b0: z.clone(),
             b1: z.clone(),
-            bm: z.clone(),
-            j0: z.clone(),
-            jb0: z.clone(),
-            jb1: z.clone(),
-            jbm: z.clone(),
-            k0: z.clone(),
-            kb0: z.clone(),
-            kb1: z.clone(),
-            kbm: z,
+            bm: z,
             h,
             ..Self::default()
         };
         for i in 0..m {
-            let x = c.lam[i] * h;
-            let [p0, p1, p2, p3, p4] = phis(x);
-            let p5 = phi5(x, p4);
-            let [wi, wj, wl] = sets([p0, p1, p2, p3, p4, p5]);
-            put(&mut mc.e, m, i, p0);
-            put(&mut mc.j0, m, i, p1 * h);
-            put(&mut mc.k0, m, i, p2 * (h * h));
+            let p = phis(c.lam[i] * h);
+            let [wi, _] = sets(p);
+            put(&mut mc.e, m, i, p[0]);
             for (v, w) in [&mut mc.b0, &mut mc.b1, &mut mc.bm].into_iter().zip(wi) {
-                put(v, m, i, w);
-            }
-            for (v, w) in [&mut mc.jb0, &mut mc.jb1, &mut mc.jbm].into_iter().zip(wj) {
-                put(v, m, i, w);
-            }
-            for (v, w) in [&mut mc.kb0, &mut mc.kb1, &mut mc.kbm].into_iter().zip(wl) {
                 put(v, m, i, w);
             }
         }
         // λ = 0: φ_k = 1/k!; ∫u takes the state's weights (I), ∬u those of ∫z (J).
         let one = C64::new(1.0, 0.0);
-        let p = [one, one, one * 0.5, one / 6.0, one / 24.0, one / 120.0];
-        let [wi, wj, _] = sets(p);
+        let p = [one, one, one * 0.5, one / 6.0, one / 24.0];
+        let [wi, wj] = sets(p);
         mc.w = wi.map(|c| c.re);
         mc.v = wj.map(|c| c.re);
         mc
@@ -1359,6 +1521,8 @@ struct Contact {
     key: Vec<u16>,
     k_frozen: Vec<f64>,
     lam: Vec<C64>,
+    /// 1/λ (split, m).
+    ilam: Vec<f64>,
     /// Re and Im of L₊ (m × 2m each): z = L₊ y.
     lre: Vec<f64>,
     lim: Vec<f64>,
@@ -1667,6 +1831,7 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
     let mut c = Contact {
         key: key.to_vec(),
         k_frozen: kf.to_vec(),
+        ilam: split(&lam.iter().map(|l| l.inv()).collect::<Vec<_>>()),
         lam,
         lre: l.iter().map(|v| v.re).collect(),
         lim: l.iter().map(|v| v.im).collect(),
@@ -1705,9 +1870,9 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
         c.rk = rk;
     }
     let mut reg = StepCoef::sized(m, nm);
-    reg.fill::<Portable>(h, &c, nm, false, true);
+    reg.fill::<Portable>(h, &c, nm, false);
     let mut quad = StepCoef::sized(m, nm);
-    quad.fill::<Portable>(h, &c, nm, true, true);
+    quad.fill::<Portable>(h, &c, nm, true);
     c.reg = reg;
     c.quad = quad;
     c.mid_reg = MidCoef::new(h, &c, false);
@@ -2041,6 +2206,8 @@ pub struct ExpIntegrator {
     /// contact changes) instead of every step.
     s1: Vec<f64>,
     s2: Vec<f64>,
+    /// z at t_s (the state's entry), for S₁ and S₂ from G₁, G₂ (`iz`, `iiz`).
+    zst: Vec<f64>,
     u1s: Vec<f64>,
     u2s: Vec<f64>,
     /// z, S₁, S₂, U₁ and U₂ at the middle of the last step, when a grid point lies there
@@ -2113,6 +2280,7 @@ impl ExpIntegrator {
             &mut self.zh,
             &mut self.s1h,
             &mut self.s2h,
+            &mut self.zst,
         ] {
             *v = vec![0.0; 2 * m];
         }
@@ -2186,6 +2354,7 @@ impl ExpIntegrator {
         let (zr, zi) = self.z.split_at_mut(m);
         dot_rows::<K>(&c.lre[..2 * m * m], &self.y, zr);
         dot_rows::<K>(&c.lim[..2 * m * m], &self.y, zi);
+        self.zst.copy_from_slice(&self.z);
         self.input_at::<S, K>(sys, t);
         Ok(())
     }
@@ -2267,7 +2436,7 @@ impl ExpIntegrator {
         let m2 = 2 * m;
         if !regular {
             let c = &self.states[self.cur];
-            self.scratch.fill::<K>(tau, c, nm, false, self.with_impulse);
+            self.scratch.fill::<K>(tau, c, nm, false);
         }
         // Disjoint borrows of the work buffers, as slices of their exact lengths (no bounds
         // checks or reloads of the vector headers in the loops below).
@@ -2300,8 +2469,6 @@ impl ExpIntegrator {
             with_impulse,
             with_integrals,
             iiz,
-            s1,
-            s2,
             u1s: u1s_acc,
             u2s: u2s_acc,
             zh,
@@ -2390,25 +2557,9 @@ impl ExpIntegrator {
         for (g, b) in gk.iter_mut().zip(bu.iter()) {
             *g += b;
         }
-        let iz = &mut iz[..m2];
-        if *with_integrals {
-            // ∬z over the step (z still holds z₀ here).
-            let iiz = &mut iiz[..m2];
-            let (k0, kg0, kg1, kgm) = (&co.k0[..m2], &co.kg0[..m2], &co.kg1[..m2], &co.kgm[..m2]);
-            if co.quadratic {
-                cmul_sum(iiz, m, [(k0, &*z), (kg0, &*g0), (kg1, &*gk), (kgm, &*gm)]);
-            } else {
-                cmul_sum(iiz, m, [(k0, &*z), (kg0, &*g0), (kg1, &*gk)]);
-            }
-        }
-        if *with_impulse {
-            let (j0, jg0, jg1, jgm) = (&co.j0[..m2], &co.jg0[..m2], &co.jg1[..m2], &co.jgm[..m2]);
-            if co.quadratic {
-                cmul_sum(iz, m, [(j0, &*z), (jg0, &*g0), (jg1, &*gk), (jgm, &*gm)]);
-            } else {
-                cmul_sum(iz, m, [(j0, &*z), (jg0, &*g0), (jg1, &*gk)]);
-            }
-        }
+        // G₁ = ∫g and G₂ = ∬g since the state's entry (in `iz`, `iiz`): ∫z and ∬z follow from
+        // them and z where they are read (`integrals_at`), S₁ = (z − z_s − G₁)/λ.
+        let (g1s, g2s) = (&mut iz[..m2], &mut iiz[..m2]);
         if mid {
             // The midpoint from the same input polynomial, before z and the sums move on.
             debug_assert!(regular);
@@ -2421,16 +2572,28 @@ impl ExpIntegrator {
             weigh4(&mut zh[..m2], m, [&mc.e, &mc.b0, &mc.b1, &mc.bm], v);
             if *with_impulse {
                 let ([w0, w1, wm], [v0, v1, vm], h) = (mc.w, mc.v, mc.h);
-                let (s1h, s1) = (&mut s1h[..m2], &s1[..m2]);
-                weigh4(s1h, m, [&mc.j0, &mc.jb0, &mc.jb1, &mc.jbm], v);
+                let (gq0, gq1, gqm) = (&g0[..m2], &gk[..m2], &gm[..m2]);
                 if *with_integrals {
-                    let s2h = &mut s2h[..m2];
-                    weigh4(s2h, m, [&mc.k0, &mc.kb0, &mc.kb1, &mc.kbm], v);
-                    lanes(m2, [&s2[..m2], s1], [s2h], |[s2, s1], [o]| {
-                        [o + (s2 + h * s1)]
-                    });
+                    K::input_sums_mid(
+                        &mut s1h[..m2],
+                        &mut s2h[..m2],
+                        g1s,
+                        g2s,
+                        gq0,
+                        gq1,
+                        gqm,
+                        [w0, w1, wm],
+                        [v0, v1, vm],
+                        h,
+                    );
+                } else {
+                    lanes(
+                        m2,
+                        [&*g1s, gq0, gq1, gqm],
+                        [&mut s1h[..m2]],
+                        |[a, x0, x1, xm], _| [a + (w0 * x0 + w1 * x1 + wm * xm)],
+                    );
                 }
-                lanes(m2, [s1], [s1h], |[s1], [o]| [o + s1]);
                 lanes(
                     nm,
                     [&u1s_acc[..nm], &u2s_acc[..nm], u0, u1s, um],
@@ -2459,16 +2622,11 @@ impl ExpIntegrator {
             // Accumulate; projected onto J, Q and K only where read (`integrals_at`).
             let (u0, um) = (&u0[..nm], &um[..nm]);
             let (u1acc, u2acc) = (&mut u1s_acc[..nm], &mut u2s_acc[..nm]);
-            let (s1, iz) = (&mut s1[..m2], &iz[..m2]);
             let (w0, w1, wm) = (co.w0, co.w1, co.wm);
+            let (gq0, gq1, gqm) = (&g0[..m2], &gk[..m2], &gm[..m2]);
             if *with_integrals {
-                let (s2, iiz) = (&mut s2[..m2], &iiz[..m2]);
-                for i in 0..m2 {
-                    let a = s1[i];
-                    s2[i] += tau * a + iiz[i];
-                    s1[i] = a + iz[i];
-                }
                 let (v0, v1, vm) = (co.v0, co.v1, co.vm);
+                K::input_sums(g1s, g2s, gq0, gq1, gqm, [w0, w1, wm], [v0, v1, vm], tau);
                 lanes(
                     nm,
                     [u0, u1s, um],
@@ -2481,7 +2639,9 @@ impl ExpIntegrator {
                     },
                 );
             } else {
-                lanes(m2, [iz], [s1], |[iz], [a]| [a + iz]);
+                lanes(m2, [gq0, gq1, gqm], [&mut *g1s], |[x0, x1, xm], [a]| {
+                    [a + (w0 * x0 + w1 * x1 + wm * xm)]
+                });
                 lanes(nm, [u0, u1s, um], [u1acc], |[x0, x1, xm], [a]| {
                     [a + (w0 * x0 + w1 * x1 + wm * xm)]
                 });
@@ -2551,8 +2711,9 @@ impl ExpIntegrator {
         }
         self.qint.fill(0.0);
         self.kint.fill(0.0);
-        self.s1.fill(0.0);
-        self.s2.fill(0.0);
+        self.iz.fill(0.0);
+        self.iiz.fill(0.0);
+        self.zst.copy_from_slice(&self.z);
         self.u1s.fill(0.0);
         self.u2s.fill(0.0);
         self.t_s = t;
@@ -2570,8 +2731,8 @@ impl ExpIntegrator {
     ) {
         let swap = |s: &mut Self| {
             std::mem::swap(&mut s.z, &mut s.zh);
-            std::mem::swap(&mut s.s1, &mut s.s1h);
-            std::mem::swap(&mut s.s2, &mut s.s2h);
+            std::mem::swap(&mut s.iz, &mut s.s1h);
+            std::mem::swap(&mut s.iiz, &mut s.s2h);
             std::mem::swap(&mut s.u1s, &mut s.u1h);
             std::mem::swap(&mut s.u2s, &mut s.u2h);
         };
@@ -2621,6 +2782,25 @@ impl ExpIntegrator {
         let c = &self.states[self.cur];
         let m2 = self.z.len();
         let d = t - self.t_s;
+        {
+            // S₁ = (z − z_s − G₁)/λ, S₂ = (S₁ − D z_s − G₂)/λ (ż = λz + g integrated).
+            let m = m2 / 2;
+            fn half(v: &[f64], m: usize) -> (&[f64], &[f64]) {
+                v[..2 * m].split_at(m)
+            }
+            let (zr, zi) = half(&self.z, m);
+            let (cr, ci) = half(&self.zst, m);
+            let (gr, gi) = half(&self.iz, m);
+            let (mr, mi) = half(&c.ilam, m);
+            let (s1r, s1i) = self.s1[..m2].split_at_mut(m);
+            K::integrals_from_state(s1r, s1i, zr, zi, cr, ci, gr, gi, mr, mi, 1.0);
+            if self.with_integrals {
+                let (s1r, s1i) = half(&self.s1, m);
+                let (gr, gi) = half(&self.iiz, m);
+                let (s2r, s2i) = self.s2[..m2].split_at_mut(m);
+                K::integrals_from_state(s2r, s2i, s1r, s1i, cr, ci, gr, gi, mr, mi, d);
+            }
+        }
         let (s1, s2) = (&self.s1[..m2], &self.s2[..m2]);
         let (ks, fref, t_s) = (&c.k_frozen, &self.fref, self.t_s);
         match fold {
@@ -2644,8 +2824,8 @@ impl ExpIntegrator {
                         qint[q] += oq - q0[q] * d;
                     });
                 }
-                self.s1.fill(0.0);
-                self.s2.fill(0.0);
+                self.iz.fill(0.0);
+                self.iiz.fill(0.0);
                 self.u1s.fill(0.0);
                 self.u2s.fill(0.0);
                 self.t_s = t;
@@ -3063,18 +3243,11 @@ mod tests {
                 assert!((p3 - one / 6.0).norm() < 1e-4);
                 assert!((p4 - one / 24.0).norm() < 1e-4);
             }
-            // φ₅ = (φ₄ − 1/24)/x on both branches of its evaluation.
-            let p5 = phi5(x, p4);
-            if x.norm() > 0.1 {
-                assert!((p5 - (p4 - one / 24.0) / x).norm() < 1e-9);
-            } else {
-                assert!((p5 - one / 120.0).norm() < 1e-4);
-            }
         }
     }
 
-    /// The four-lane series (`Phis4`, used by `StepCoef::fill`) gives the bits of `phis` and
-    /// `phi5` lane by lane, on arguments across the series disc |x| < 1.2.
+    /// The four-lane series (`Phis4`, used by `StepCoef::fill`) gives the bits of `phis` lane
+    /// by lane, on arguments across the series disc |x| < 1.2.
     #[test]
     fn four_lane_phi_series_has_the_bits_of_phis() {
         let mut seed = 0x2545_f491_4f6c_dd1du64;
@@ -3093,12 +3266,10 @@ mod tests {
                 args[l] = v;
                 (x.xr[l], x.xi[l]) = (v.re, v.im);
             }
-            x.series(true);
+            x.series();
             for l in 0..4 {
                 let p = phis(args[l]);
-                let p5 = phi5(args[l], p[4]);
-                for k in 0..6 {
-                    let want = if k < 5 { p[k] } else { p5 };
+                for (k, want) in p.into_iter().enumerate() {
                     assert_eq!(
                         x.p[0][k][l].to_bits(),
                         want.re.to_bits(),
