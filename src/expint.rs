@@ -268,9 +268,8 @@
 //! 53.9 / 53.1 → 52.7 / 51.1 ms), so it is not the next limit. Measured later and not kept
 //! either: stopping at a bitwise fixed point of the iteration (the same bits by construction)
 //! cost +0.9 % on the dataset path (`sim_profile 2 … band constant` minus `1 …`, 7.757e8 →
-//! 7.826e8), because the iteration almost never stalls before its bound; and a stop at 1e-12
-//! instead of 1e-16, −1.3 % there, changes the files and waits for a version that changes them
-//! anyway.
+//! 7.826e8), because the iteration almost never stalls before its bound. A stop at 1e-12
+//! instead of 1e-16 (`NEUMANN_TOL`), −1.3 % there, changes the files and came with 0.14.0.
 //!
 //! A regular step was ≈ 5 700 instructions in 0.8.0 (≈ 4 000 flops: the mesh system, the
 //! predictor, the mesh input and the impulse quadrature, and every second step the outputs),
@@ -563,6 +562,7 @@ fn lanes<const I: usize, const O: usize>(
 /// G₁, G₂ (split complex, 2m numbers) are the integrals of the modal input since the contact
 /// state was entered, so that ∫z and ∬z follow from z where they are read
 /// ([`integrals_from_state`]).
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn input_sums(
     g1: &mut [f64],
@@ -729,6 +729,7 @@ trait Kernels {
     /// out ← a ⊙ b, element by element (all of equal length).
     fn mul(out: &mut [f64], a: &[f64], b: &[f64]);
     /// [`input_sums`].
+    #[allow(clippy::too_many_arguments)]
     fn input_sums(
         g1: &mut [f64],
         g2: &mut [f64],
@@ -754,6 +755,7 @@ trait Kernels {
         h: f64,
     );
     /// [`integrals_from_state`].
+    #[allow(clippy::too_many_arguments)]
     fn integrals_from_state(
         sr: &mut [f64],
         si: &mut [f64],
