@@ -551,136 +551,137 @@ fn lanes<const I: usize, const O: usize>(
     }
 }
 
-/// The modal input sums of a regular step, from the step's input polynomial
-/// (g₀ = g(t), g₁ = g(t + τ), g_m its history value; weights w, v of `StepCoef`):
-///
-/// ```text
-/// G₁ ← G₁ + (w₀ g₀ + w₁ g₁ + w_m g_m)                  ∫ g over the step
-/// G₂ ← G₂ + τ G₁,old + (v₀ g₀ + v₁ g₁ + v_m g_m)      ∬ g, the step's share and G₁'s
-/// ```
-///
-/// G₁, G₂ (split complex, 2m numbers) are the integrals of the modal input since the contact
-/// state was entered, so that ∫z and ∬z follow from z where they are read
-/// ([`integrals_from_state`]).
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn input_sums(
-    g1: &mut [f64],
-    g2: &mut [f64],
-    x0: &[f64],
-    x1: &[f64],
-    xm: &[f64],
-    w: [f64; 3],
-    v: [f64; 3],
-    tau: f64,
-) {
-    let n = g1.len();
-    let (g2, x0, x1, xm) = (&mut g2[..n], &x0[..n], &x1[..n], &xm[..n]);
-    let ([w0, w1, wm], [v0, v1, vm]) = (w, v);
-    for i in 0..n {
-        let a = g1[i];
-        g1[i] = a + (w0 * x0[i] + w1 * x1[i] + wm * xm[i]);
-        g2[i] += tau * a + (v0 * x0[i] + v1 * x1[i] + vm * xm[i]);
-    }
-}
-
-/// The input sums at the middle of a step (`MidCoef`'s weights w, v over τ/2, h = τ/2), from
-/// the sums a₁ = G₁, a₂ = G₂ at its start, without moving them:
-/// o₁ = a₁ + Σ w_k g_k, o₂ = a₂ + h a₁ + Σ v_k g_k (as [`input_sums`]).
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn input_sums_mid(
-    o1: &mut [f64],
-    o2: &mut [f64],
-    a1: &[f64],
-    a2: &[f64],
-    x0: &[f64],
-    x1: &[f64],
-    xm: &[f64],
-    w: [f64; 3],
-    v: [f64; 3],
-    h: f64,
-) {
-    let n = o1.len();
-    let (o2, a1, a2) = (&mut o2[..n], &a1[..n], &a2[..n]);
-    let (x0, x1, xm) = (&x0[..n], &x1[..n], &xm[..n]);
-    let ([w0, w1, wm], [v0, v1, vm]) = (w, v);
-    for i in 0..n {
-        o1[i] = a1[i] + (w0 * x0[i] + w1 * x1[i] + wm * xm[i]);
-        o2[i] = a2[i] + h * a1[i] + (v0 * x0[i] + v1 * x1[i] + vm * xm[i]);
-    }
-}
-
-/// One integral of the modal coordinates from the state itself (split complex, m modes):
-///
-/// ```text
-/// s = (a − e c − G) ⊙ (1/λ)
-/// ```
-///
-/// For ż = λz + g within a contact state entered at t_s with z(t_s) = z_s, integrating gives
-/// λ ∫z = z − z_s − ∫g, so a = z, c = z_s, e = 1, G = G₁ gives S₁ = ∫_{t_s}^t z; and
-/// λ ∬z = ∫z − (t − t_s) z_s − ∬g, so a = S₁, e = t − t_s, G = G₂ gives S₂ (exponential
-/// integrators, Hochbruck & Ostermann 2010, Sec. 2: the φ-function recursion
-/// φ_{k+1}(x) = (φ_k(x) − 1/k!)/x applied to the sums). Units: those of z times s (S₁) or s²
-/// (S₂). 1/λ is the contact state's `ilam`; every elastic mode has |λ| ≥ its ω > 0.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn integrals_from_state(
-    sr: &mut [f64],
-    si: &mut [f64],
-    ar: &[f64],
-    ai: &[f64],
-    cr: &[f64],
-    ci: &[f64],
-    gr: &[f64],
-    gi: &[f64],
-    mr: &[f64],
-    mi: &[f64],
-    e: f64,
-) {
-    let n = sr.len();
-    let si = &mut si[..n];
-    let (ar, ai, cr, ci) = (&ar[..n], &ai[..n], &cr[..n], &ci[..n]);
-    let (gr, gi, mr, mi) = (&gr[..n], &gi[..n], &mr[..n], &mi[..n]);
-    for i in 0..n {
-        let (br, bi) = (ar[i] - e * cr[i] - gr[i], ai[i] - e * ci[i] - gi[i]);
-        sr[i] = br * mr[i] - bi * mi[i];
-        si[i] = br * mi[i] + bi * mr[i];
-    }
-}
-
-/// Defines `$name`, the AVX2 build of `$body`, never inlined. Its output slices are then
-/// direct reference arguments, which LLVM knows disjoint from every input (noalias), so it
-/// vectorises the loop; inlined into the step, where the slices are fields of one struct, it
-/// stays scalar (module doc, "Then (2026-12-25 …)"). Inputs too are direct arguments: passed
-/// as an array of slices they cost 2.7 % more on the dataset path.
-macro_rules! avx2_build {
-    ($name:ident = $body:ident($($arg:ident: $ty:ty),*)) => {
-        /// The AVX2 build of the function of the same name without the suffix.
-        ///
-        /// # Safety
-        /// The CPU must support AVX2.
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
-        #[inline(never)]
+/// Defines `fn $name<K: Kernels>(args)`, an element-wise loop over slices, from its signature
+/// and body written once. On the AVX2 path (`K::AVX2`) it runs the body as a function of its
+/// own, compiled for AVX2 and never inlined, so that its slices are direct reference arguments,
+/// which LLVM knows disjoint (noalias) and vectorises; inlined into the step, where the
+/// buffers are fields of one struct, such loops stay scalar (module doc, "Then (2026-12-25 …)";
+/// the slices passed as an array instead cost 2.7 % more on the dataset path). Both paths run
+/// the same operations per element, so they give the same bits.
+macro_rules! slice_kernel {
+    ($(#[$m:meta])* fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $body:block) => {
+        $(#[$m])*
         #[allow(clippy::too_many_arguments)]
-        unsafe fn $name($($arg: $ty),*) {
-            $body($($arg),*)
+        #[inline(always)]
+        fn $name<K: Kernels>($($arg: $ty),*) {
+            #[inline(always)]
+            fn body($($arg: $ty),*) $body
+            /// # Safety
+            /// The CPU must support AVX2.
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            #[inline(never)]
+            unsafe fn avx2($($arg: $ty),*) {
+                body($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            if K::AVX2 {
+                // SAFETY: `AVX2` is true only for `Avx2`, which runs only on CPUs with AVX2.
+                return unsafe { avx2($($arg),*) };
+            }
+            body($($arg),*)
         }
     };
 }
 
-avx2_build!(input_sums_avx2 = input_sums(
-    g1: &mut [f64], g2: &mut [f64], x0: &[f64], x1: &[f64], xm: &[f64], w: [f64; 3], v: [f64; 3], tau: f64
-));
-avx2_build!(input_sums_mid_avx2 = input_sums_mid(
-    o1: &mut [f64], o2: &mut [f64], a1: &[f64], a2: &[f64], x0: &[f64], x1: &[f64], xm: &[f64], w: [f64; 3],
-    v: [f64; 3], h: f64
-));
-avx2_build!(integrals_from_state_avx2 = integrals_from_state(
-    sr: &mut [f64], si: &mut [f64], ar: &[f64], ai: &[f64], cr: &[f64], ci: &[f64], gr: &[f64], gi: &[f64],
-    mr: &[f64], mi: &[f64], e: f64
-));
+slice_kernel! {
+    /// The modal input sums of a regular step, from the step's input polynomial
+    /// (g₀ = g(t), g₁ = g(t + τ), g_m its history value; weights w, v of `StepCoef`):
+    ///
+    /// ```text
+    /// G₁ ← G₁ + (w₀ g₀ + w₁ g₁ + w_m g_m)                  ∫ g over the step
+    /// G₂ ← G₂ + τ G₁,old + (v₀ g₀ + v₁ g₁ + v_m g_m)      ∬ g, the step's share and G₁'s
+    /// ```
+    ///
+    /// G₁, G₂ (split complex, 2m numbers) are the integrals of the modal input since the
+    /// contact state was entered, so that ∫z and ∬z follow from z where they are read
+    /// ([`integrals_from_state`]).
+    fn input_sums(
+        g1: &mut [f64],
+        g2: &mut [f64],
+        x0: &[f64],
+        x1: &[f64],
+        xm: &[f64],
+        w: [f64; 3],
+        v: [f64; 3],
+        tau: f64,
+    ) {
+        let n = g1.len();
+        let (g2, x0, x1, xm) = (&mut g2[..n], &x0[..n], &x1[..n], &xm[..n]);
+        let ([w0, w1, wm], [v0, v1, vm]) = (w, v);
+        for i in 0..n {
+            let a = g1[i];
+            g1[i] = a + (w0 * x0[i] + w1 * x1[i] + wm * xm[i]);
+            g2[i] += tau * a + (v0 * x0[i] + v1 * x1[i] + vm * xm[i]);
+        }
+    }
+}
+
+slice_kernel! {
+    /// The input sums at the middle of a step (`MidCoef`'s weights w, v over τ/2, h = τ/2),
+    /// from the sums a₁ = G₁, a₂ = G₂ at its start, without moving them:
+    /// o₁ = a₁ + Σ w_k g_k, o₂ = a₂ + h a₁ + Σ v_k g_k (as [`input_sums`]).
+    fn input_sums_mid(
+        o1: &mut [f64],
+        o2: &mut [f64],
+        a1: &[f64],
+        a2: &[f64],
+        x0: &[f64],
+        x1: &[f64],
+        xm: &[f64],
+        w: [f64; 3],
+        v: [f64; 3],
+        h: f64,
+    ) {
+        let n = o1.len();
+        let (o2, a1, a2) = (&mut o2[..n], &a1[..n], &a2[..n]);
+        let (x0, x1, xm) = (&x0[..n], &x1[..n], &xm[..n]);
+        let ([w0, w1, wm], [v0, v1, vm]) = (w, v);
+        for i in 0..n {
+            o1[i] = a1[i] + (w0 * x0[i] + w1 * x1[i] + wm * xm[i]);
+            o2[i] = a2[i] + h * a1[i] + (v0 * x0[i] + v1 * x1[i] + vm * xm[i]);
+        }
+    }
+}
+
+slice_kernel! {
+    /// One integral of the modal coordinates from the state itself (split complex, m modes;
+    /// m = 1/λ split, the contact state's `ilam`):
+    ///
+    /// ```text
+    /// s = (a − e c − G) ⊙ (1/λ)
+    /// ```
+    ///
+    /// For ż = λz + g within a contact state entered at t_s with z(t_s) = z_s, integrating
+    /// gives λ ∫z = z − z_s − ∫g, so a = z, c = z_s, e = 1, G = G₁ gives S₁ = ∫_{t_s}^t z; and
+    /// λ ∬z = ∫z − (t − t_s) z_s − ∬g, so a = S₁, e = t − t_s, G = G₂ gives S₂ (exponential
+    /// integrators, Hochbruck & Ostermann 2010, Sec. 2: the φ-function recursion
+    /// φ_{k+1}(x) = (φ_k(x) − 1/k!)/x applied to the sums). Units: those of z times s (S₁) or
+    /// s² (S₂). Every elastic mode has |λ| ≥ its ω > 0.
+    fn integrals_from_state(
+        sr: &mut [f64],
+        si: &mut [f64],
+        ar: &[f64],
+        ai: &[f64],
+        cr: &[f64],
+        ci: &[f64],
+        gr: &[f64],
+        gi: &[f64],
+        mr: &[f64],
+        mi: &[f64],
+        e: f64,
+    ) {
+        let n = sr.len();
+        let si = &mut si[..n];
+        let (ar, ai, cr, ci) = (&ar[..n], &ai[..n], &cr[..n], &ci[..n]);
+        let (gr, gi, mr, mi) = (&gr[..n], &gi[..n], &mr[..n], &mi[..n]);
+        for i in 0..n {
+            let (br, bi) = (ar[i] - e * cr[i] - gr[i], ai[i] - e * ci[i] - gi[i]);
+            sr[i] = br * mr[i] - bi * mi[i];
+            si[i] = br * mi[i] + bi * mr[i];
+        }
+    }
+}
 
 /// Σ aᵢ bᵢ with four independent partial sums (the compiler keeps the order of a single
 /// floating-point sum, so one accumulator would be latency-bound).
@@ -714,6 +715,9 @@ pub static KERNEL_CHOICE: std::sync::atomic::AtomicU8 = std::sync::atomic::Atomi
 /// (The compiler vectorises [`dot`]'s four partial sums only two at a time: 140 instructions
 /// for a dot product of 40 against 61 with the AVX2 form.)
 trait Kernels {
+    /// Whether these are the AVX2 kernels (then [`slice_kernel!`]'s functions run their AVX2
+    /// build).
+    const AVX2: bool = false;
     /// Σ aᵢ bᵢ exactly as [`dot`].
     fn dot(a: &[f64], b: &[f64]) -> f64;
     /// The four dot products Σ a_r,i bᵢ (r = 0 … 3, every a_r as long as b), each exactly as
@@ -728,47 +732,6 @@ trait Kernels {
     fn axpy4(y: &mut [f64], alpha: [f64; 4], x: [&[f64]; 4]);
     /// out ← a ⊙ b, element by element (all of equal length).
     fn mul(out: &mut [f64], a: &[f64], b: &[f64]);
-    /// [`input_sums`].
-    #[allow(clippy::too_many_arguments)]
-    fn input_sums(
-        g1: &mut [f64],
-        g2: &mut [f64],
-        x0: &[f64],
-        x1: &[f64],
-        xm: &[f64],
-        w: [f64; 3],
-        v: [f64; 3],
-        tau: f64,
-    );
-    /// [`input_sums_mid`].
-    #[allow(clippy::too_many_arguments)]
-    fn input_sums_mid(
-        o1: &mut [f64],
-        o2: &mut [f64],
-        a1: &[f64],
-        a2: &[f64],
-        x0: &[f64],
-        x1: &[f64],
-        xm: &[f64],
-        w: [f64; 3],
-        v: [f64; 3],
-        h: f64,
-    );
-    /// [`integrals_from_state`].
-    #[allow(clippy::too_many_arguments)]
-    fn integrals_from_state(
-        sr: &mut [f64],
-        si: &mut [f64],
-        ar: &[f64],
-        ai: &[f64],
-        cr: &[f64],
-        ci: &[f64],
-        gr: &[f64],
-        gi: &[f64],
-        mr: &[f64],
-        mi: &[f64],
-        e: f64,
-    );
 }
 
 /// Kernels in plain Rust.
@@ -805,53 +768,6 @@ impl Kernels for Portable {
             *o = x * y;
         }
     }
-
-    #[inline(always)]
-    fn input_sums(
-        g1: &mut [f64],
-        g2: &mut [f64],
-        x0: &[f64],
-        x1: &[f64],
-        xm: &[f64],
-        w: [f64; 3],
-        v: [f64; 3],
-        tau: f64,
-    ) {
-        input_sums(g1, g2, x0, x1, xm, w, v, tau)
-    }
-
-    #[inline(always)]
-    fn input_sums_mid(
-        o1: &mut [f64],
-        o2: &mut [f64],
-        a1: &[f64],
-        a2: &[f64],
-        x0: &[f64],
-        x1: &[f64],
-        xm: &[f64],
-        w: [f64; 3],
-        v: [f64; 3],
-        h: f64,
-    ) {
-        input_sums_mid(o1, o2, a1, a2, x0, x1, xm, w, v, h)
-    }
-
-    #[inline(always)]
-    fn integrals_from_state(
-        sr: &mut [f64],
-        si: &mut [f64],
-        ar: &[f64],
-        ai: &[f64],
-        cr: &[f64],
-        ci: &[f64],
-        gr: &[f64],
-        gi: &[f64],
-        mr: &[f64],
-        mi: &[f64],
-        e: f64,
-    ) {
-        integrals_from_state(sr, si, ar, ai, cr, ci, gr, gi, mr, mi, e)
-    }
 }
 
 /// Kernels with AVX2 intrinsics. Only used on the path that [`ExpIntegrator::grid_cpu`] takes
@@ -861,6 +777,8 @@ struct Avx2;
 
 #[cfg(target_arch = "x86_64")]
 impl Kernels for Avx2 {
+    const AVX2: bool = true;
+
     #[inline(always)]
     fn dot(a: &[f64], b: &[f64]) -> f64 {
         // SAFETY: reached only from `grid_avx2`, which runs only on CPUs with AVX2.
@@ -889,56 +807,6 @@ impl Kernels for Avx2 {
     fn mul(out: &mut [f64], a: &[f64], b: &[f64]) {
         // SAFETY: as in `dot`.
         unsafe { mul_avx2(out, a, b) }
-    }
-
-    #[inline(always)]
-    fn input_sums(
-        g1: &mut [f64],
-        g2: &mut [f64],
-        x0: &[f64],
-        x1: &[f64],
-        xm: &[f64],
-        w: [f64; 3],
-        v: [f64; 3],
-        tau: f64,
-    ) {
-        // SAFETY: as in `dot`.
-        unsafe { input_sums_avx2(g1, g2, x0, x1, xm, w, v, tau) }
-    }
-
-    #[inline(always)]
-    fn input_sums_mid(
-        o1: &mut [f64],
-        o2: &mut [f64],
-        a1: &[f64],
-        a2: &[f64],
-        x0: &[f64],
-        x1: &[f64],
-        xm: &[f64],
-        w: [f64; 3],
-        v: [f64; 3],
-        h: f64,
-    ) {
-        // SAFETY: as in `dot`.
-        unsafe { input_sums_mid_avx2(o1, o2, a1, a2, x0, x1, xm, w, v, h) }
-    }
-
-    #[inline(always)]
-    fn integrals_from_state(
-        sr: &mut [f64],
-        si: &mut [f64],
-        ar: &[f64],
-        ai: &[f64],
-        cr: &[f64],
-        ci: &[f64],
-        gr: &[f64],
-        gi: &[f64],
-        mr: &[f64],
-        mi: &[f64],
-        e: f64,
-    ) {
-        // SAFETY: as in `dot`.
-        unsafe { integrals_from_state_avx2(sr, si, ar, ai, cr, ci, gr, gi, mr, mi, e) }
     }
 }
 
@@ -2576,7 +2444,7 @@ impl ExpIntegrator {
                 let ([w0, w1, wm], [v0, v1, vm], h) = (mc.w, mc.v, mc.h);
                 let (gq0, gq1, gqm) = (&g0[..m2], &gk[..m2], &gm[..m2]);
                 if *with_integrals {
-                    K::input_sums_mid(
+                    input_sums_mid::<K>(
                         &mut s1h[..m2],
                         &mut s2h[..m2],
                         g1s,
@@ -2628,7 +2496,7 @@ impl ExpIntegrator {
             let (gq0, gq1, gqm) = (&g0[..m2], &gk[..m2], &gm[..m2]);
             if *with_integrals {
                 let (v0, v1, vm) = (co.v0, co.v1, co.vm);
-                K::input_sums(g1s, g2s, gq0, gq1, gqm, [w0, w1, wm], [v0, v1, vm], tau);
+                input_sums::<K>(g1s, g2s, gq0, gq1, gqm, [w0, w1, wm], [v0, v1, vm], tau);
                 lanes(
                     nm,
                     [u0, u1s, um],
@@ -2795,12 +2663,12 @@ impl ExpIntegrator {
             let (gr, gi) = half(&self.iz, m);
             let (mr, mi) = half(&c.ilam, m);
             let (s1r, s1i) = self.s1[..m2].split_at_mut(m);
-            K::integrals_from_state(s1r, s1i, zr, zi, cr, ci, gr, gi, mr, mi, 1.0);
+            integrals_from_state::<K>(s1r, s1i, zr, zi, cr, ci, gr, gi, mr, mi, 1.0);
             if self.with_integrals {
                 let (s1r, s1i) = half(&self.s1, m);
                 let (gr, gi) = half(&self.iiz, m);
                 let (s2r, s2i) = self.s2[..m2].split_at_mut(m);
-                K::integrals_from_state(s2r, s2i, s1r, s1i, cr, ci, gr, gi, mr, mi, d);
+                integrals_from_state::<K>(s2r, s2i, s1r, s1i, cr, ci, gr, gi, mr, mi, d);
             }
         }
         let (s1, s2) = (&self.s1[..m2], &self.s2[..m2]);
