@@ -2023,15 +2023,14 @@ fn solve_general(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
 pub struct ExpIntegrator {
     states: Vec<Contact>,
     cur: usize,
-    /// Modal coordinates z, the step's predictor z*, the inputs g(t), g(t − τ), g(t + τ), the
-    /// mesh part of g(t + τ) and ∫z over the step: split complex vectors of m ([`split`]).
+    /// Modal coordinates z, the step's predictor z*, the inputs g(t), g(t − τ), g(t + τ) and
+    /// the mesh part of g(t + τ): split complex vectors of m ([`split`]).
     z: Vec<f64>,
     zs: Vec<f64>,
     g0: Vec<f64>,
     gm: Vec<f64>,
     gk: Vec<f64>,
     bu: Vec<f64>,
-    iz: Vec<f64>,
     u0: Vec<f64>,
     u1: Vec<f64>,
     um: Vec<f64>,
@@ -2064,27 +2063,29 @@ pub struct ExpIntegrator {
     with_integrals: bool,
     qint: Vec<f64>,
     q0: Vec<f64>,
-    /// With the integrals also the impulse integrals K_j = ∫ (J_j − F_ref,j t) dt (nm), their
-    /// reference forces F_ref ([`Integrator::select_integrals`]) and the work vector ∬z.
+    /// With the integrals also the impulse integrals K_j = ∫ (J_j − F_ref,j t) dt (nm) and
+    /// their reference forces F_ref ([`Integrator::select_integrals`]).
     kint: Vec<f64>,
     fref: Vec<f64>,
-    iiz: Vec<f64>,
     /// `impulse`, `qint` and `kint` hold J, Q and K at the entry time t_s of the current
-    /// contact state; since then the modal sums S₁ = Σ ∫z and S₂ = Σ (τ S₁ + ∬z) over the
-    /// steps (split, m) and the per-mesh sums U₁ = Σ ∫u, U₂ = Σ (τ U₁ + ∬u) accumulate, and
-    /// [`ExpIntegrator::integrals_at`] projects them only where they are read (grid points,
-    /// contact changes) instead of every step.
+    /// contact state; since then the modal input integrals G₁ = ∫g and G₂ = ∬g (`g1s`, `g2s`,
+    /// split, m) and the per-mesh sums U₁ = Σ ∫u, U₂ = Σ (τ U₁ + ∬u) accumulate over the
+    /// steps, and [`ExpIntegrator::integrals_at`] turns them into S₁ = ∫z, S₂ = ∬z (`s1`, `s2`,
+    /// module doc) and projects those only where they are read (grid points, contact changes)
+    /// instead of every step.
+    g1s: Vec<f64>,
+    g2s: Vec<f64>,
     s1: Vec<f64>,
     s2: Vec<f64>,
-    /// z at t_s (the state's entry), for S₁ and S₂ from G₁, G₂ (`iz`, `iiz`).
+    /// z at t_s (the state's entry), for S₁ and S₂ from G₁, G₂.
     zst: Vec<f64>,
     u1s: Vec<f64>,
     u2s: Vec<f64>,
-    /// z, S₁, S₂, U₁ and U₂ at the middle of the last step, when a grid point lies there
+    /// z, G₁, G₂, U₁ and U₂ at the middle of the last step, when a grid point lies there
     /// ([`MidCoef`]); [`ExpIntegrator::emit_mid`] reports them.
     zh: Vec<f64>,
-    s1h: Vec<f64>,
-    s2h: Vec<f64>,
+    g1h: Vec<f64>,
+    g2h: Vec<f64>,
     u1h: Vec<f64>,
     u2h: Vec<f64>,
     t_s: f64,
@@ -2142,14 +2143,14 @@ impl ExpIntegrator {
             &mut self.gm,
             &mut self.gk,
             &mut self.bu,
-            &mut self.iz,
+            &mut self.g1s,
             &mut self.y,
             &mut self.gs0,
             &mut self.gsp,
             &mut self.gse,
             &mut self.zh,
-            &mut self.s1h,
-            &mut self.s2h,
+            &mut self.g1h,
+            &mut self.g2h,
             &mut self.zst,
         ] {
             *v = vec![0.0; 2 * m];
@@ -2180,7 +2181,7 @@ impl ExpIntegrator {
         self.q0 = vec![0.0; n];
         self.kint = vec![0.0; nm];
         // `fref` is the caller's (select_integrals): its length is checked against nm below.
-        self.iiz = vec![0.0; 2 * m];
+        self.g2s = vec![0.0; 2 * m];
         self.s1 = vec![0.0; 2 * m];
         self.s2 = vec![0.0; 2 * m];
         self.u1s = vec![0.0; nm];
@@ -2319,7 +2320,7 @@ impl ExpIntegrator {
             gm: gmv,
             gk: gkv,
             bu,
-            iz,
+            g1s,
             u0,
             u1,
             um,
@@ -2338,12 +2339,12 @@ impl ExpIntegrator {
             dt_speed,
             with_impulse,
             with_integrals,
-            iiz,
+            g2s,
             u1s: u1s_acc,
             u2s: u2s_acc,
             zh,
-            s1h,
-            s2h,
+            g1h,
+            g2h,
             u1h,
             u2h,
             scratch,
@@ -2427,9 +2428,9 @@ impl ExpIntegrator {
         for (g, b) in gk.iter_mut().zip(bu.iter()) {
             *g += b;
         }
-        // G₁ = ∫g and G₂ = ∬g since the state's entry (in `iz`, `iiz`): ∫z and ∬z follow from
+        // G₁ = ∫g and G₂ = ∬g since the state's entry (in `g1s`, `g2s`): ∫z and ∬z follow from
         // them and z where they are read (`integrals_at`), S₁ = (z − z_s − G₁)/λ.
-        let (g1s, g2s) = (&mut iz[..m2], &mut iiz[..m2]);
+        let (g1s, g2s) = (&mut g1s[..m2], &mut g2s[..m2]);
         if mid {
             // The midpoint from the same input polynomial, before z and the sums move on.
             debug_assert!(regular);
@@ -2445,8 +2446,8 @@ impl ExpIntegrator {
                 let (gq0, gq1, gqm) = (&g0[..m2], &gk[..m2], &gm[..m2]);
                 if *with_integrals {
                     input_sums_mid::<K>(
-                        &mut s1h[..m2],
-                        &mut s2h[..m2],
+                        &mut g1h[..m2],
+                        &mut g2h[..m2],
                         g1s,
                         g2s,
                         gq0,
@@ -2460,7 +2461,7 @@ impl ExpIntegrator {
                     lanes(
                         m2,
                         [&*g1s, gq0, gq1, gqm],
-                        [&mut s1h[..m2]],
+                        [&mut g1h[..m2]],
                         |[a, x0, x1, xm], _| [a + (w0 * x0 + w1 * x1 + wm * xm)],
                     );
                 }
@@ -2581,8 +2582,8 @@ impl ExpIntegrator {
         }
         self.qint.fill(0.0);
         self.kint.fill(0.0);
-        self.iz.fill(0.0);
-        self.iiz.fill(0.0);
+        self.g1s.fill(0.0);
+        self.g2s.fill(0.0);
         self.zst.copy_from_slice(&self.z);
         self.u1s.fill(0.0);
         self.u2s.fill(0.0);
@@ -2601,8 +2602,8 @@ impl ExpIntegrator {
     ) {
         let swap = |s: &mut Self| {
             std::mem::swap(&mut s.z, &mut s.zh);
-            std::mem::swap(&mut s.iz, &mut s.s1h);
-            std::mem::swap(&mut s.iiz, &mut s.s2h);
+            std::mem::swap(&mut s.g1s, &mut s.g1h);
+            std::mem::swap(&mut s.g2s, &mut s.g2h);
             std::mem::swap(&mut s.u1s, &mut s.u1h);
             std::mem::swap(&mut s.u2s, &mut s.u2h);
         };
@@ -2660,13 +2661,13 @@ impl ExpIntegrator {
             }
             let (zr, zi) = half(&self.z, m);
             let (cr, ci) = half(&self.zst, m);
-            let (gr, gi) = half(&self.iz, m);
+            let (gr, gi) = half(&self.g1s, m);
             let (mr, mi) = half(&c.ilam, m);
             let (s1r, s1i) = self.s1[..m2].split_at_mut(m);
             integrals_from_state::<K>(s1r, s1i, zr, zi, cr, ci, gr, gi, mr, mi, 1.0);
             if self.with_integrals {
                 let (s1r, s1i) = half(&self.s1, m);
-                let (gr, gi) = half(&self.iiz, m);
+                let (gr, gi) = half(&self.g2s, m);
                 let (s2r, s2i) = self.s2[..m2].split_at_mut(m);
                 integrals_from_state::<K>(s2r, s2i, s1r, s1i, cr, ci, gr, gi, mr, mi, d);
             }
@@ -2694,8 +2695,8 @@ impl ExpIntegrator {
                         qint[q] += oq - q0[q] * d;
                     });
                 }
-                self.iz.fill(0.0);
-                self.iiz.fill(0.0);
+                self.g1s.fill(0.0);
+                self.g2s.fill(0.0);
                 self.u1s.fill(0.0);
                 self.u2s.fill(0.0);
                 self.t_s = t;
