@@ -1087,10 +1087,8 @@ fn weight_parts(quadratic: bool, a: f64, b: f64, c: f64, s: f64) -> [f64; 3] {
 /// contact state). With ∫₀^τ e^{(τ−s)λ} sᵏ ds = k! τ^{k+1} φ_{k+1}(τλ):
 ///
 /// ```text
-/// linear:    z₁ = e z₀ + τ(φ₁ − φ₂) g₀ + τ φ₂ g₁
-///            ∫z = τφ₁ z₀ + τ²(φ₂ − φ₃) g₀ + τ² φ₃ g₁,          ∫u ≈ τ (u₀ + u₁)/2
+/// linear:    z₁ = e z₀ + τ(φ₁ − φ₂) g₀ + τ φ₂ g₁,                 ∫u ≈ τ (u₀ + u₁)/2
 /// quadratic: z₁ = e z₀ + τ(φ₁ − 2φ₃) g₀ + τ(φ₂/2 + φ₃) g₁ + τ(φ₃ − φ₂/2) g₋
-///            ∫z = τφ₁ z₀ + τ²(φ₂ − 2φ₄) g₀ + τ²(φ₃/2 + φ₄) g₁ + τ²(φ₄ − φ₃/2) g₋
 ///            ∫u ≈ τ (5 u₁ + 8 u₀ − u₋)/12
 /// ```
 ///
@@ -1286,7 +1284,7 @@ impl Phis4 {
 }
 
 /// out = Σ_k w_k ⊙ v_k over the four (weight, vector) pairs, split vectors of m complex numbers
-/// ([`cmul_sum`]): one of the three weight sets of [`MidCoef`] on (z₀, g₀, g₁, g₋).
+/// ([`cmul_sum`]): the state weights of [`MidCoef`] on (z₀, g₀, g₁, g₋).
 #[inline(always)]
 fn weigh4(out: &mut [f64], m: usize, w: [&[f64]; 4], v: [&[f64]; 4]) {
     let m2 = 2 * m;
@@ -1302,23 +1300,26 @@ fn weigh4(out: &mut [f64], m: usize, w: [&[f64]; 4], v: [&[f64]; 4]) {
     );
 }
 
-/// Dense-output coefficients at the middle of a regular step: the state, ∫z and ∬z at
-/// h = τ/2 from the same input polynomial as the step ([`StepCoef`]), so that a grid point that
-/// falls there (an output spacing of 1.5 steps, [`MAX_STEP_S`]) costs no step of its own.
+/// Dense-output coefficients at the middle of a regular step: the state at h = τ/2 from the
+/// same input polynomial as the step ([`StepCoef`]), and the integrals of that polynomial over
+/// [0, h], so that a grid point that falls there (an output spacing of 1.5 steps,
+/// [`MAX_STEP_S`]) costs no step of its own (∫z and ∬z there follow from z(h) and the input
+/// sums, [`integrals_from_state`]).
 ///
-/// With ∫₀ʰ e^{(h−s)λ} sᵏ ds = k! h^{k+1} φ_{k+1}(hλ) (and one φ index more per integration,
-/// φ_k of hλ), the quadratic input g(s) = g₀ + s (g₁ − g₋)/(2τ) + s² (g₁ − 2g₀ + g₋)/(2τ²)
-/// gives, for X_k = I_k (state), J_k (∫z), L_k (∬z):
+/// With ∫₀ʰ e^{(h−s)λ} sᵏ ds = k! h^{k+1} φ_{k+1}(hλ), the quadratic input
+/// g(s) = g₀ + s (g₁ − g₋)/(2τ) + s² (g₁ − 2g₀ + g₋)/(2τ²) gives, for X_k = I_k (state) and, at
+/// λ = 0, J_k (one integration more):
 ///
 /// ```text
-/// I_k = k! h^{k+1} φ_{k+1},   J_k = k! h^{k+2} φ_{k+2},   L_k = k! h^{k+3} φ_{k+3}
-/// z(h) = φ₀ z₀ + w₀(I) g₀ + w₁(I) g₁ + w₋(I) g₋,   ∫₀ʰz = h φ₁ z₀ + w(J) · g,   ∬₀ʰz = h² φ₂ z₀ + w(L) · g
+/// I_k = k! h^{k+1} φ_{k+1},   J_k = k! h^{k+2} φ_{k+2}
+/// z(h) = φ₀ z₀ + w₀(I) g₀ + w₁(I) g₁ + w₋(I) g₋
 /// quadratic: w₀ = X₀ − X₂/τ²,  w₁ = X₁/(2τ) + X₂/(2τ²),  w₋ = X₂/(2τ²) − X₁/(2τ)
 /// linear:    w₀ = X₀ − X₁/τ,   w₁ = X₁/τ,                w₋ = 0
 /// ```
 ///
-/// and the scalar quadratures of u the same weights at λ = 0 (quadratic, h = τ/2:
-/// ∫₀ʰu = τ (22 u₀ + 4 u₁ − 2 u₋)/48). At h = τ these are the step's own coefficients.
+/// The real weights w(I), w(J) at λ = 0 integrate u and g once and twice over [0, h]
+/// (quadratic, h = τ/2: ∫₀ʰu = τ (22 u₀ + 4 u₁ − 2 u₋)/48). At h = τ these are the step's own
+/// coefficients.
 #[derive(Debug, Clone, Default)]
 struct MidCoef {
     /// Weights of z₀, g₀, g₁, g₋ in z(h) (split, m each).
