@@ -1836,17 +1836,21 @@ fn cached_contact(md: &ModalModel, fp: u64, key: &[u16], kf: &[f64], h: f64) -> 
 }
 
 /// Largest row-sum norm ‖G diag(Δk)‖∞ for which [`solve_neumann`] sums the series (at most
-/// 10 terms to reach [`NEUMANN_TOL`]); above it the mesh system is eliminated ([`solve_dense`]).
+/// 7 terms to reach [`NEUMANN_TOL`]); above it the mesh system is eliminated ([`solve_dense`]).
 const NEUMANN_MAX_NORM: f64 = 0.05;
 
-/// Where [`solve_neumann`] stops: a truncation error of at most 1e-12 ‖x‖∞ in the mesh
-/// deflections, 1e-9 of the integrator's own in-band error (≈ 1e-3) and 1e-5 of the float32
-/// resolution of every stored series. Until gearsynth 0.13.0 it was 1e-16 (elimination's
-/// answer to rounding), which took more matrix–vector products a step (6.4 on average on
-/// benchmark-v1; the count at 1e-12 was not measured) for digits no output keeps: the dataset
-/// path's instructions fell by 1.3 % (callgrind, `sim_profile 2 … band constant` minus `1 …`,
-/// 7.757e8 → 7.657e8 with this module's other changes of the same commit).
-const NEUMANN_TOL: f64 = 1e-12;
+/// Where [`solve_neumann`] stops: a truncation error of at most 1e-9 ‖x‖∞ in the mesh
+/// deflections. It is a tolerance of the implicit mesh solve, like a Newton tolerance: the
+/// mesh force it perturbs, u = s − Δk δ, moves by at most (Δk/k) · 1e-9 ≲ 1e-10 of itself,
+/// 1e-6 of the integrator's own in-band error (≈ 1e-3) and below the float32 resolution
+/// (6e-8) of every stored series. Until gearsynth 0.13.0 it was 1e-16 (elimination's answer
+/// to rounding; 6.4 matrix–vector products a step on average on benchmark-v1), in 0.14.0 1e-12:
+/// the dataset path's instructions fell by 1.3 % at 1e-12 (callgrind, `sim_profile 2 … band
+/// constant` minus `1 …`, 7.757e8 → 7.657e8 with this module's other changes of the same
+/// commit) and by another 1.8 % at 1e-9 (gearsynth 0.15.0, 6.532e8 → 6.417e8; 1e-10 gave
+/// 6.458e8), with ‖G diag(Δk)‖∞ of 1e-3 to 1e-2 in most steps (see [`solve_dense`]) one or
+/// two products fewer. The accuracy contract's nine cases did not move in their three digits.
+const NEUMANN_TOL: f64 = 1e-9;
 
 /// Solve the mesh system (I + A) δ = x, A = G diag(Δk), by its Neumann series
 /// δ = Σ_{i≥0} (−A)ⁱ x, summed as the fixed-point iteration δ ← x − A δ from δ = x.
