@@ -34,7 +34,12 @@
 //! solved implicitly, an nm × nm linear system in the nm mesh deflections δ_j = w_jᵀη
 //! (nm = 2N meshes). The speed terms are small (Ω h ≈ 10⁻⁴) and taken explicitly: evaluated
 //! from z every [`SPEED_STRIDE`] = 4 lattice points (30 kHz at the 1/120 000 s step) and at every
-//! contact change, and linearly extrapolated from the last two evaluations in between. Their
+//! contact change, and linearly extrapolated from the last two evaluations in between. G and
+//! K_Ω act only on the 2(N + 3) translational DOFs of the members, so the terms go through
+//! those: their displacements and velocities from z, the physical speed forces on them, and
+//! their input L₊,η̇ Φᵀ f (`Contact::sp`; since 0.15, −30 % of the products of the modal
+//! form Ĝ η̇, K̂_Ω η, −2.3 % of the instructions of a +200 rpm ramp on the dataset path:
+//! 7.832e8 → 7.649e8 with `sim_profile 2 … band ramp` minus `1 …`). Their
 //! share of the response is of order 2(Ω − Ω_r)/ω ≈ 10⁻³ for a 1 kHz mode. Sampling them at
 //! half the step rate (gearsynth 0.11 to 0.13) changed the accuracy contract's ramp and
 //! fluctuation cases by ≤ 1e-5 (+200 rpm ramp waveform 3.42e-4 → 3.43e-4, ±50 rpm fluctuation
@@ -343,7 +348,7 @@ type C64 = Complex<f64>;
 /// 1/160 000 s, two steps per grid spacing.
 pub const MAX_STEP_S: f64 = 1.0 / 120_000.0;
 
-/// Lattice points between evaluations of the speed terms (`rg`, `rk` and `lvre`, `lvim` of
+/// Lattice points between evaluations of the speed terms (`sp`, `ltre` and `ltim` of
 /// `Contact`): 4, i.e. at 30 kHz with the 1/120 000 s step; in between they are linearly
 /// extrapolated from the last two evaluations (module doc). 2 until gearsynth 0.13.
 pub const SPEED_STRIDE: i64 = 4;
@@ -376,6 +381,10 @@ pub struct ModalModel {
     pub gyro: Vec<f64>,
     /// K̂_Ω = Φᵀ K_Ω Φ (m × m), symmetric.
     pub centripetal: Vec<f64>,
+    /// The translational DOF pairs (x, y, mass m in kg) of every member, the only DOFs that
+    /// G and K_Ω act on (G = 2m [[0, −1], [1, 0]] and K_Ω = m I₂ on each pair): the speed
+    /// terms are computed through these 2(N + 3) DOFs instead of the m modes (`Contact::sp`).
+    pub pairs: Vec<(usize, usize, f64)>,
     /// h_vib = Σ_i hvib_i η_i: vibratory mesh coordinate (mesh cycles).
     pub hvib: Vec<f64>,
     /// Reference carrier speed Ω_r (rad/s) of the frozen gyroscopic and centripetal terms.
@@ -1049,6 +1058,19 @@ unsafe fn mul_avx2(out: &mut [f64], a: &[f64], b: &[f64]) {
 
 /// Rows of m complex numbers c (c holds whole rows) stored so that Re(c · z) is one real
 /// [`dot`] with a split z: each row as [Re c₀ … Re c_{m−1}, −Im c₀ … −Im c_{m−1}].
+/// Speed forces over mass of the translational pairs from their displacements q_T and
+/// velocities q̇_T (x, y per pair): f_x/m = 2 Δω q̇_y + Δω² q_x, f_y/m = −2 Δω q̇_x + Δω² q_y,
+/// i.e. f = −(Ω − Ω_r) G q̇ + (Ω² − Ω_r²) K_Ω q with G = 2m [[0, −1], [1, 0]] and K_Ω = m I₂
+/// on each pair (Δω = Ω − Ω_r, Δω² = Ω² − Ω_r²; Lin & Parker 1999, rotating carrier frame).
+#[inline(always)]
+fn speed_forces(dw: f64, dw2: f64, qt: &[f64], qdt: &[f64], f: &mut [f64]) {
+    for p in 0..f.len() / 2 {
+        let (x, y) = (2 * p, 2 * p + 1);
+        f[x] = 2.0 * dw * qdt[y] + dw2 * qt[x];
+        f[y] = -2.0 * dw * qdt[x] + dw2 * qt[y];
+    }
+}
+
 fn re_rows(c: &[C64], m: usize) -> Vec<f64> {
     c.chunks_exact(m)
         .flat_map(|row| row.iter().map(|v| v.re).chain(row.iter().map(|v| -v.im)))
@@ -1401,14 +1423,18 @@ struct Contact {
     vyr: Vec<f64>,
     /// L₊,η̇ ĝ (split, m).
     bt: Vec<f64>,
-    /// Re and Im of L₊,η̇ (m × m each), for the speed terms.
-    lvre: Vec<f64>,
-    lvim: Vec<f64>,
-    /// Rows of Ĝ η̇ and K̂_Ω η as functions of the split z (m × 2m each, [`re_rows`] form):
-    /// the speed terms are r_i = −(Ω − Ω_r) dot(rg_i, z) + (Ω² − Ω_r²) dot(rk_i, z). Empty at
-    /// constant speed.
-    rg: Vec<f64>,
-    rk: Vec<f64>,
+    /// The speed terms through the translational DOF pairs of [`ModalModel::pairs`]
+    /// (nt = 2 · pairs): rows of q_T and then q̇_T, the pairs' displacements and velocities
+    /// (x, y per pair), as functions of the split z (2 nt × 2m, [`re_rows`] form). Their input
+    /// is L₊,η̇ Φᵀ f with the physical speed forces f = −(Ω − Ω_r) G q̇ + (Ω² − Ω_r²) K_Ω q,
+    /// on a pair f_x = m (2 Δω q̇_y + Δω² q_x), f_y = m (−2 Δω q̇_x + Δω² q_y); `ltre`,
+    /// `ltim` are Re and Im of L₊,η̇ Φ_Tᵀ diag(m) (m × nt each), so that the input is
+    /// lt · f/m. The same as the modal form r = −(Ω − Ω_r) Ĝ η̇ + (Ω² − Ω_r²) K̂_Ω η
+    /// followed by L₊,η̇ r, in 2 nt · 2m + 2 m · nt instead of 2 m · 2m + 2 m · m products
+    /// (1 680 instead of 2 400 for four planets). Empty at constant speed.
+    sp: Vec<f64>,
+    ltre: Vec<f64>,
+    ltim: Vec<f64>,
     /// Output rows for real dot products with the split z ([`re_rows`]):
     /// C_z = 2 W V₊,η (nm × m), δ = Re(C_z z); ch = 2 hvibᵀ V₊,η (m), h_vib = Re(ch · z);
     /// oq, ov = 2 Φ V₊,η and 2 Φ V₊,η̇ (n × m), q = Re(oq z), q̇ = Re(ov z).
@@ -1708,10 +1734,9 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
         lim: l.iter().map(|v| v.im).collect(),
         vyr: re_rows(&vy, m),
         bt: split(&bt),
-        lvre: lv.iter().map(|v| v.re).collect(),
-        lvim: lv.iter().map(|v| v.im).collect(),
-        rg: Vec::new(),
-        rk: Vec::new(),
+        sp: Vec::new(),
+        ltre: Vec::new(),
+        ltim: Vec::new(),
         czr: re_rows(&cz, m),
         chr: re_rows(&ch, m),
         oqr: re_rows(&oq, m),
@@ -1724,21 +1749,31 @@ fn build_contact(md: &ModalModel, key: &[u16], kf: &[f64], h: f64) -> Result<Con
         mid_quad: MidCoef::default(),
     };
     if !md.constant_speed {
-        // η = rows 0..m of vyr, η̇ rows m..2m.
-        let (eta, deta) = c.vyr.split_at(m * 2 * m);
-        let mut rg = vec![0.0; m * 2 * m];
-        let mut rk = vec![0.0; m * 2 * m];
+        // Rows of q_T, then q̇_T: the pairs' rows of oq and ov.
+        let dofs: Vec<usize> = md.pairs.iter().flat_map(|&(x, y, _)| [x, y]).collect();
+        let nt = dofs.len();
+        let rows = |o: &[C64]| -> Vec<C64> {
+            dofs.iter()
+                .flat_map(|&d| o[d * m..(d + 1) * m].iter().copied())
+                .collect()
+        };
+        let mut sp = re_rows(&rows(&oq), m);
+        sp.extend(re_rows(&rows(&ov), m));
+        c.sp = sp;
+        // L₊,η̇ Φ_Tᵀ diag(m).
+        let mass: Vec<f64> = md.pairs.iter().flat_map(|&(_, _, w)| [w, w]).collect();
+        let mut lt = vec![C64::new(0.0, 0.0); m * nt];
         for i in 0..m {
-            for k in 0..m {
-                let (g, kc) = (md.gyro[i * m + k], md.centripetal[i * m + k]);
-                for col in 0..2 * m {
-                    rg[i * 2 * m + col] += g * deta[k * 2 * m + col];
-                    rk[i * 2 * m + col] += kc * eta[k * 2 * m + col];
+            for (t, &d) in dofs.iter().enumerate() {
+                let mut acc = C64::new(0.0, 0.0);
+                for k in 0..m {
+                    acc += lv[i * m + k] * md.phi[d * m + k];
                 }
+                lt[i * nt + t] = acc * mass[t];
             }
         }
-        c.rg = rg;
-        c.rk = rk;
+        c.ltre = lt.iter().map(|v| v.re).collect();
+        c.ltim = lt.iter().map(|v| v.im).collect();
     }
     let mut reg = StepCoef::sized(m, nm);
     reg.fill::<Portable>(h, &c, nm, false);
@@ -1793,6 +1828,9 @@ fn fingerprint(md: &ModalModel) -> u64 {
         for x in v.iter() {
             x.to_bits().hash(&mut h);
         }
+    }
+    for &(x, y, w) in &md.pairs {
+        (x, y, w.to_bits()).hash(&mut h);
     }
     md.omega_ref.to_bits().hash(&mut h);
     h.finish()
@@ -2046,14 +2084,16 @@ pub struct ExpIntegrator {
     delta: Vec<f64>,
     amat: Vec<f64>,
     y: Vec<f64>,
-    /// Work vectors of max(m, nm) for rows of dot products ([`dot_rows`]).
+    /// Work vector of nm for rows of dot products ([`dot_rows`]).
     wa: Vec<f64>,
-    wb: Vec<f64>,
-    /// Speed terms r at the last two times they were evaluated, t_e and t_e − Δ_e (m, module
-    /// doc): every [`SPEED_STRIDE`]-th lattice point and every contact change.
+    /// Speed forces f/m of the translational pairs (`Contact::sp`) at the last two times
+    /// they were evaluated, t_e and t_e − Δ_e (nt, module doc): every [`SPEED_STRIDE`]-th
+    /// lattice point and every contact change.
     r: Vec<f64>,
     r_prev: Vec<f64>,
-    /// Their part of the input, L₊,η̇ r, at t_e and t_e − Δ_e, and extrapolated to the end of
+    /// q_T and q̇_T of the pairs at t_e (2 nt).
+    sq: Vec<f64>,
+    /// Their part of the input, L₊,η̇ Φᵀ f, at t_e and t_e − Δ_e, and extrapolated to the end of
     /// the current step (split, m).
     gs0: Vec<f64>,
     gsp: Vec<f64>,
@@ -2177,10 +2217,11 @@ impl ExpIntegrator {
             *v = vec![0.0; nm];
         }
         self.amat = vec![0.0; nm * nm];
-        self.wa = vec![0.0; m.max(nm)];
-        self.wb = vec![0.0; m.max(nm)];
-        self.r = vec![0.0; m];
-        self.r_prev = vec![0.0; m];
+        self.wa = vec![0.0; nm];
+        let nt = 2 * md.pairs.len();
+        self.r = vec![0.0; nt];
+        self.r_prev = vec![0.0; nt];
+        self.sq = vec![0.0; 2 * nt];
         self.yout = vec![0.0; 3 * n + 2 * nm];
         self.qint = vec![0.0; n];
         self.q0 = vec![0.0; n];
@@ -2255,13 +2296,14 @@ impl ExpIntegrator {
         }
         if !constant {
             // The speed part in this state's coordinates, now and one step back.
-            let (lvre, lvim) = (&c.lvre[..m * m], &c.lvim[..m * m]);
+            let nt = self.r.len();
+            let (ltre, ltim) = (&c.ltre[..m * nt], &c.ltim[..m * nt]);
             let (g0r, g0i) = self.gs0.split_at_mut(m);
-            dot_rows::<K>(lvre, &self.r, g0r);
-            dot_rows::<K>(lvim, &self.r, g0i);
+            dot_rows::<K>(ltre, &self.r, g0r);
+            dot_rows::<K>(ltim, &self.r, g0i);
             let (gpr, gpi) = self.gsp.split_at_mut(m);
-            dot_rows::<K>(lvre, &self.r_prev, gpr);
-            dot_rows::<K>(lvim, &self.r_prev, gpi);
+            dot_rows::<K>(ltre, &self.r_prev, gpr);
+            dot_rows::<K>(ltim, &self.r_prev, gpi);
             for (g, v) in self.g0.iter_mut().zip(&self.gs0) {
                 *g += v;
             }
@@ -2269,18 +2311,22 @@ impl ExpIntegrator {
         axpy_cols::<K>(&mut self.g0, &self.u0[..nm], &c.bmc[..2 * m * nm]);
     }
 
-    /// Speed terms r = −(Ω − Ω_r) Ĝ η̇ + (Ω² − Ω_r²) K̂_Ω η at t from y, into `self.r`.
+    /// Speed forces f/m of the translational pairs (`Contact::sp`) at t from y (q = Φ η,
+    /// q̇ = Φ η̇), into `self.r`.
     #[inline(always)]
     fn speed_terms<K: Kernels>(&mut self, md: &ModalModel, om: f64) {
         let m = md.modes;
         let (eta, deta) = self.y.split_at(m);
-        let dw = om - md.omega_ref;
-        let dw2 = om * om - md.omega_ref * md.omega_ref;
-        for i in 0..m {
-            let row = i * m..(i + 1) * m;
-            self.r[i] =
-                -dw * K::dot(&md.gyro[row.clone()], deta) + dw2 * K::dot(&md.centripetal[row], eta);
+        let nt = self.r.len();
+        let (qt, qdt) = self.sq.split_at_mut(nt);
+        for (p, &(x, y, _)) in md.pairs.iter().enumerate() {
+            for (t, d) in [(2 * p, x), (2 * p + 1, y)] {
+                let row = &md.phi[d * m..(d + 1) * m];
+                qt[t] = K::dot(row, eta);
+                qdt[t] = K::dot(row, deta);
+            }
         }
+        speed_forces(om - md.omega_ref, om * om - md.omega_ref * md.omega_ref, qt, qdt, &mut self.r);
     }
 
     /// y = Re(2 V₊ z) of the current state.
@@ -2337,6 +2383,7 @@ impl ExpIntegrator {
             amat,
             r,
             r_prev,
+            sq,
             gs0,
             gsp,
             gse,
@@ -2354,8 +2401,6 @@ impl ExpIntegrator {
             u2h,
             scratch,
             hist,
-            wa,
-            wb,
             ..
         } = self;
         let c = &states[*cur];
@@ -2539,17 +2584,17 @@ impl ExpIntegrator {
             let dw = om - md.omega_ref;
             let dw2 = om * om - md.omega_ref * md.omega_ref;
             std::mem::swap(r_prev, r);
-            let (r, z) = (&mut r[..m], &z[..m2]);
-            let (gz, kz) = (&mut wa[..m], &mut wb[..m]);
-            dot_rows::<K>(&c.rg[..m * m2], z, gz);
-            dot_rows::<K>(&c.rk[..m * m2], z, kz);
-            lanes(m, [&*gz, &*kz], [r], |[g, k], _| [-dw * g + dw2 * k]);
-            // gs₋ ← gs₀, gs₀ ← L₊,η̇ r(t1); g(t1) += gs₀ − gs_extrapolated.
+            let nt = r.len();
+            let (sq, z) = (&mut sq[..2 * nt], &z[..m2]);
+            dot_rows::<K>(&c.sp[..2 * nt * m2], z, sq);
+            let (qt, qdt) = sq.split_at(nt);
+            speed_forces(dw, dw2, qt, qdt, r);
+            // gs₋ ← gs₀, gs₀ ← L₊,η̇ Φᵀ f(t1); g(t1) += gs₀ − gs_extrapolated.
             std::mem::swap(gsp, gs0);
             let (gs0, gse, g0) = (&mut gs0[..m2], &gse[..m2], &mut g0v[..m2]);
             let (g0r, g0i) = gs0.split_at_mut(m);
-            dot_rows::<K>(&c.lvre[..m * m], r, g0r);
-            dot_rows::<K>(&c.lvim[..m * m], r, g0i);
+            dot_rows::<K>(&c.ltre[..m * nt], r, g0r);
+            dot_rows::<K>(&c.ltim[..m * nt], r, g0i);
             for i in 0..m2 {
                 g0[i] += gs0[i] - gse[i];
             }

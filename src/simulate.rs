@@ -1474,6 +1474,11 @@ fn modal_model(
         load,
         gyro,
         centripetal,
+        pairs: model
+            .gyro
+            .iter()
+            .map(|&(x, y, _)| (x, y, model.centripetal[x]))
+            .collect(),
         hvib,
         omega_ref,
         constant_speed,
