@@ -178,11 +178,11 @@ impl PhysicsSource {
                     ring_teeth: case.gearbox.ring.teeth,
                     planet_teeth: case.gearbox.planet.teeth,
                 };
-                let groups = engine.compute(&input, baselines.map(|b| &b[w]))?;
-                let baseline = if as_baseline {
-                    Some(engine.baseline(&groups)?)
+                // The twin's features serve only as the baseline.
+                let (groups, baseline) = if as_baseline {
+                    (Vec::new(), Some(engine.compute_baseline(&input)?))
                 } else {
-                    None
+                    (engine.compute(&input, baselines.map(|b| &b[w]))?, None)
                 };
                 out.push(WindowFeatures {
                     groups,

@@ -680,3 +680,26 @@ fn compute_resamples_angles_and_rejects_long_measurements() {
     long.channels.iter_mut().for_each(|c| c.push(0.0));
     assert!(compute(&long, &sim, &gb, None).unwrap_err().is_input());
 }
+
+/// `compute_baseline`, which the dataset pipeline uses for every healthy twin and which skips
+/// the envelope spectra, gives exactly the baseline of the full computation, on a fresh engine
+/// and on one whose layout template is already built, and leaves the engine computing the
+/// envelope group again afterwards.
+#[test]
+fn compute_baseline_is_the_baseline_of_the_full_features() {
+    let healthy = sample(0.0, 11);
+    let faulty = sample(1.0, 12);
+    let mut full = FeatureEngine::new(FeatureConfig::default()).unwrap();
+    let groups = full.compute(&input(&healthy), None).unwrap();
+    let want = full.baseline(&groups).unwrap();
+    let mut fresh = FeatureEngine::new(FeatureConfig::default()).unwrap();
+    assert_eq!(fresh.compute_baseline(&input(&healthy)).unwrap(), want);
+    assert_eq!(full.compute_baseline(&input(&healthy)).unwrap(), want);
+    // Afterwards the envelope is computed again, and a faulty sample against either baseline
+    // gets the same features.
+    let a = full.compute(&input(&faulty), Some(&want)).unwrap();
+    let b = fresh.compute(&input(&faulty), Some(&want)).unwrap();
+    let env = group(&a, "envelope").unwrap();
+    assert!(env.values.iter().all(|v| v.is_finite()));
+    assert_eq!(a, b);
+}

@@ -518,6 +518,8 @@ pub struct FeatureEngine {
     averages: Vec<Vec<f64>>,
     indicators: IndicatorEngine,
     template: Option<(TemplateKey, Vec<FeatureGroup>)>,
+    /// Within [`FeatureEngine::compute_baseline`]: skip what a [`Baseline`] does not keep.
+    baseline_only: bool,
 }
 
 impl std::fmt::Debug for FeatureEngine {
@@ -551,6 +553,7 @@ impl FeatureEngine {
             averages: Vec::new(),
             indicators: IndicatorEngine::new(),
             template: None,
+            baseline_only: false,
         })
     }
 
@@ -563,6 +566,21 @@ impl FeatureEngine {
     /// computed (without a baseline): its `time`, `spectrum` and `angle` groups and its windowed
     /// averages, which the `baseline_difference` features compare against.
     pub fn baseline(&self, groups: &[FeatureGroup]) -> Result<Baseline> {
+        self.baseline_of(groups)
+    }
+
+    /// The [`Baseline`] of a healthy sample, as `baseline(&compute(input, None)?)` gives it, but
+    /// without computing the envelope spectra (two FFTs a channel), which no baseline keeps:
+    /// the `envelope` group of the intermediate features is NaN. The dataset pipeline computes
+    /// every run's healthy twin this way.
+    pub fn compute_baseline(&mut self, input: &FeatureInput) -> Result<Baseline> {
+        self.baseline_only = true;
+        let groups = self.compute(input, None);
+        self.baseline_only = false;
+        self.baseline_of(&groups?)
+    }
+
+    fn baseline_of(&self, groups: &[FeatureGroup]) -> Result<Baseline> {
         let mut b = Baseline::new(groups)?;
         b.averages = self.averages.clone();
         Ok(b)
@@ -958,11 +976,20 @@ impl FeatureEngine {
             }
 
             // --- envelope: around f_m, then the structural band
+            // (Not for a baseline, which keeps no envelope feature: NaN there.)
+            let env_ok = !self.baseline_only;
             let band = envelope_band(f_m, cfg.envelope_half_band, fs);
-            self.envelope_spectrum_from_spec(n, fs, band, env_max);
+            if env_ok {
+                self.envelope_spectrum_from_spec(n, fs, band, env_max);
+            }
             let b = cfg.envelope_half_band;
             for &(tname, f) in &env_targets {
-                out.push(G_ENV, self.env_amp.amplitude_at(f), || {
+                let v = if env_ok {
+                    self.env_amp.amplitude_at(f)
+                } else {
+                    f64::NAN
+                };
+                out.push(G_ENV, v, || {
                     meta(
                         format!("{ch}.env.{tname}"),
                         unit,
@@ -972,7 +999,7 @@ impl FeatureEngine {
                 });
             }
             let hf = structural_band(f_m, cfg.envelope_hf_from_mesh_orders, fs);
-            let hf_ok = hf.1 > hf.0;
+            let hf_ok = hf.1 > hf.0 && env_ok;
             if hf_ok {
                 self.envelope_spectrum_from_spec(n, fs, hf, env_max);
             }
