@@ -136,8 +136,10 @@ impl StructuralResponse {
             let modes = ring_modes(gb, cfg, fs)?;
             let warm = warmup_len(&modes, fs, n);
             let (sa, ca) = gb.mesh_pressure_angle.sin_cos();
-            // Generalised forces Q_c,n, Q_s,n of every mode: one sin/cos of φ_n per planet and
-            // sample, the orders n by complex powers e^{inφ} (modes sorted by order). Blocks of
+            // Generalised forces Q_c,n, Q_s,n of every mode: e^{iφ_n} of each planet from one
+            // sin/cos of θ_c per sample (since 0.15; one per planet and sample before, 1.0 % of
+            // benchmark-v1's instructions), the orders n by complex powers e^{inφ} (modes
+            // sorted by order). Blocks of
             // samples, so that the power recurrence and the sums run as vector loops over the
             // samples of a block (each sample sees the same operations in the same order as a
             // loop over modes per sample would give it, so the same bits).
@@ -145,13 +147,19 @@ impl StructuralResponse {
             order_of.sort_by_key(|&j| modes[j].order);
             let mut qc = vec![vec![0.0; n]; modes.len()];
             let mut qs = vec![vec![0.0; n]; modes.len()];
+            // sin and cos of φ_n = ψ_n + θ_c: those of θ_c rotated by the planet's fixed ψ_n.
+            let rot: Vec<(f64, f64)> = sim.planet_angles.iter().map(|p| p.sin_cos()).collect();
             const BLOCK: usize = 256;
-            let mut b = [[0.0; BLOCK]; 6];
-            for (p, f) in inputs.ring_mesh_force.iter().enumerate() {
-                let psi = sim.planet_angles[p];
-                for start in (0..n).step_by(BLOCK) {
-                    let len = BLOCK.min(n - start);
-                    let [c1, s1, fr, ft, c, s] = &mut b;
+            let mut b = [[0.0; BLOCK]; 8];
+            for start in (0..n).step_by(BLOCK) {
+                let len = BLOCK.min(n - start);
+                let [c1, s1, fr, ft, c, s, sc, cc] = &mut b;
+                let (sc, cc) = (&mut sc[..len], &mut cc[..len]);
+                let angle = &sim.carrier_angle[start..start + len];
+                for l in 0..len {
+                    (sc[l], cc[l]) = trig::sin_cos(angle[l]);
+                }
+                for (f, &(sp, cp)) in inputs.ring_mesh_force.iter().zip(&rot) {
                     let (c1, s1, fr, ft) = (
                         &mut c1[..len],
                         &mut s1[..len],
@@ -159,10 +167,10 @@ impl StructuralResponse {
                         &mut ft[..len],
                     );
                     let (c, s) = (&mut c[..len], &mut s[..len]);
-                    let angle = &sim.carrier_angle[start..start + len];
                     let force = &f[start..start + len];
                     for l in 0..len {
-                        (s1[l], c1[l]) = trig::sin_cos(psi + angle[l]);
+                        s1[l] = sc[l] * cp + cc[l] * sp;
+                        c1[l] = cc[l] * cp - sc[l] * sp;
                         fr[l] = force[l] * sa;
                         ft[l] = -force[l] * ca;
                         (c[l], s[l]) = (1.0, 0.0);
