@@ -47,7 +47,9 @@
 //! `sim_profile 1 exponential band ramp`: 1.888e9 → 1.671e9); every 4 lattice points (since
 //! 0.14) moves them to 4.38e-4 and 1.33e-3, a tenth of the contract's limits (5e-3, 1e-2), for
 //! another 6 % there and 3.0 % of benchmark-v1 (`generate` with `runs = 4`, one thread:
-//! 2.7454e10 → 2.6637e10 instructions).
+//! 2.7454e10 → 2.6637e10 instructions). Every 8 lattice points (15 kHz, measured 2026-12-25, not
+//! taken) quadruples them: +200 rpm ramp 2.93e-3 / 6.41e-3, ±50 rpm 3.37e-3 / 7.97e-3, the
+//! terms' own high-mode content (up to 21 kHz) then sampled below its rate.
 //!
 //! The mesh impulses J_j = ∫ k_j (w_jᵀη − e_j) dt are integrated with the same exactness, and
 //! on the band-limited path also the integrals whose derivatives `antialias` turns into the
