@@ -10,6 +10,13 @@
 //! Its one firm advantage is that it is the same code everywhere, where libm's last bit
 //! depends on the C library.
 //!
+//! Since gearsynth 0.15 [`sin_cos_cycles`] reads a 256-entry table of the series' own values
+//! and corrects by the angle-addition formulas with short series of the remainder (≤ π/256 rad),
+//! about half the operations of the series alone: −0.8 % of the dataset path's instructions at
+//! constant speed (`sim_profile 2 … band constant` minus `1 …`, 6.417e8 → 6.368e8), where the
+//! transmission error's phase is the one sine a step; more where a torque or speed fluctuation
+//! adds its own (every run of benchmark-v1).
+//!
 //! Accuracy: ≈ 1e-15 absolute against libm for arguments in cycles (test below, also at
 //! ±1234 cycles). [`sin_cos`] takes radians through one multiplication by 1/2π, which adds a
 //! phase error of at most |x| · 2.2e-16 rad (the rounding of 1/2π and of the product; 2.2e-12 rad at
@@ -22,11 +29,46 @@ const INV_TWO_PI: f64 = 0.5 * std::f64::consts::FRAC_1_PI;
 
 /// (sin 2πx, cos 2πx) for any real x (cycles), to ≈ 1e-15 absolute.
 ///
+/// Reduction to the nearest 1/256 cycle, x = k/256 + d with |d| ≤ 1/512 (exact for
+/// |x| < 2⁴⁴: k/256 and x are multiples of the ulp of x), then the angle-addition formulas
+/// from a table of (sin, cos)(2πk/256) ([`series_cycles`] at compile time) with short series
+/// of β = 2πd, |β| ≤ π/256: sin β to β⁷ and cos β to β⁶ (truncation < 1e-20). About half the
+/// operations of the series alone (gearsynth 0.15; a 4 KiB table).
+#[inline(always)]
+pub fn sin_cos_cycles(x: f64) -> (f64, f64) {
+    let k = round_near(x * TABLE_LEN as f64);
+    let d = x - k * (1.0 / TABLE_LEN as f64);
+    // (k as i64: saturating, and any index is in range after the mask.)
+    let [s0, c0] = TABLE[(k as i64 & (TABLE_LEN as i64 - 1)) as usize];
+    let b = TWO_PI * d;
+    let b2 = b * b;
+    let sb = b * (1.0 - b2 * (1.0 / 6.0) * (1.0 - b2 * (1.0 / 20.0) * (1.0 - b2 * (1.0 / 42.0))));
+    let cb = 1.0 - b2 * (1.0 / 2.0) * (1.0 - b2 * (1.0 / 12.0) * (1.0 - b2 * (1.0 / 30.0)));
+    (s0 * cb + c0 * sb, c0 * cb - s0 * sb)
+}
+
+/// Entries of the table of [`sin_cos_cycles`]: (sin, cos) of 2πk/256.
+const TABLE_LEN: usize = 256;
+static TABLE: [[f64; 2]; TABLE_LEN] = table();
+
+const fn table() -> [[f64; 2]; TABLE_LEN] {
+    let mut t = [[0.0; 2]; TABLE_LEN];
+    let mut k = 0;
+    while k < TABLE_LEN {
+        let (s, c) = series_cycles(k as f64 / TABLE_LEN as f64);
+        t[k] = [s, c];
+        k += 1;
+    }
+    t
+}
+
+/// (sin 2πx, cos 2πx) for any real x (cycles), to ≈ 1e-15 absolute, by series alone (the
+/// table of [`sin_cos_cycles`] is built from it, and its test holds the two together).
+///
 /// Reduction: r = x − round(x) ∈ [−½, ½], then quarter turns n = round(4r) and
 /// θ = 2π(r − n/4) ∈ [−π/4, π/4]; sin θ and cos θ from their Taylor series to θ¹⁵ and θ¹⁴
 /// (truncation < (π/4)¹⁶/16! ≈ 4e-16); the quarter turns rotate (sin, cos) exactly.
-#[inline(always)]
-pub fn sin_cos_cycles(x: f64) -> (f64, f64) {
+const fn series_cycles(x: f64) -> (f64, f64) {
     let r = x - round_near(x);
     let nq = round_near(4.0 * r);
     let th = TWO_PI * (r - 0.25 * nq);
@@ -73,7 +115,7 @@ pub fn sin_cos_cycles(x: f64) -> (f64, f64) {
 /// is a library call on CPUs without SSE4.1 (the portable x86-64 build). |x| ≥ 2⁵¹ is an
 /// integer already and returned as is.
 #[inline(always)]
-fn round_near(x: f64) -> f64 {
+const fn round_near(x: f64) -> f64 {
     const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
     if x.abs() < 2_251_799_813_685_248.0 {
         (x + SHIFT) - SHIFT
@@ -113,6 +155,25 @@ mod tests {
             (-3e300, -3e300),
         ] {
             assert_eq!(round_near(x), want, "{x}");
+        }
+    }
+
+    /// The table path against the series alone over many turns, and the table entries
+    /// themselves (the series at k/256, as built).
+    #[test]
+    fn table_path_matches_the_series() {
+        let mut worst = 0.0f64;
+        for i in 0..400_001 {
+            let x = -1234.5 + i as f64 * 0.006_172_839_45;
+            let (s, c) = sin_cos_cycles(x);
+            let (s0, c0) = series_cycles(x);
+            worst = worst.max((s - s0).abs()).max((c - c0).abs());
+        }
+        assert!(worst < 2e-15, "worst difference {worst:e}");
+        for (k, e) in TABLE.iter().enumerate() {
+            let (s, c) = series_cycles(k as f64 / TABLE_LEN as f64);
+            assert_eq!(*e, [s, c]);
+            assert_eq!(sin_cos_cycles(k as f64 / TABLE_LEN as f64), (s, c));
         }
     }
 
