@@ -1060,6 +1060,27 @@ unsafe fn mul_avx2(out: &mut [f64], a: &[f64], b: &[f64]) {
 
 /// Rows of m complex numbers c (c holds whole rows) stored so that Re(c · z) is one real
 /// [`dot`] with a split z: each row as [Re c₀ … Re c_{m−1}, −Im c₀ … −Im c_{m−1}].
+/// The rotation of the split modal coordinates of contact state `old` into those of `new`
+/// at a contact change, z_new = L₊,new · 2 Re(V₊,old z_old) (the state y = (η, η̇) is
+/// continuous there), as one real matrix on the split z: rows 0..m give Re z_new, rows
+/// m..2m Im z_new, each Σ_r L_new[i, r] · vyr_old[r, ·] (m, 2m, 2m). One product of 2m × 2m
+/// per contact change instead of y = vyr z and then z = L y (since gearsynth 0.15).
+fn transition(old: &Contact, new: &Contact, m: usize) -> Vec<f64> {
+    let m2 = 2 * m;
+    let mut t = vec![0.0; m2 * m2];
+    for i in 0..m {
+        for r in 0..m2 {
+            let (a, b) = (new.lre[i * m2 + r], new.lim[i * m2 + r]);
+            let row = &old.vyr[r * m2..(r + 1) * m2];
+            for c in 0..m2 {
+                t[i * m2 + c] += a * row[c];
+                t[(m + i) * m2 + c] += b * row[c];
+            }
+        }
+    }
+    t
+}
+
 /// Speed forces over mass of the translational pairs from their displacements q_T and
 /// velocities q̇_T (x, y per pair): f_x/m = 2 Δω q̇_y + Δω² q_x, f_y/m = −2 Δω q̇_x + Δω² q_y,
 /// i.e. f = −(Ω − Ω_r) G q̇ + (Ω² − Ω_r²) K_Ω q with G = 2m [[0, −1], [1, 0]] and K_Ω = m I₂
@@ -2067,6 +2088,9 @@ fn solve_general(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
 #[derive(Debug, Clone, Default)]
 pub struct ExpIntegrator {
     states: Vec<Contact>,
+    /// Per state, the transitions met from it: (index of the next state, its rotation
+    /// matrix, [`transition`]).
+    trans: Vec<Vec<(usize, Vec<f64>)>>,
     cur: usize,
     /// Modal coordinates z, the step's predictor z*, the inputs g(t), g(t − τ), g(t + τ) and
     /// the mesh part of g(t + τ): split complex vectors of m ([`split`]).
@@ -2237,10 +2261,12 @@ impl ExpIntegrator {
         self.key = vec![0; nm];
         self.scratch = StepCoef::sized(m, nm);
         self.states.clear();
+        self.trans.clear();
     }
 
-    /// Enter the contact state of the segment after t (y holds the state (η, η̇) at t):
-    /// rotate the modal coordinates and recompute the input at t on the new pieces.
+    /// Enter the contact state of the segment after t: rotate the modal coordinates into it
+    /// (from the state being left by its [`transition`] matrix; at the first entry from y,
+    /// the state (η, η̇) at t) and recompute the input at t on the new pieces.
     fn enter<S: ContactSystem + ?Sized, K: Kernels>(
         &mut self,
         sys: &mut S,
@@ -2256,23 +2282,52 @@ impl ExpIntegrator {
             // J, Q and K at t in the state being left, the new state's starting values.
             self.integrals_at::<K>(t, Fold::State);
         }
+        let old = (self.cur < self.states.len()).then_some(self.cur);
         sys.select_contact(t_mid, &mut self.key, &mut self.kf);
         let md = sys.modal();
-        let idx = match self.states.iter().position(|c| c.key == self.key) {
-            Some(i) => i,
-            None => {
-                let c = cached_contact(md, self.fingerprint, &self.key, &self.kf, h)?;
-                self.states.push(c);
-                self.states.len() - 1
-            }
+        let m = md.modes;
+        // The next state: among those already entered from the old one first (one or two).
+        let known = old.and_then(|o| {
+            self.trans[o]
+                .iter()
+                .position(|(i, _)| self.states[*i].key == self.key)
+        });
+        let idx = match known {
+            Some(p) => self.trans[old.expect("known implies old")][p].0,
+            None => match self.states.iter().position(|c| c.key == self.key) {
+                Some(i) => i,
+                None => {
+                    let c = cached_contact(md, self.fingerprint, &self.key, &self.kf, h)?;
+                    self.states.push(c);
+                    self.trans.push(Vec::new());
+                    self.states.len() - 1
+                }
+            },
         };
+        match old {
+            Some(o) => {
+                let p = match known {
+                    Some(p) => p,
+                    None => {
+                        let t = transition(&self.states[o], &self.states[idx], m);
+                        self.trans[o].push((idx, t));
+                        self.trans[o].len() - 1
+                    }
+                };
+                // z ← T z, through y as the scratch vector.
+                let t = &self.trans[o][p].1;
+                dot_rows::<K>(&t[..4 * m * m], &self.z, &mut self.y);
+                self.z.copy_from_slice(&self.y);
+            }
+            None => {
+                let c = &self.states[idx];
+                let (zr, zi) = self.z.split_at_mut(m);
+                dot_rows::<K>(&c.lre[..2 * m * m], &self.y, zr);
+                dot_rows::<K>(&c.lim[..2 * m * m], &self.y, zi);
+            }
+        }
         self.cur = idx;
         self.hist = false;
-        let c = &self.states[idx];
-        let m = md.modes;
-        let (zr, zi) = self.z.split_at_mut(m);
-        dot_rows::<K>(&c.lre[..2 * m * m], &self.y, zr);
-        dot_rows::<K>(&c.lim[..2 * m * m], &self.y, zi);
         self.zst.copy_from_slice(&self.z);
         self.input_at::<S, K>(sys, t);
         Ok(())
@@ -2328,14 +2383,13 @@ impl ExpIntegrator {
                 qdt[t] = K::dot(row, deta);
             }
         }
-        speed_forces(om - md.omega_ref, om * om - md.omega_ref * md.omega_ref, qt, qdt, &mut self.r);
-    }
-
-    /// y = Re(2 V₊ z) of the current state.
-    #[inline(always)]
-    fn state_y<K: Kernels>(&mut self) {
-        let c = &self.states[self.cur];
-        dot_rows::<K>(&c.vyr, &self.z, &mut self.y);
+        speed_forces(
+            om - md.omega_ref,
+            om * om - md.omega_ref * md.omega_ref,
+            qt,
+            qdt,
+            &mut self.r,
+        );
     }
 
     /// One step of length τ to t1 (module doc). `regular` uses the cached coefficients of the
@@ -3057,7 +3111,6 @@ impl ExpIntegrator {
             if let Some(b) = tb {
                 if b <= t + tol {
                     // A breakpoint at the current time: enter the next state without stepping.
-                    self.state_y::<K>();
                     tb = sys.next_break(b.max(t));
                     self.enter::<S, K>(sys, t, tb, hs)?;
                     continue;
@@ -3119,7 +3172,6 @@ impl ExpIntegrator {
                 next_out += 1;
             }
             if landing {
-                self.state_y::<K>();
                 tb = sys.next_break(t);
                 self.enter::<S, K>(sys, t, tb, hs)?;
             }
