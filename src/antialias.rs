@@ -262,16 +262,19 @@ fn bessel_i0(x: f64) -> f64 {
 /// Decimate one fine signal: y[k] = Σ_j h_j x[c_k − half + j], c_k = start + k R, for k < n
 /// (half = len(h)/2).
 ///
-/// Each output is summed over j in order, from −0.0 (so the result is the same to the bit as
-/// the plain loop `Iterator::sum` of the products). [`FIR_LANES`] consecutive outputs are
+/// Each output is summed over j in order, from −0.0, by fused multiply-adds
+/// s ← h_j x_i + s (one rounding a tap; [`fused_sum`] is the plain loop of it, and the result
+/// is the same to the bit on every CPU: hardware FMA and the library's `fma` both round the
+/// exact h x + s once). [`FIR_LANES`] consecutive outputs are
 /// summed side by side, so that their additions, which do not depend on each other, overlap
 /// instead of waiting for one accumulator (the plain loop is bound by the latency of one
 /// floating-point addition per tap). The samples that tap j of those outputs read are R apart
 /// in x, so x is first split into its R phases x_p[i] = x[i R + p], in which they are
-/// neighbours: the lanes then load and multiply as one vector (with AVX2 where the CPU has it;
-/// separate multiply and add, no fused multiply-add, so the bits do not depend on the CPU).
+/// neighbours: the lanes then load and multiply-add as one vector (with AVX2 and FMA where the
+/// CPU has them; elsewhere `f64::mul_add`, the same bits, slower without hardware FMA).
 /// On benchmark-v1 (callgrind, 4 runs) this took the filter from 2.82e9 to 1.37e9 instructions,
-/// from 7.4 % of the run to 3.8 %.
+/// from 7.4 % of the run to 3.8 %; the fused form (gearsynth 0.15; separate multiply and add
+/// before) one vector instruction a tap and 32 outputs instead of two.
 fn fir_decimate(x: &[f64], h: &[f64], r: usize, start: usize, n: usize) -> Vec<f64> {
     let half = h.len() / 2;
     assert!(r >= 1, "fir_decimate: decimation factor 0");
@@ -285,16 +288,22 @@ fn fir_decimate(x: &[f64], h: &[f64], r: usize, start: usize, n: usize) -> Vec<f
         );
     }
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2 (checked above).
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU supports AVX2 and FMA (checked above).
         return unsafe { fir_decimate_avx2(x, h, r, start, n) };
     }
     fir_decimate_body(x, h, r, start, n)
 }
 
-/// [`fir_decimate_body`] compiled with AVX2 (the same operations in the same order).
+/// Σ_j a_j b_j from −0.0 by fused multiply-adds in order: the plain loop of [`fir_decimate`].
+#[inline(always)]
+fn fused_sum(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).fold(-0.0, |s, (x, y)| x.mul_add(*y, s))
+}
+
+/// [`fir_decimate_body`] compiled with AVX2 and FMA (the same operations in the same order).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn fir_decimate_avx2(x: &[f64], h: &[f64], r: usize, start: usize, n: usize) -> Vec<f64> {
     fir_decimate_body(x, h, r, start, n)
 }
@@ -324,20 +333,14 @@ fn fir_decimate_body(x: &[f64], h: &[f64], r: usize, start: usize, n: usize) -> 
         for &(ph, off, hj) in &taps {
             let v = &ph[k0 + off..k0 + off + FIR_LANES];
             for l in 0..FIR_LANES {
-                acc[l] += v[l] * hj;
+                acc[l] = v[l].mul_add(hj, acc[l]);
             }
         }
         y.extend_from_slice(&acc);
     }
     for k in blocks * FIR_LANES..n {
         let c = start + k * r;
-        y.push(
-            x[c - half..=c + half]
-                .iter()
-                .zip(h)
-                .map(|(a, b)| a * b)
-                .sum(),
-        );
+        y.push(fused_sum(&x[c - half..=c + half], h));
     }
     y
 }
@@ -519,7 +522,7 @@ pub fn simulate_outputs(
 mod tests {
     use super::*;
 
-    /// The side-by-side sums give the plain per-output sums to the bit, for every remainder of
+    /// The side-by-side sums give the plain per-output fused sums to the bit, for every remainder of
     /// the output count.
     #[test]
     fn fir_decimate_is_the_plain_sum_to_the_bit() {
@@ -545,11 +548,10 @@ mod tests {
                     assert_eq!(y.len(), n);
                     for (k, v) in y.iter().enumerate() {
                         let c = start + r * k;
-                        let plain: f64 = x[c - half..=c + half]
+                        let plain = x[c - half..=c + half]
                             .iter()
                             .zip(&h)
-                            .map(|(a, b)| a * b)
-                            .sum();
+                            .fold(-0.0, |s, (a, b)| a.mul_add(*b, s));
                         assert_eq!(
                             v.to_bits(),
                             plain.to_bits(),
