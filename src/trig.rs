@@ -31,9 +31,9 @@ const INV_TWO_PI: f64 = 0.5 * std::f64::consts::FRAC_1_PI;
 ///
 /// Reduction to the nearest 1/256 cycle, x = k/256 + d with |d| ≤ 1/512 (exact for
 /// |x| < 2⁴⁴: k/256 and x are multiples of the ulp of x), then the angle-addition formulas
-/// from a table of (sin, cos)(2πk/256) (the series alone, evaluated at compile time) with short series
-/// of β = 2πd, |β| ≤ π/256: sin β to β⁷ and cos β to β⁶ (truncation < 1e-20). About half the
-/// operations of the series alone (gearsynth 0.15; a 4 KiB table).
+/// from a table of (sin, cos)(2πk/256) (the series alone, evaluated at compile time) with
+/// short series of β = 2πd, |β| ≤ π/256: sin β to β⁷ and cos β to β⁶ (truncation below
+/// 2e-20). About half the operations of the series alone (gearsynth 0.15; a 4 KiB table).
 #[inline(always)]
 pub fn sin_cos_cycles(x: f64) -> (f64, f64) {
     let k = round_near(x * TABLE_LEN as f64);
