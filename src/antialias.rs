@@ -345,10 +345,13 @@ fn fir_decimate_body(x: &[f64], h: &[f64], r: usize, start: usize, n: usize) -> 
     y
 }
 
-/// Outputs of [`fir_decimate`] summed side by side: 32, eight AVX2 registers of accumulators,
-/// so that the per-tap work of the loop (the tap, its phase and offset) is shared by 32 outputs
-/// (8 in gearsynth 0.12.0, whose lanes read samples R apart).
-const FIR_LANES: usize = 32;
+/// Outputs of [`fir_decimate`] summed side by side: 48, twelve AVX2 registers of accumulators,
+/// so that the per-tap work of the loop (the tap, its phase and offset) is shared by 48 outputs
+/// (8 in gearsynth 0.12.0, whose lanes read samples R apart; 32 until 0.15.0's fused form,
+/// whose taps are one instruction per register: 48 took the filter's instructions from
+/// 8.90e7 to 8.04e7 a simulated second, `sim_profile 2 … band constant` minus `1 …`, −0.7 %
+/// of the dataset path; the same bits, each output's sum keeps its order).
+const FIR_LANES: usize = 48;
 
 /// Simulate one run with band-limited output (see the module doc): the same contract as
 /// [`simulate::simulate`], but every displacement, velocity, acceleration and mesh-force signal
