@@ -2474,10 +2474,10 @@ impl ExpIntegrator {
             if !constant {
                 let a = (t1 - *t_speed) / *dt_speed;
                 let (gse, gs0, gsp) = (&mut gse[..m2], &gs0[..m2], &gsp[..m2]);
-                for i in 0..m2 {
-                    gse[i] = gs0[i] + a * (gs0[i] - gsp[i]);
-                    gk[i] += gse[i];
-                }
+                lanes(m2, [gs0, gsp], [gse, &mut *gk], |[g0, gp], [_, g]| {
+                    let x = g0 + a * (g0 - gp);
+                    [x, g + x]
+                });
             }
         }
         // Predictor z* = e z + a₀ g₀ + a₁ g₁' (+ a₋ g₋): z₁ = z* + a₁ ⊙ (mesh part of g₁).
@@ -2531,9 +2531,7 @@ impl ExpIntegrator {
         let bu = &mut bu[..m2];
         bu.fill(0.0);
         axpy_cols::<K>(bu, u1s, &c.bmc[..nm * m2]);
-        for (g, b) in gk.iter_mut().zip(bu.iter()) {
-            *g += b;
-        }
+        lanes(m2, [&*bu], [&mut *gk], |[b], [g]| [g + b]);
         // G₁ = ∫g and G₂ = ∬g since the state's entry (in `g1s`, `g2s`): ∫z and ∬z follow from
         // them and z where they are read (`integrals_at`), S₁ = (z − z_s − G₁)/λ.
         let (g1s, g2s) = (&mut g1s[..m2], &mut g2s[..m2]);
@@ -2651,9 +2649,7 @@ impl ExpIntegrator {
             let (g0r, g0i) = gs0.split_at_mut(m);
             dot_rows::<K>(&c.ltre[..m * nt], r, g0r);
             dot_rows::<K>(&c.ltim[..m * nt], r, g0i);
-            for i in 0..m2 {
-                g0[i] += gs0[i] - gse[i];
-            }
+            lanes(m2, [&*gs0, gse], [g0], |[s, x], [g]| [g + (s - x)]);
             *dt_speed = t1 - *t_speed;
             *t_speed = t1;
         }
