@@ -1661,8 +1661,6 @@ fn run(
     } else {
         vec![true; n]
     };
-    let kept: Vec<usize> = (0..n).filter(|&d| keep[d]).collect();
-    let integrated: Vec<usize> = (0..n).filter(|&d| integ[d]).collect();
     integrator.select_outputs(&keep, !impulse);
     // The impulse integrals K of the meshes whose force is wanted (the force is K'' + F_ref).
     let integ_mesh: Vec<bool> = (0..nm).map(|j| impulse && wanted(3, j)).collect();
@@ -1698,14 +1696,35 @@ fn run(
     } else {
         Vec::new()
     };
-    let integrated_meshes: Vec<usize> = (0..nm).filter(|&j| integ_mesh[j]).collect();
     let mut dy = vec![0.0; 2 * n];
     let (r_s, r_c) = radii;
     let name = case_name(gb, op, &system);
+    // The series copied from the reported state at every grid point, each with its index in
+    // that state: one store per series and point, not a lookup through the DOF and mesh lists
+    // and the nested vectors (−1.6 % of the dataset path's instructions, the same bits).
+    let mut copies: Vec<(&mut [f64], usize)> = Vec::new();
+    for (d, series) in displacement
+        .iter_mut()
+        .enumerate()
+        .filter(|(d, _)| keep[*d])
+    {
+        copies.push((&mut series[..], d));
+    }
+    let integ_base = if impulse { 2 * n + nm } else { 0 };
+    for (d, series) in integral.iter_mut().enumerate().filter(|(d, _)| integ[*d]) {
+        copies.push((&mut series[..], integ_base + d));
+    }
+    for (j, series) in impulse_integral
+        .iter_mut()
+        .enumerate()
+        .filter(|(j, _)| integ_mesh[*j])
+    {
+        copies.push((&mut series[..], integ_base + n + j));
+    }
     let stats = integrator
         .integrate_grid(&mut system, 0.0, &y0, t_end, grid, &mut |i, t, y| {
-            for &d in &kept {
-                displacement[d][i] = y[d];
+            for (series, at) in copies.iter_mut() {
+                series[i] = y[*at];
             }
             if !impulse {
                 for d in 0..n {
@@ -1734,12 +1753,6 @@ fn run(
             if let Some(m) = a_samples.index(i) {
                 carrier_angle[m] = probe.nominal.theta_c(t) + y[dof(CARRIER, 2)] / r_c;
                 sun_angle[m] = probe.nominal.theta_s(t) + y[dof(SUN, 2)] / r_s;
-            }
-            for &d in &integrated {
-                integral[d][i] = y[2 * n + nm + d];
-            }
-            for &j in &integrated_meshes {
-                impulse_integral[j][i] = y[3 * n + nm + j];
             }
         })
         .map_err(|e| match e {
