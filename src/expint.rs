@@ -2808,7 +2808,10 @@ impl ExpIntegrator {
                 let (yj, rest) = self.yout[2 * n..].split_at_mut(nm);
                 let impulse = &self.impulse;
                 if self.with_integrals {
-                    yj.fill(0.0);
+                    // J stays at zero here: `size` zeroes it, and only the branch below (a
+                    // run without the integrals) writes it (a fill per point was a memset
+                    // call, 0.3 % of the dataset path's instructions).
+                    debug_assert!(yj.iter().all(|&v| v == 0.0));
                     let (yq, yk) = rest.split_at_mut(n);
                     let (kint, u2s) = (&self.kint, &self.u2s);
                     dot_rows_at::<K>(&c.czr, &self.k_list, s2, |j, cz| {
