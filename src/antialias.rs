@@ -315,8 +315,17 @@ fn fir_decimate_body(x: &[f64], h: &[f64], r: usize, start: usize, n: usize) -> 
     // x index of tap 0 of output 0.
     let s0 = start - half;
     // The phases of x: phase p holds x[p], x[p + R], x[p + 2R], …
+    // (Per phase from the whole chunks of R, then the partial last chunk: `skip(p).step_by(R)`
+    // did the same for 0.4 % more of the dataset path's instructions.)
+    let chunks = x.chunks_exact(r);
+    let tail = chunks.remainder();
     let phases: Vec<Vec<f64>> = (0..r)
-        .map(|p| x.iter().skip(p).step_by(r).copied().collect())
+        .map(|p| {
+            let mut ph = Vec::with_capacity(x.len() / r + 1);
+            ph.extend(chunks.clone().map(|c| c[p]));
+            ph.extend(tail.get(p).copied());
+            ph
+        })
         .collect();
     // Tap j of output k reads x[s0 + kR + j] = phase (s0 + j) mod R at k + (s0 + j) div R.
     let taps: Vec<(&[f64], usize, f64)> = h
