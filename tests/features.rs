@@ -629,8 +629,10 @@ fn measure_then_compute_end_to_end() {
             .all(|(x, y)| x.to_bits() == y.to_bits()));
     }
 
-    // Faulty run of the same seed against the healthy baseline.
+    // Faulty run of the same seed against the healthy baseline (the helper skips the
+    // envelope spectra: the same baseline as from the full features).
     let base = gearsynth::features::baseline(&meas, &healthy_sim, &gb).unwrap();
+    assert_eq!(base, fresh.baseline(&g0b).unwrap());
     let faulty_sim = pipeline_sim(&gb, 1.0);
     let meas1 = measure(&faulty_sim, &gb, &cfg, 7).unwrap();
     let g1 = compute(&meas1, &faulty_sim, &gb, Some(&base)).unwrap();

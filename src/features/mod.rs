@@ -1372,23 +1372,63 @@ pub fn compute_parts_with(
     gb: &Gearbox,
     baseline: Option<&Baseline>,
 ) -> Result<Vec<FeatureGroup>> {
-    check_range("sampling_rate_hz", sampling_rate_hz, 1.0, 1e7, "Hz")?;
-    let n = channels.first().map_or(0, |c| c.len());
-    let (ca, sa) = aligned_angles(sim, sampling_rate_hz, n)?;
-    let input = FeatureInput {
+    let parts = Parts {
         sampling_rate_hz,
         channel_names,
         units,
         channels,
+        sensor_angles,
+    };
+    with_input(&parts, sim, gb, |input| engine.compute(input, baseline))
+}
+
+/// The sensor side of a [`FeatureInput`]: a measurement's rate, names, units, channels and
+/// sensor angles.
+struct Parts<'a> {
+    sampling_rate_hz: f64,
+    channel_names: &'a [String],
+    units: &'a [String],
+    channels: &'a [Vec<f32>],
+    sensor_angles: &'a [Option<f64>],
+}
+
+impl<'a> Parts<'a> {
+    fn of(meas: &'a Measurement) -> Self {
+        Self {
+            sampling_rate_hz: meas.sampling_rate_hz,
+            channel_names: &meas.channel_names,
+            units: &meas.units,
+            channels: &meas.channels,
+            sensor_angles: &meas.sensor_angles,
+        }
+    }
+}
+
+/// Run `f` on the [`FeatureInput`] of `parts`, with the carrier and sun angles of `sim` on the
+/// measurement's samples and the teeth and planets of `gb`.
+fn with_input<T>(
+    parts: &Parts<'_>,
+    sim: &SimResult,
+    gb: &Gearbox,
+    f: impl FnOnce(&FeatureInput) -> Result<T>,
+) -> Result<T> {
+    check_range("sampling_rate_hz", parts.sampling_rate_hz, 1.0, 1e7, "Hz")?;
+    let n = parts.channels.first().map_or(0, |c| c.len());
+    let (ca, sa) = aligned_angles(sim, parts.sampling_rate_hz, n)?;
+    let input = FeatureInput {
+        sampling_rate_hz: parts.sampling_rate_hz,
+        channel_names: parts.channel_names,
+        units: parts.units,
+        channels: parts.channels,
         carrier_angle: &ca,
         sun_angle: &sa,
         planets: gb.planets,
-        sensor_angles,
+        sensor_angles: parts.sensor_angles,
         sun_teeth: gb.sun.teeth,
         ring_teeth: gb.ring.teeth,
         planet_teeth: gb.planet.teeth,
     };
-    engine.compute(&input, baseline)
+    f(&input)
 }
 
 /// One-shot feature computation from plain slices (see [`compute_parts_with`]) on a fresh
@@ -1424,17 +1464,9 @@ pub fn compute_with(
     gb: &Gearbox,
     baseline: Option<&Baseline>,
 ) -> Result<Vec<FeatureGroup>> {
-    compute_parts_with(
-        engine,
-        meas.sampling_rate_hz,
-        &meas.channel_names,
-        &meas.units,
-        &meas.channels,
-        &meas.sensor_angles,
-        sim,
-        gb,
-        baseline,
-    )
+    with_input(&Parts::of(meas), sim, gb, |input| {
+        engine.compute(input, baseline)
+    })
 }
 
 thread_local! {
@@ -1461,11 +1493,14 @@ pub fn compute(
 }
 
 /// The healthy [`Baseline`] of a measured healthy sample (its features computed without a
-/// baseline, and its windowed averages), on the same engine as [`compute`].
+/// baseline, and its windowed averages), on the same engine as [`compute`]; by
+/// [`FeatureEngine::compute_baseline`], so without the envelope spectra that no baseline keeps
+/// (the same baseline as from the full features).
 pub fn baseline(meas: &Measurement, sim: &SimResult, gb: &Gearbox) -> Result<Baseline> {
     with_engine(|engine| {
-        let groups = compute_with(engine, meas, sim, gb, None)?;
-        engine.baseline(&groups)
+        with_input(&Parts::of(meas), sim, gb, |input| {
+            engine.compute_baseline(input)
+        })
     })
 }
 
