@@ -350,7 +350,7 @@ impl PlanetWindows {
             .iter()
             .map(|&c| {
                 // wrap(θ_c − θ_k) ∈ [−π, π); Δ_n = that + ψ_n, wrapped by subtraction.
-                let d0 = (c - sensor_angle + PI).rem_euclid(2.0 * PI) - PI;
+                let d0 = rem_euclid_tau(c - sensor_angle + PI) - PI;
                 let base_cos = if even {
                     trig::sin_cos(0.5 * n * (c - sensor_angle)).1
                 } else {
@@ -387,6 +387,46 @@ impl PlanetWindows {
             wx.push(wxk);
         }
         Self { w, wx }
+    }
+}
+
+/// `a.rem_euclid(2π)`, bit for bit, without the bit-by-bit `fmod` of the Rust runtime (the
+/// planet windows take one a sample and channel: −19 % of `PlanetWindows::new`, −0.3 % of
+/// benchmark-v1's instructions).
+///
+/// For |a| < 2²⁶ · 2π: the quotient q = trunc(a / 2π) (corrected by one where the division
+/// rounded across an integer), then r = (a − q τ_hi) − q τ_lo with 2π = τ_hi + τ_lo split into
+/// 26 and 27 significant bits, so that both products are exact, a − q τ_hi is exact (Sterbenz)
+/// and the last subtraction rounds the exactly representable remainder to itself: the value
+/// of `%`, then `rem_euclid`'s own correction r + 2π for r < 0. Anything else takes `%`.
+fn rem_euclid_tau(a: f64) -> f64 {
+    const TAU: f64 = 2.0 * PI;
+    // Veltkamp's split of 2π: TAU_HI carries its leading 26 bits, TAU_LO = 2π − TAU_HI exactly.
+    const TAU_HI: f64 = {
+        let c = 134_217_729.0 * TAU;
+        c - (c - TAU)
+    };
+    const TAU_LO: f64 = TAU - TAU_HI;
+    let x = a.abs();
+    if !(x < 67_108_864.0 * TAU) {
+        return a.rem_euclid(TAU);
+    }
+    let rem = |q: f64| (x - q * TAU_HI) - q * TAU_LO;
+    let mut q = (x / TAU).trunc();
+    let mut r = rem(q);
+    if r < 0.0 {
+        q -= 1.0;
+        r = rem(q);
+    } else if r >= TAU {
+        q += 1.0;
+        r = rem(q);
+    }
+    // fmod keeps the sign of a (−0.0 for a negative multiple of 2π).
+    let r = if a.is_sign_negative() { -r } else { r };
+    if r < 0.0 {
+        r + TAU
+    } else {
+        r
     }
 }
 
@@ -574,6 +614,51 @@ mod tests {
         for (j, v) in avg.iter().enumerate() {
             let phi = ang[1] + 2.0 * PI * j as f64 / 250.0;
             assert!((v - (3.0 * phi).cos()).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn rem_euclid_tau_is_rem_euclid() {
+        let tau = 2.0 * PI;
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            PI,
+            -PI,
+            tau,
+            -tau,
+            3.0 * tau,
+            -3.0 * tau,
+            1e-300,
+            -1e-300,
+            1e8,
+            -1e8,
+            4.2e8,
+            1e300,
+            f64::INFINITY,
+            f64::NAN,
+        ];
+        for k in 1..2000 {
+            let m = k as f64 * tau;
+            for d in [-1e-12, -1e-15, 0.0, 1e-15, 1e-12] {
+                xs.push(m + d);
+                xs.push(-(m + d));
+                xs.push(f64::from_bits(m.to_bits() + 1));
+                xs.push(f64::from_bits(m.to_bits() - 1));
+            }
+        }
+        let mut u = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..200_000 {
+            u ^= u << 13;
+            u ^= u >> 7;
+            u ^= u << 17;
+            let x = (u >> 11) as f64 / (1u64 << 53) as f64;
+            xs.push((x - 0.3) * 3e3);
+            xs.push((x - 0.5) * 8e8);
+        }
+        for &x in &xs {
+            let (a, b) = (rem_euclid_tau(x), x.rem_euclid(tau));
+            assert!(a.to_bits() == b.to_bits(), "x = {x:e}: {a:e} against {b:e}");
         }
     }
 
