@@ -408,7 +408,8 @@ fn rem_euclid_tau(a: f64) -> f64 {
     };
     const TAU_LO: f64 = TAU - TAU_HI;
     let x = a.abs();
-    if !(x < 67_108_864.0 * TAU) {
+    // (Also NaN and ±∞.)
+    if x.is_nan() || x >= 67_108_864.0 * TAU {
         return a.rem_euclid(TAU);
     }
     let rem = |q: f64| (x - q * TAU_HI) - q * TAU_LO;
