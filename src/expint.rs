@@ -735,6 +735,19 @@ trait Kernels {
     /// [`Kernels::dot`]: the AVX2 form loads b once for all four rows and reduces the four
     /// partial-sum registers together.
     fn dot4(a: [&[f64]; 4], b: &[f64]) -> [f64; 4];
+    /// [`Kernels::dot`] inlined into the caller (as [`Kernels::dot4_inline`]).
+    #[inline(always)]
+    fn dot_inline(a: &[f64], b: &[f64]) -> f64 {
+        Self::dot(a, b)
+    }
+    /// [`Kernels::dot4`] inlined into the caller, for the step's own products, whose lengths
+    /// are compile-time constants there (the loop then unrolls): only for code that runs
+    /// inside [`ExpIntegrator::grid_avx2`] (elsewhere the AVX2 form would call its
+    /// intrinsics one by one).
+    #[inline(always)]
+    fn dot4_inline(a: [&[f64]; 4], b: &[f64]) -> [f64; 4] {
+        Self::dot4(a, b)
+    }
     /// y ← y + α x (y and x of equal length).
     fn axpy(y: &mut [f64], alpha: f64, x: &[f64]);
     /// y ← y + α₀ x₀, then + α₁ x₁, + α₂ x₂, + α₃ x₃: element for element the four
@@ -803,6 +816,18 @@ impl Kernels for Avx2 {
     }
 
     #[inline(always)]
+    fn dot4_inline(a: [&[f64]; 4], b: &[f64]) -> [f64; 4] {
+        // SAFETY: as in `dot`.
+        unsafe { dot4_body(a, b) }
+    }
+
+    #[inline(always)]
+    fn dot_inline(a: &[f64], b: &[f64]) -> f64 {
+        // SAFETY: as in `dot`.
+        unsafe { dot_body(a, b) }
+    }
+
+    #[inline(always)]
     fn axpy(y: &mut [f64], alpha: f64, x: &[f64]) {
         // SAFETY: as in `dot`.
         unsafe { axpy_avx2(y, alpha, x) }
@@ -829,6 +854,17 @@ impl Kernels for Avx2 {
 #[target_feature(enable = "avx2")]
 #[inline]
 unsafe fn dot_avx2(a: &[f64], b: &[f64]) -> f64 {
+    // SAFETY: the caller's.
+    unsafe { dot_body(a, b) }
+}
+
+/// The body of [`dot_avx2`], always inlined (as [`dot4_body`]).
+///
+/// # Safety
+/// As [`dot4_body`].
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn dot_body(a: &[f64], b: &[f64]) -> f64 {
     use std::arch::x86_64::*;
     let n = a.len();
     let b = &b[..n];
@@ -866,6 +902,19 @@ unsafe fn dot_avx2(a: &[f64], b: &[f64]) -> f64 {
 #[target_feature(enable = "avx2")]
 #[inline]
 unsafe fn dot4_avx2(a: [&[f64]; 4], b: &[f64]) -> [f64; 4] {
+    // SAFETY: the caller's.
+    unsafe { dot4_body(a, b) }
+}
+
+/// The body of [`dot4_avx2`], always inlined: into `dot4_avx2`, and through
+/// [`Kernels::dot4_inline`] into the AVX2 step.
+///
+/// # Safety
+/// The CPU must support AVX2, and the caller must be compiled with it for the intrinsics to
+/// become single instructions.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn dot4_body(a: [&[f64]; 4], b: &[f64]) -> [f64; 4] {
     use std::arch::x86_64::*;
     let n = b.len();
     let rows = [&a[0][..n], &a[1][..n], &a[2][..n], &a[3][..n]];
@@ -905,23 +954,76 @@ unsafe fn dot4_avx2(a: [&[f64]; 4], b: &[f64]) -> [f64; 4] {
 /// 0 … out.len() − 1, four rows at a time ([`Kernels::dot4`]).
 #[inline(always)]
 fn dot_rows<K: Kernels>(rows: &[f64], v: &[f64], out: &mut [f64]) {
+    dot_rows_by::<K, false>(rows, v, out);
+}
+
+/// [`dot_rows`] by [`Kernels::dot4_inline`] and [`Kernels::dot_inline`]: for the step's own
+/// products, inside the AVX2 loop, where the row length is a constant and the loop unrolls.
+/// With the same for h_vib and for the outputs' projections ([`dot_rows_at_inline`]): −1.1 %
+/// of the dataset path's instructions at constant speed, −2.0 % on a ramp (the speed terms'
+/// rows), the same bits.
+#[inline(always)]
+fn dot_rows_inline<K: Kernels>(rows: &[f64], v: &[f64], out: &mut [f64]) {
+    dot_rows_by::<K, true>(rows, v, out);
+}
+
+#[inline(always)]
+fn dot_by<K: Kernels, const INLINE: bool>(a: &[f64], b: &[f64]) -> f64 {
+    if INLINE {
+        K::dot_inline(a, b)
+    } else {
+        K::dot(a, b)
+    }
+}
+
+#[inline(always)]
+fn dot4_by<K: Kernels, const INLINE: bool>(a: [&[f64]; 4], b: &[f64]) -> [f64; 4] {
+    if INLINE {
+        K::dot4_inline(a, b)
+    } else {
+        K::dot4(a, b)
+    }
+}
+
+#[inline(always)]
+fn dot_rows_by<K: Kernels, const INLINE: bool>(rows: &[f64], v: &[f64], out: &mut [f64]) {
     let len = v.len();
     let row = |r: usize| &rows[r * len..(r + 1) * len];
     let n = out.len();
     let mut r = 0;
     while r + 4 <= n {
-        out[r..r + 4].copy_from_slice(&K::dot4([row(r), row(r + 1), row(r + 2), row(r + 3)], v));
+        out[r..r + 4].copy_from_slice(&dot4_by::<K, INLINE>(
+            [row(r), row(r + 1), row(r + 2), row(r + 3)],
+            v,
+        ));
         r += 4;
     }
     for r in r..n {
-        out[r] = K::dot(row(r), v);
+        out[r] = dot_by::<K, INLINE>(row(r), v);
     }
 }
 
 /// `put(i, d)` with d = [`Kernels::dot`] of row i of `rows` (rows of `v.len()` numbers) with
 /// v, for every i in `idx` in order, four rows at a time ([`Kernels::dot4`]).
 #[inline(always)]
-fn dot_rows_at<K: Kernels>(
+fn dot_rows_at<K: Kernels>(rows: &[f64], idx: &[usize], v: &[f64], put: impl FnMut(usize, f64)) {
+    dot_rows_at_by::<K, false>(rows, idx, v, put);
+}
+
+/// [`dot_rows_at`] by [`Kernels::dot4_inline`] (as [`dot_rows_inline`]), for the outputs
+/// at grid points inside the AVX2 loop.
+#[inline(always)]
+fn dot_rows_at_inline<K: Kernels>(
+    rows: &[f64],
+    idx: &[usize],
+    v: &[f64],
+    put: impl FnMut(usize, f64),
+) {
+    dot_rows_at_by::<K, true>(rows, idx, v, put);
+}
+
+#[inline(always)]
+fn dot_rows_at_by<K: Kernels, const INLINE: bool>(
     rows: &[f64],
     idx: &[usize],
     v: &[f64],
@@ -931,13 +1033,13 @@ fn dot_rows_at<K: Kernels>(
     let row = |r: usize| &rows[r * len..(r + 1) * len];
     let mut groups = idx.chunks_exact(4);
     for g in &mut groups {
-        let d = K::dot4([row(g[0]), row(g[1]), row(g[2]), row(g[3])], v);
+        let d = dot4_by::<K, INLINE>([row(g[0]), row(g[1]), row(g[2]), row(g[3])], v);
         for (&i, d) in g.iter().zip(d) {
             put(i, d);
         }
     }
     for &i in groups.remainder() {
-        put(i, K::dot(row(i), v));
+        put(i, dot_by::<K, INLINE>(row(i), v));
     }
 }
 
@@ -2489,7 +2591,7 @@ impl ExpIntegrator {
         } else {
             cmul_sum(zs, m, [(ce, &*z), (ca0, &*g0), (ca1, &*gk)]);
         }
-        let hv = K::dot(&c.chr[..m2], zs);
+        let hv = K::dot_inline(&c.chr[..m2], zs);
         let (k, e) = (&mut k[..nm], &mut e[..nm]);
         sys.mesh_state(t1, hv, k, e);
         let (dk, s) = (&mut dk[..nm], &mut s[..nm]);
@@ -2503,7 +2605,7 @@ impl ExpIntegrator {
         // a row-by-row loop, so the same bits, but as vector loops over a and over b.
         let (gmat, gt) = (&co.g[..nm * nm], &co.gt[..nm * nm]);
         let czr = &c.czr[..nm * m2];
-        dot_rows::<K>(czr, zs, delta);
+        dot_rows_inline::<K>(czr, zs, delta);
         axpy_cols::<K>(delta, s, gt);
         // Almost always by its Neumann series (`solve_neumann`); elimination where that
         // would converge slowly or the size has no fixed-size path.
@@ -2640,15 +2742,15 @@ impl ExpIntegrator {
             std::mem::swap(r_prev, r);
             let nt = r.len();
             let (sq, z) = (&mut sq[..2 * nt], &z[..m2]);
-            dot_rows::<K>(&c.sp[..2 * nt * m2], z, sq);
+            dot_rows_inline::<K>(&c.sp[..2 * nt * m2], z, sq);
             let (qt, qdt) = sq.split_at(nt);
             speed_forces(dw, dw2, qt, qdt, r);
             // gs₋ ← gs₀, gs₀ ← L₊,η̇ Φᵀ f(t1); g(t1) += gs₀ − gs_extrapolated.
             std::mem::swap(gsp, gs0);
             let (gs0, gse, g0) = (&mut gs0[..m2], &gse[..m2], &mut g0v[..m2]);
             let (g0r, g0i) = gs0.split_at_mut(m);
-            dot_rows::<K>(&c.ltre[..m * nt], r, g0r);
-            dot_rows::<K>(&c.ltim[..m * nt], r, g0i);
+            dot_rows_inline::<K>(&c.ltre[..m * nt], r, g0r);
+            dot_rows_inline::<K>(&c.ltim[..m * nt], r, g0i);
             lanes(m2, [&*gs0, gse], [g0], |[s, x], [g]| [g + (s - x)]);
             *dt_speed = t1 - *t_speed;
             *t_speed = t1;
@@ -2727,7 +2829,7 @@ impl ExpIntegrator {
         if self.out_dofs.is_empty() {
             dot_rows::<K>(&c.oqr[..n * m2], z, &mut yout[..n]);
         } else {
-            dot_rows_at::<K>(&c.oqr, &self.out_dofs, z, |d, v| yout[d] = v);
+            dot_rows_at_inline::<K>(&c.oqr, &self.out_dofs, z, |d, v| yout[d] = v);
         }
         if !self.no_velocity {
             dot_rows::<K>(&c.ovr[..n * m2], z, &mut yout[n..2 * n]);
@@ -2814,18 +2916,18 @@ impl ExpIntegrator {
                     debug_assert!(yj.iter().all(|&v| v == 0.0));
                     let (yq, yk) = rest.split_at_mut(n);
                     let (kint, u2s) = (&self.kint, &self.u2s);
-                    dot_rows_at::<K>(&c.czr, &self.k_list, s2, |j, cz| {
+                    dot_rows_at_inline::<K>(&c.czr, &self.k_list, s2, |j, cz| {
                         yk[j] = kint[j] + (impulse[j] - fref[j] * t_s) * d - 0.5 * fref[j] * d * d
                             + ks[j] * cz
                             - u2s[j];
                     });
                     let (qint, q0) = (&self.qint, &self.q0);
-                    dot_rows_at::<K>(&c.oqr, &self.int_list, s1, |q, oq| {
+                    dot_rows_at_inline::<K>(&c.oqr, &self.int_list, s1, |q, oq| {
                         yq[q] = qint[q] + oq - q0[q] * d;
                     });
                 } else {
                     let u1s = &self.u1s;
-                    dot_rows_at::<K>(&c.czr, &self.k_list, s1, |j, cz| {
+                    dot_rows_at_inline::<K>(&c.czr, &self.k_list, s1, |j, cz| {
                         yj[j] = impulse[j] + ks[j] * cz - u1s[j];
                     });
                 }
