@@ -735,6 +735,11 @@ trait Kernels {
     /// [`Kernels::dot`]: the AVX2 form loads b once for all four rows and reduces the four
     /// partial-sum registers together.
     fn dot4(a: [&[f64]; 4], b: &[f64]) -> [f64; 4];
+    /// [`Kernels::axpy4`] inlined into the caller (as [`Kernels::dot4_inline`]).
+    #[inline(always)]
+    fn axpy4_inline(y: &mut [f64], alpha: [f64; 4], x: [&[f64]; 4]) {
+        Self::axpy4(y, alpha, x)
+    }
     /// [`Kernels::dot`] inlined into the caller (as [`Kernels::dot4_inline`]).
     #[inline(always)]
     fn dot_inline(a: &[f64], b: &[f64]) -> f64 {
@@ -825,6 +830,12 @@ impl Kernels for Avx2 {
     fn dot_inline(a: &[f64], b: &[f64]) -> f64 {
         // SAFETY: as in `dot`.
         unsafe { dot_body(a, b) }
+    }
+
+    #[inline(always)]
+    fn axpy4_inline(y: &mut [f64], alpha: [f64; 4], x: [&[f64]; 4]) {
+        // SAFETY: as in `dot`.
+        unsafe { axpy4_body(y, alpha, x) }
     }
 
     #[inline(always)]
@@ -1081,6 +1092,17 @@ unsafe fn axpy_avx2(y: &mut [f64], alpha: f64, x: &[f64]) {
 #[target_feature(enable = "avx2")]
 #[inline]
 unsafe fn axpy4_avx2(y: &mut [f64], alpha: [f64; 4], x: [&[f64]; 4]) {
+    // SAFETY: the caller's.
+    unsafe { axpy4_body(y, alpha, x) }
+}
+
+/// The body of [`axpy4_avx2`], always inlined (as [`dot4_body`]).
+///
+/// # Safety
+/// As [`dot4_body`].
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn axpy4_body(y: &mut [f64], alpha: [f64; 4], x: [&[f64]; 4]) {
     use std::arch::x86_64::*;
     let n = y.len();
     let cols = [&x[0][..n], &x[1][..n], &x[2][..n], &x[3][..n]];
@@ -1119,13 +1141,30 @@ unsafe fn axpy4_avx2(y: &mut [f64], alpha: [f64; 4], x: [&[f64]; 4]) {
 /// ([`Kernels::axpy4`]).
 #[inline(always)]
 fn axpy_cols<K: Kernels>(y: &mut [f64], alpha: &[f64], cols: &[f64]) {
+    axpy_cols_by::<K, false>(y, alpha, cols);
+}
+
+/// [`axpy_cols`] by [`Kernels::axpy4_inline`], for the step (as [`dot_rows_inline`]; G s and
+/// B_m u: −0.2 % of the dataset path's instructions, the same bits).
+#[inline(always)]
+fn axpy_cols_inline<K: Kernels>(y: &mut [f64], alpha: &[f64], cols: &[f64]) {
+    axpy_cols_by::<K, true>(y, alpha, cols);
+}
+
+#[inline(always)]
+fn axpy_cols_by<K: Kernels, const INLINE: bool>(y: &mut [f64], alpha: &[f64], cols: &[f64]) {
     let len = y.len();
     let col = |c: usize| &cols[c * len..(c + 1) * len];
     let n = alpha.len();
     let mut c = 0;
     while c + 4 <= n {
         let a = [alpha[c], alpha[c + 1], alpha[c + 2], alpha[c + 3]];
-        K::axpy4(y, a, [col(c), col(c + 1), col(c + 2), col(c + 3)]);
+        let x = [col(c), col(c + 1), col(c + 2), col(c + 3)];
+        if INLINE {
+            K::axpy4_inline(y, a, x);
+        } else {
+            K::axpy4(y, a, x);
+        }
         c += 4;
     }
     for c in c..n {
@@ -2606,7 +2645,7 @@ impl ExpIntegrator {
         let (gmat, gt) = (&co.g[..nm * nm], &co.gt[..nm * nm]);
         let czr = &c.czr[..nm * m2];
         dot_rows_inline::<K>(czr, zs, delta);
-        axpy_cols::<K>(delta, s, gt);
+        axpy_cols_inline::<K>(delta, s, gt);
         // Almost always by its Neumann series (`solve_neumann`); elimination where that
         // would converge slowly or the size has no fixed-size path.
         let solved = solve_neumann(gt, dk, delta, nm) || {
@@ -2632,7 +2671,7 @@ impl ExpIntegrator {
         // Mesh part of g₁: B_m u₁; then g₁ = g₁' + B_m u₁ (into gk).
         let bu = &mut bu[..m2];
         bu.fill(0.0);
-        axpy_cols::<K>(bu, u1s, &c.bmc[..nm * m2]);
+        axpy_cols_inline::<K>(bu, u1s, &c.bmc[..nm * m2]);
         lanes(m2, [&*bu], [&mut *gk], |[b], [g]| [g + b]);
         // G₁ = ∫g and G₂ = ∬g since the state's entry (in `g1s`, `g2s`): ∫z and ∬z follow from
         // them and z where they are read (`integrals_at`), S₁ = (z − z_s − G₁)/λ.
