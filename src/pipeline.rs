@@ -21,9 +21,11 @@
 //!    `meta/baseline_periodic_residual`, −1 where the twin was not periodic).
 //!    Otherwise (ramps, fluctuations, a periodicity check that fails) a faulted run's twin is a
 //!    second full simulation and a healthy run is measured again. A recipe's `[baseline]`
-//!    table runs the twin at a slightly different speed and load
-//!    ([`crate::dataset::recipe::BaselineSection`]); a healthy run is then simulated twice
-//!    too. (With the run's own noise seed a healthy run would be its own baseline, R = 0 to
+//!    table runs the twin at a slightly different speed and load, or (`profile = "steady"`)
+//!    at a steady condition, the run's mean speed and torque without ramp or fluctuations, as
+//!    rigs record a reference; such a twin is periodic whatever the run's profile
+//!    ([`crate::dataset::recipe::BaselineSection`]). A healthy run's twin is then a
+//!    simulation of its own too. (With the run's own noise seed a healthy run would be its own baseline, R = 0 to
 //!    rounding, and any R ≠ 0 would reveal the fault label: an oracle, not a feature.)
 //! 5. the windows and their features, with one [`FeatureEngine`] per thread.
 //!
@@ -34,7 +36,7 @@ use std::cell::RefCell;
 
 use crate::antialias::{self, AntiAlias};
 use crate::config::{CrackSite, Fault, Operating, SpeedProfileKind};
-use crate::dataset::recipe::{Recipe, RunCase};
+use crate::dataset::recipe::{BaselineProfile, Recipe, RunCase};
 use crate::dataset::source::{RunOutput, SampleSource, Window};
 use crate::error::{Error, Result};
 use crate::features::{Baseline, FeatureConfig, FeatureEngine, FeatureGroup, FeatureInput};
@@ -244,15 +246,17 @@ impl SampleSource for PhysicsSource {
     fn relative_cost(&self, case: &RunCase) -> f64 {
         let sim = &case.simulation;
         let one = sim.settle_s + sim.duration_s;
-        let runs = if case.fault.is_some() || case.baseline_operating != case.operating {
-            2.0
-        } else {
-            1.0
+        let cost = |op: &Operating| {
+            let periodic =
+                op.speed_profile == SpeedProfileKind::Constant && op.torque_fluctuation_nm == 0.0;
+            one * if periodic { 0.4 } else { 1.0 }
         };
-        let op = &case.operating;
-        let periodic =
-            op.speed_profile == SpeedProfileKind::Constant && op.torque_fluctuation_nm == 0.0;
-        runs * one * if periodic { 0.4 } else { 1.0 }
+        let twin = if case.fault.is_some() || case.baseline_operating != case.operating {
+            cost(&case.baseline_operating)
+        } else {
+            0.0
+        };
+        cost(&case.operating) + twin
     }
 
     fn run(&self, case: &RunCase) -> Result<RunOutput> {
@@ -343,10 +347,16 @@ impl SampleSource for PhysicsSource {
             ),
             ("baseline_periodic_residual".to_string(), baseline_residual),
         ];
-        if case.baseline_operating != case.operating {
+        let steady = case.baseline_profile == BaselineProfile::Steady;
+        if steady || case.baseline_operating != case.operating {
             let (rs, rt) = case.baseline_ratios;
             meta.push(("baseline_speed_ratio".to_string(), rs));
             meta.push(("baseline_torque_ratio".to_string(), rt));
+        }
+        if steady {
+            let b = &case.baseline_operating;
+            meta.push(("baseline_speed_rpm".to_string(), b.speed_rpm));
+            meta.push(("baseline_torque_nm".to_string(), b.torque_nm));
         }
         for (name, snr) in meas.channel_names.iter().zip(&meas.snr_db) {
             meta.push((format!("snr_db_{name}"), *snr));

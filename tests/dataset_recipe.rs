@@ -799,3 +799,67 @@ fn a_weight_table_leaves_out_what_it_does_not_name() {
     }
     assert!(sun > 5 && planet > 5, "sun {sun}, planet {planet}");
 }
+
+/// `[baseline] profile = "steady"`: the twin runs at the run's mean speed (the middle of a
+/// ramp, the centre of a speed fluctuation) and mean torque, without ramp or fluctuations,
+/// the spread on top of that; the run itself is as without the table; a profile that is
+/// neither "run" nor "steady" is refused naming the field.
+#[test]
+fn a_steady_baseline_runs_the_twin_at_the_runs_means() {
+    let base = recipe_with(
+        "speed_fluctuation_hz = 2.0\n",
+        "speed_fluctuation_hz = 2.0\ntorque_fluctuation_nm = 20.0\ntorque_fluctuation_hz = 3.0\n",
+    );
+    let plain = Recipe::parse(&base, "plain.toml").unwrap();
+    let steady = Recipe::parse(
+        &format!("{base}\n[baseline]\nprofile = \"steady\"\n"),
+        "s.toml",
+    )
+    .unwrap();
+    let spread = Recipe::parse(
+        &format!("{base}\n[baseline]\nprofile = \"steady\"\nspeed_rel_sd = 0.01\n"),
+        "ss.toml",
+    )
+    .unwrap();
+    let mut kinds = std::collections::BTreeSet::new();
+    for run in 0..40 {
+        let (a, b, c) = (
+            plain.sample_run(run).unwrap(),
+            steady.sample_run(run).unwrap(),
+            spread.sample_run(run).unwrap(),
+        );
+        assert_eq!(
+            a.operating, b.operating,
+            "run {run}: the run's own condition moved"
+        );
+        assert_eq!((a.fault, a.noise_seed), (b.fault, b.noise_seed));
+        let (op, tw) = (&b.operating, &b.baseline_operating);
+        kinds.insert(op.speed_profile.name());
+        let mean = match op.speed_profile {
+            SpeedProfileKind::Ramp => 0.5 * (op.speed_rpm + op.speed_end_rpm),
+            _ => op.speed_rpm,
+        };
+        assert_eq!(tw.speed_profile, SpeedProfileKind::Constant, "run {run}");
+        assert_eq!((tw.speed_rpm, tw.speed_end_rpm), (mean, mean), "run {run}");
+        assert_eq!(tw.torque_nm, op.torque_nm);
+        assert_eq!(op.torque_fluctuation_nm, 20.0);
+        assert_eq!(
+            (tw.torque_fluctuation_nm, tw.speed_fluctuation_rpm),
+            (0.0, 0.0),
+            "run {run}"
+        );
+        assert_eq!(b.baseline_ratios, (1.0, 1.0));
+        let (rs, _) = c.baseline_ratios;
+        assert!(rs != 1.0 && (rs - 1.0).abs() <= 0.03 + 1e-12);
+        let tc = &c.baseline_operating;
+        assert!((tc.speed_rpm / mean - rs).abs() < 1e-12 && tc.torque_nm == op.torque_nm);
+        assert_eq!(tc.speed_profile, SpeedProfileKind::Constant);
+    }
+    assert_eq!(
+        kinds.len(),
+        3,
+        "not every speed profile was drawn: {kinds:?}"
+    );
+    let e = err(&format!("{base}\n[baseline]\nprofile = \"ramp\"\n"));
+    assert!(e.contains("line") && e.contains("`run` or `steady`"), "{e}");
+}

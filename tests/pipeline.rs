@@ -361,3 +361,74 @@ fn run_diagnostics_in_meta_do_not_reveal_the_label() {
     }
     assert!(!h.iter().any(|(k, _)| k == "record_periodic_residual"));
 }
+
+/// `[baseline] profile = "steady"` on runs with a speed ramp and a torque fluctuation: the
+/// twin is steady at the run's means, so it comes from one period of its steady state (its
+/// periodicity residual is stored, −1 would mean a full simulation), its condition is in the
+/// meta, healthy and cracked runs store the same fields, and the comparisons read the
+/// difference of condition: a healthy run's windowed-average difference D rises far above its
+/// floor with the exact twin.
+#[test]
+fn a_steady_baseline_is_periodic_under_a_ramp_and_a_torque_fluctuation() {
+    let plain = include_str!("../datasets/benchmark-v2-easy.toml")
+        .replacen("runs = 750", "runs = 24", 1)
+        .replacen("settle_s = 0.1", "settle_s = 0.05", 1)
+        .replacen("window_length = 16384", "window_length = 4096", 1)
+        .replacen(
+            "speed_profile_weights = { constant = 1.0, ramp = 0.0, sinusoidal = 0.0 }",
+            "speed_profile_weights = { constant = 0.0, ramp = 1.0, sinusoidal = 0.0 }\n\
+             ramp_delta_rpm = 100.0\ntorque_fluctuation_nm = 20.0\ntorque_fluctuation_hz = 3.0",
+            1,
+        );
+    let text = format!("{plain}\n[baseline]\nprofile = \"steady\"\n");
+    let recipe = Recipe::parse(&text, "easy-steady.toml").unwrap();
+    let source = physics_source(&recipe).unwrap();
+    let cases: Vec<_> = (0..24).map(|r| recipe.sample_run(r).unwrap()).collect();
+    let healthy = cases.iter().find(|c| c.fault.is_none()).unwrap();
+    let cracked = cases.iter().find(|c| c.fault.is_some()).unwrap();
+    let get = |m: &[(String, f64)], k: &str| m.iter().find(|(n, _)| n == k).map(|(_, v)| *v);
+    let sun_d = |out: &gearsynth::dataset::RunOutput| {
+        out.windows[0]
+            .features
+            .iter()
+            .find(|g| g.name == "severity")
+            .unwrap()
+            .get("acc_ring_0deg.sun_windowed.baseline_difference")
+            .unwrap()
+    };
+    let exact = Recipe::parse(&plain, "easy-ramp.toml").unwrap();
+    let floor = sun_d(
+        &physics_source(&exact)
+            .unwrap()
+            .run(&exact.sample_run(healthy.run_id).unwrap())
+            .unwrap(),
+    );
+    let mut keys = Vec::new();
+    for case in [healthy, cracked] {
+        assert_eq!(case.operating.speed_end_rpm, 1100.0);
+        let out = source.run(case).unwrap();
+        let m = &out.meta;
+        let residual = get(m, "baseline_periodic_residual").unwrap();
+        assert!(
+            (0.0..1e-6).contains(&residual),
+            "twin not periodic: {residual}"
+        );
+        assert_eq!(get(m, "baseline_speed_rpm"), Some(1050.0));
+        assert_eq!(get(m, "baseline_torque_nm"), Some(300.0));
+        assert_eq!(get(m, "baseline_speed_ratio"), Some(1.0));
+        let d = sun_d(&out);
+        eprintln!(
+            "cracked {}: D {d:.4} against a steady twin (healthy, exact twin: {floor:.4})",
+            case.fault.is_some()
+        );
+        assert!(
+            d.is_finite() && d > 3.0 * floor,
+            "D {d}, exact twin's floor {floor}"
+        );
+        keys.push(m.iter().map(|(k, _)| k.clone()).collect::<Vec<_>>());
+    }
+    assert_eq!(
+        keys[0], keys[1],
+        "healthy and cracked runs store different fields"
+    );
+}

@@ -512,9 +512,19 @@ fn default_bins() -> usize {
 /// mean torque × (1 + σ_t z_t) (a speed or torque fluctuation keeps its amplitude), z standard
 /// normal truncated at ±3, drawn per run from a stream of its own (so the other labels and
 /// draws of the recipe do not change).
+///
+/// `profile = "steady"` records the baseline the way a rig usually does, at a steady condition:
+/// the run's mean sun speed over the record (the middle of a ramp, the centre of a sinusoidal
+/// fluctuation) and its mean torque, without ramp or fluctuations (the spread, if any, on top).
+/// Such a twin is periodic in the mesh cycle, so it comes from one period of its steady state
+/// ([`crate::periodic`]) instead of a second full simulation, whatever the run's own profile.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct BaselineSection {
+    /// The twin's speed and torque profile: the run's own (`"run"`, default) or steady at the
+    /// run's means (`"steady"`).
+    #[serde(default)]
+    pub profile: BaselineProfile,
     /// Relative standard deviation σ_s of the twin's speed (ramp ends and fluctuation centre
     /// alike), in [0, 0.05]. Default 0 (the run's exact speed).
     #[serde(default)]
@@ -524,15 +534,56 @@ pub struct BaselineSection {
     pub torque_rel_sd: f64,
 }
 
+/// `[baseline] profile`: the speed and torque profile of the healthy twin.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum BaselineProfile {
+    /// The run's own profile (ramp, fluctuations and all).
+    #[default]
+    Run,
+    /// Constant speed and torque at the run's means.
+    Steady,
+}
+
 impl BaselineSection {
     /// True when the twin is the run's exact condition.
     pub fn is_exact(&self) -> bool {
-        self.speed_rel_sd == 0.0 && self.torque_rel_sd == 0.0
+        self.profile == BaselineProfile::Run && !self.has_spread()
+    }
+
+    /// True when σ_s or σ_t is not 0.
+    fn has_spread(&self) -> bool {
+        self.speed_rel_sd != 0.0 || self.torque_rel_sd != 0.0
+    }
+
+    /// The twin's `[operating]` section for a run at `op`: steady at its means with
+    /// `profile = "steady"` (speed over the record: the middle of a ramp, the centre of a
+    /// sinusoidal fluctuation; torque: the mean), then speed × r_s and torque × r_t.
+    pub fn twin_section(&self, op: &OperatingSection, (rs, rt): (f64, f64)) -> OperatingSection {
+        let base = match self.profile {
+            BaselineProfile::Run => op.clone(),
+            BaselineProfile::Steady => OperatingSection {
+                speed_rpm: match op.speed_profile {
+                    SpeedProfileKind::Ramp => {
+                        0.5 * (op.speed_rpm + op.speed_end_rpm.unwrap_or(op.speed_rpm))
+                    }
+                    _ => op.speed_rpm,
+                },
+                torque_nm: op.torque_nm,
+                ..OperatingSection::default()
+            },
+        };
+        OperatingSection {
+            speed_rpm: base.speed_rpm * rs,
+            speed_end_rpm: base.speed_end_rpm.map(|v| v * rs),
+            torque_nm: base.torque_nm * rt,
+            ..base
+        }
     }
 
     /// (speed ratio, torque ratio) of run `run`'s twin: exactly (1, 1) when both σ are 0.
     pub fn ratios(&self, seed: u64, run: u64) -> (f64, f64) {
-        if self.is_exact() {
+        if !self.has_spread() {
             return (1.0, 1.0);
         }
         use rand::SeedableRng;
@@ -717,10 +768,13 @@ pub struct RunCase {
     /// The `[sensors]` table, for `SensorConfig`.
     pub sensors: toml::Value,
     /// The healthy twin's condition (`[baseline]`): `operating` itself unless the recipe
-    /// gives the baseline a spread.
+    /// gives the baseline a spread or a steady profile.
     pub baseline_operating: Operating,
-    /// (speed, torque) of the twin over the run's: (1, 1) without a `[baseline]` spread.
+    /// (speed, torque) of the twin over the run's (with `profile = "steady"`, over the run's
+    /// means): (1, 1) without a `[baseline]` spread.
     pub baseline_ratios: (f64, f64),
+    /// `[baseline] profile`.
+    pub baseline_profile: BaselineProfile,
 }
 
 impl RunCase {
@@ -1491,13 +1545,10 @@ impl Recipe {
         let baseline_operating = if self.file.baseline.is_exact() {
             operating
         } else {
-            let (rs, rt) = baseline_ratios;
-            let b = OperatingSection {
-                speed_rpm: operating_section.speed_rpm * rs,
-                speed_end_rpm: operating_section.speed_end_rpm.map(|v| v * rs),
-                torque_nm: operating_section.torque_nm * rt,
-                ..operating_section
-            };
+            let b = self
+                .file
+                .baseline
+                .twin_section(&operating_section, baseline_ratios);
             Operating::from_section(&b).map_err(|e| {
                 ctx(match e {
                     Error::Input(mut ie) => {
@@ -1527,6 +1578,7 @@ impl Recipe {
             sensors: self.file.sensors.clone(),
             baseline_operating,
             baseline_ratios,
+            baseline_profile: self.file.baseline.profile,
         })
     }
 }
