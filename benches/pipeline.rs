@@ -61,5 +61,46 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// benchmark-v1's mix of runs end to end: the 8 runs of `--shard 7/8` of the recipe with
+/// `runs = 64` (4 at constant speed, 2 healthy; every run with a torque fluctuation), 32
+/// one-second samples an iteration, each run with an empty contact-state cache as the
+/// generator meets it, healthy reference included. With the recipe's steady reference and with
+/// the run's exact profile as reference (the recipe without its `[baseline]` table), on one
+/// thread and on two (rayon). Throughput is in samples.
+fn bench_v1(c: &mut Criterion) {
+    use rayon::prelude::*;
+    let steady =
+        include_str!("../datasets/benchmark-v1.toml").replacen("runs = 2500", "runs = 64", 1);
+    let table = "[baseline]\nprofile = \"steady\"\n";
+    assert!(steady.contains(table));
+    let exact = steady.replacen(table, "", 1);
+    let mut g = c.benchmark_group("benchmark_v1");
+    g.sample_size(10);
+    g.throughput(criterion::Throughput::Elements(32));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    for (reference, text) in [("steady reference", &steady), ("exact twin", &exact)] {
+        let recipe = Recipe::parse(text, "benchmark-v1-64.toml").unwrap();
+        let source = PhysicsSource::new(&recipe).unwrap();
+        let cases: Vec<RunCase> = (7..64)
+            .step_by(8)
+            .map(|r| recipe.sample_run(r).unwrap())
+            .collect();
+        let run = |case: &RunCase| {
+            gearsynth::expint::clear_state_cache();
+            source.run(black_box(case)).unwrap()
+        };
+        g.bench_function(format!("8-run mix, {reference}, one thread"), |b| {
+            b.iter(|| cases.iter().map(run).count())
+        });
+        g.bench_function(format!("8-run mix, {reference}, two threads"), |b| {
+            b.iter(|| pool.install(|| cases.par_iter().map(run).count()))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, bench_v1);
 criterion_main!(benches);
