@@ -25,8 +25,9 @@
 //!    at a steady condition, the run's mean speed and torque without ramp or fluctuations, as
 //!    rigs record a reference; such a twin is periodic whatever the run's profile
 //!    ([`crate::dataset::recipe::BaselineSection`]). A healthy run's twin is then a
-//!    simulation of its own too. (With the run's own noise seed a healthy run would be its own baseline, R = 0 to
-//!    rounding, and any R ≠ 0 would reveal the fault label: an oracle, not a feature.)
+//!    simulation of its own too. (With the run's own noise seed a healthy run would be its
+//!    own baseline, R = 0 to rounding, and any R ≠ 0 would reveal the fault label: an
+//!    oracle, not a feature.)
 //! 5. the windows and their features, with one [`FeatureEngine`] per thread.
 //!
 //! Severity label: 1 − K_min,cracked / K_min,healthy of the faulted mesh (0 when healthy), the
