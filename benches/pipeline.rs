@@ -93,10 +93,10 @@ fn bench_v1(c: &mut Criterion) {
             source.run(black_box(case)).unwrap()
         };
         g.bench_function(format!("8-run mix, {reference}, one thread"), |b| {
-            b.iter(|| cases.iter().map(run).count())
+            b.iter(|| cases.iter().for_each(|c| drop(black_box(run(c)))))
         });
         g.bench_function(format!("8-run mix, {reference}, two threads"), |b| {
-            b.iter(|| pool.install(|| cases.par_iter().map(run).count()))
+            b.iter(|| pool.install(|| cases.par_iter().for_each(|c| drop(black_box(run(c))))))
         });
     }
     g.finish();
