@@ -31,7 +31,8 @@
 //! Speed: the healthy tooth and foundation compliances along the contact path are integrated
 //! once per gearbox and stored as Chebyshev interpolants of τ; a crack recomputes only the
 //! cracked tooth over its contact interval (slice method, see [`crack`]). Tables are cached per
-//! (gearbox geometry × mesh × crack) in a process-wide map.
+//! (gearbox geometry × mesh × crack) in a process-wide map, cracked ones at most
+//! [`CRACKED_CACHE_LIMIT`] at a time (a dataset draws a new crack for nearly every run).
 
 pub mod crack;
 pub mod quad;
@@ -380,6 +381,13 @@ type TableKey = (Vec<u64>, MeshKind, Option<(CrackedGear, u32, [u64; 4])>);
 
 const CACHE_LIMIT: usize = 512;
 
+/// Cracked tables kept in the table cache at most; past it they are dropped (healthy ones
+/// stay). A cracked table is ≈ 70–140 kB (20–30 mesh cycles of cubic cells), and a recipe draws
+/// a new crack for almost every run, so with the general limit the cache grew by ≈ 75 kB a run
+/// up to ≈ 40 MB (benchmark-v1 on one thread: peak 91.5 MB for 16 runs, 109.4 MB for 256).
+/// A few dozen still serve recipes that repeat a handful of cracks.
+pub const CRACKED_CACHE_LIMIT: usize = 32;
+
 fn model_cache() -> &'static Mutex<HashMap<ModelKey, Arc<MeshModel>>> {
     static C: OnceLock<Mutex<HashMap<ModelKey, Arc<MeshModel>>>> = OnceLock::new();
     C.get_or_init(|| Mutex::new(HashMap::new()))
@@ -449,6 +457,9 @@ fn cached_table(
         Some((g, t, c)) => model.cracked_table(g, t, c, field)?,
     });
     let mut cache = table_cache().lock().map_err(poisoned)?;
+    if key.2.is_some() && cache.keys().filter(|k| k.2.is_some()).count() >= CRACKED_CACHE_LIMIT {
+        cache.retain(|k, _| k.2.is_none());
+    }
     if cache.len() >= CACHE_LIMIT {
         cache.clear();
     }
@@ -580,4 +591,45 @@ pub fn stiffness_warnings(gb: &Gearbox) -> Result<Vec<String>> {
         }
     }
     Ok(w)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// However many different cracks are asked for, the table cache holds at most
+    /// [`CRACKED_CACHE_LIMIT`] cracked tables, and keeps the healthy one it already had.
+    #[test]
+    fn cracked_tables_do_not_pile_up_in_the_cache() {
+        let gb = crate::config::ConfigFile::chen2013().gearbox().unwrap();
+        let healthy = cached_table(&gb, MeshKind::SunPlanet, None, "").unwrap();
+        let cracked = || {
+            table_cache()
+                .lock()
+                .unwrap()
+                .keys()
+                .filter(|k| k.2.is_some())
+                .count()
+        };
+        for i in 0..CRACKED_CACHE_LIMIT + 8 {
+            let c = Crack::from_mm_deg("crack", 0.5 + 0.01 * i as f64, 1.0, 0.2, 45.0).unwrap();
+            cached_table(
+                &gb,
+                MeshKind::SunPlanet,
+                Some((CrackedGear::Sun, 0, &c)),
+                "",
+            )
+            .unwrap();
+            assert!(
+                cracked() <= CRACKED_CACHE_LIMIT,
+                "{} cracked tables",
+                cracked()
+            );
+        }
+        let again = cached_table(&gb, MeshKind::SunPlanet, None, "").unwrap();
+        assert!(
+            Arc::ptr_eq(&healthy, &again),
+            "the healthy table was dropped"
+        );
+    }
 }
