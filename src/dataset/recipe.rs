@@ -535,7 +535,7 @@ pub struct BaselineSection {
 }
 
 /// `[baseline] profile`: the speed and torque profile of the healthy twin.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum BaselineProfile {
     /// The run's own profile (ramp, fluctuations and all).
@@ -543,6 +543,20 @@ pub enum BaselineProfile {
     Run,
     /// Constant speed and torque at the run's means.
     Steady,
+}
+
+impl<'de> Deserialize<'de> for BaselineProfile {
+    /// `"run"` or `"steady"`; anything else is refused naming the field and both values.
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let v = String::deserialize(d)?;
+        match v.as_str() {
+            "run" => Ok(Self::Run),
+            "steady" => Ok(Self::Steady),
+            other => Err(serde::de::Error::custom(format!(
+                "baseline.profile must be `run` or `steady`, got `{other}`"
+            ))),
+        }
+    }
 }
 
 impl BaselineSection {
