@@ -24,7 +24,8 @@
 //!    table runs the twin at a slightly different speed and load, or (`profile = "steady"`)
 //!    at a steady condition, the run's mean speed and torque without ramp or fluctuations, as
 //!    rigs record a reference; such a twin is periodic whatever the run's profile
-//!    ([`crate::dataset::recipe::BaselineSection`]). A healthy run's twin is then a
+//!    ([`crate::dataset::recipe::BaselineSection`]), and is one record of one window that
+//!    every window of the run is compared with ([`twin_record`]). A healthy run's twin is then a
 //!    simulation of its own too. (With the run's own noise seed a healthy run would be its
 //!    own baseline, R = 0 to rounding, and any R ≠ 0 would reveal the fault label: an
 //!    oracle, not a feature.)
@@ -36,7 +37,7 @@
 use std::cell::RefCell;
 
 use crate::antialias::{self, AntiAlias};
-use crate::config::{CrackSite, Fault, Operating, SpeedProfileKind};
+use crate::config::{CrackSite, Fault, Operating, Simulation, SpeedProfileKind};
 use crate::dataset::recipe::{BaselineProfile, Recipe, RunCase};
 use crate::dataset::source::{RunOutput, SampleSource, Window};
 use crate::error::{Error, Result};
@@ -67,14 +68,21 @@ impl PhysicsSource {
         Ok(Self { sensors, features })
     }
 
-    /// Simulate the run's gearbox with `tables` at `op` (the run's condition, or its twin's).
-    fn simulate(&self, case: &RunCase, tables: &FaultTables, op: &Operating) -> Result<SimResult> {
+    /// Simulate the run's gearbox with `tables` at `op` over `simulation` (the run's condition
+    /// and record, or its twin's).
+    fn simulate(
+        &self,
+        case: &RunCase,
+        tables: &FaultTables,
+        op: &Operating,
+        simulation: &Simulation,
+    ) -> Result<SimResult> {
         let outputs = sensor::required_outputs(&self.sensors, case.gearbox.planets);
         let sim = antialias::simulate_outputs(
             &case.gearbox,
             tables,
             op,
-            &case.simulation,
+            simulation,
             &AntiAlias::default(),
             Some(&outputs),
         )
@@ -82,14 +90,16 @@ impl PhysicsSource {
         Ok(sim)
     }
 
-    /// A simulation of the run's gearbox with `tables` at `op` from one period of `cycles` mesh
-    /// cycles (`None`: the run's own period) of its steady state, and its periodicity
-    /// residual, or `None` where that does not hold ([`periodic::simulate_periodic`]).
+    /// A simulation of the run's gearbox with `tables` at `op` over `simulation` from one
+    /// period of `cycles` mesh cycles (`None`: the run's own period) of its steady state, and
+    /// its periodicity residual, or `None` where that does not hold
+    /// ([`periodic::simulate_periodic`]).
     fn periodic(
         &self,
         case: &RunCase,
         tables: &FaultTables,
         op: &Operating,
+        simulation: &Simulation,
         cycles: Option<u64>,
         what: &str,
     ) -> Result<Option<(SimResult, f64)>> {
@@ -98,7 +108,7 @@ impl PhysicsSource {
             &case.gearbox,
             tables,
             op,
-            &case.simulation,
+            simulation,
             &AntiAlias::default(),
             Some(&outputs),
             cycles,
@@ -122,10 +132,14 @@ impl PhysicsSource {
         sensor::measure_referenced(sim, &case.gearbox, &self.sensors, seed, twin_clean_rms)
     }
 
+    /// Features of the first `windows` windows of `sim` at `op` over `simulation`.
+    #[allow(clippy::too_many_arguments)]
     fn window_features(
         &self,
         case: &RunCase,
         op: &Operating,
+        simulation: &Simulation,
+        windows: usize,
         sim: &SimResult,
         meas: &Measurement,
         baselines: Option<&[Baseline]>,
@@ -137,12 +151,12 @@ impl PhysicsSource {
         let (carrier_angle, sun_angle) = crate::simulate::nominal_angles(
             &case.gearbox,
             op,
-            &case.simulation,
+            simulation,
             sim.t0,
             sim.sampling_rate_hz,
             sim.len(),
         )?;
-        let mut out = Vec::with_capacity(case.windows_per_run);
+        let mut out = Vec::with_capacity(windows);
         ENGINE.with(|cell| -> Result<()> {
             let mut slot = cell.borrow_mut();
             if slot
@@ -154,7 +168,7 @@ impl PhysicsSource {
             }
             let engine = slot.as_mut().expect("engine just built");
             let mut chans: Vec<Vec<f32>> = vec![Vec::with_capacity(len); meas.channels.len()];
-            for w in 0..case.windows_per_run {
+            for w in 0..windows {
                 let start = w * case.window_hop;
                 let end = start + len;
                 if end > meas.channels[0].len() || end > sim.len() {
@@ -185,7 +199,9 @@ impl PhysicsSource {
                 let (groups, baseline) = if as_baseline {
                     (Vec::new(), Some(engine.compute_baseline(&input)?))
                 } else {
-                    (engine.compute(&input, baselines.map(|b| &b[w]))?, None)
+                    // One baseline per window, or one reference for all (steady profile).
+                    let b = baselines.map(|b| if b.len() == 1 { &b[0] } else { &b[w] });
+                    (engine.compute(&input, b)?, None)
                 };
                 out.push(WindowFeatures {
                     groups,
@@ -220,6 +236,22 @@ pub fn physics_source(recipe: &Recipe) -> Result<Box<dyn SampleSource>> {
     Ok(Box::new(PhysicsSource::new(recipe)?))
 }
 
+/// The healthy twin's simulation settings and the number of its windows that the baselines
+/// come from: with `[baseline] profile = "steady"` a record of one window (settling, then
+/// `window_length` samples), else the run's own record and windows.
+pub fn twin_record(case: &RunCase) -> (Simulation, usize) {
+    match case.baseline_profile {
+        BaselineProfile::Steady => (
+            Simulation {
+                duration_s: case.window_length as f64 / case.simulation.sampling_rate_hz,
+                ..case.simulation
+            },
+            1,
+        ),
+        BaselineProfile::Run => (case.simulation, case.windows_per_run),
+    }
+}
+
 /// Noise seed of a run's healthy baseline measurement: a fixed bijection of the run's seed
 /// (xor with the 64-bit golden-ratio constant), so it is reproducible and never equal to it.
 pub fn baseline_noise_seed(noise_seed: u64) -> u64 {
@@ -245,19 +277,17 @@ impl SampleSource for PhysicsSource {
     /// [`periodic`]) and counts 0.4 of that (quickstart recipe, gearsynth 0.11.0: 0.38 s of
     /// CPU per run at constant speed, 0.90 s at varying speed, with their twins).
     fn relative_cost(&self, case: &RunCase) -> f64 {
-        let sim = &case.simulation;
-        let one = sim.settle_s + sim.duration_s;
-        let cost = |op: &Operating| {
+        let cost = |op: &Operating, sim: &Simulation| {
             let periodic =
                 op.speed_profile == SpeedProfileKind::Constant && op.torque_fluctuation_nm == 0.0;
-            one * if periodic { 0.4 } else { 1.0 }
+            (sim.settle_s + sim.duration_s) * if periodic { 0.4 } else { 1.0 }
         };
         let twin = if case.fault.is_some() || case.baseline_operating != case.operating {
-            cost(&case.baseline_operating)
+            cost(&case.baseline_operating, &twin_record(case).0)
         } else {
             0.0
         };
-        cost(&case.operating) + twin
+        cost(&case.operating, &case.simulation) + twin
     }
 
     fn run(&self, case: &RunCase) -> Result<RunOutput> {
@@ -273,11 +303,12 @@ impl SampleSource for PhysicsSource {
             case,
             &tables,
             &case.operating,
+            &case.simulation,
             Some(periodic::record_cycles(&case.gearbox)),
             "",
         )? {
             Some((s, _)) => s,
-            None => self.simulate(case, &tables, &case.operating)?,
+            None => self.simulate(case, &tables, &case.operating, &case.simulation)?,
         };
         // The healthy twin (same unit and condition): the Eq. 25 / NA4 baseline, measured with
         // independent noise, and the reference power of the SNR, so that the noise level of a
@@ -286,12 +317,18 @@ impl SampleSource for PhysicsSource {
         // twin comes from its periodic steady state ([`periodic`]), for every run whatever its
         // label, so that the baseline is made the same way for healthy and faulted runs.
         let base_seed = baseline_noise_seed(case.noise_seed);
+        // A steady reference is one record of one window, compared with each of the run's
+        // windows: at a steady condition the windows of a longer record would only repeat it
+        // with other noise, and a rig takes its reference once. Otherwise the twin covers the
+        // run's record and window w is compared with the twin's window w.
+        let (twin_simulation, twin_windows) = twin_record(case);
         let hsim_owned;
         let mut baseline_residual = -1.0;
         let hsim = match self.periodic(
             case,
             &healthy,
             &case.baseline_operating,
+            &twin_simulation,
             None,
             " (healthy twin)",
         )? {
@@ -303,7 +340,8 @@ impl SampleSource for PhysicsSource {
             // A healthy run is its own twin's simulation only when the twin shares its exact
             // condition (no `[baseline]` spread).
             None if case.fault.is_some() || case.baseline_operating != case.operating => {
-                hsim_owned = self.simulate(case, &healthy, &case.baseline_operating)?;
+                hsim_owned =
+                    self.simulate(case, &healthy, &case.baseline_operating, &twin_simulation)?;
                 &hsim_owned
             }
             None => &sim,
@@ -311,12 +349,29 @@ impl SampleSource for PhysicsSource {
         let (hmeas, hreport) = self.measure(case, hsim, base_seed, None)?;
         let (meas, _) = self.measure(case, &sim, case.noise_seed, Some(&hreport.clean_rms))?;
         let baselines: Vec<Baseline> = self
-            .window_features(case, &case.baseline_operating, hsim, &hmeas, None, true)?
+            .window_features(
+                case,
+                &case.baseline_operating,
+                &twin_simulation,
+                twin_windows,
+                hsim,
+                &hmeas,
+                None,
+                true,
+            )?
             .into_iter()
             .filter_map(|w| w.baseline)
             .collect();
-        let feats =
-            self.window_features(case, &case.operating, &sim, &meas, Some(&baselines), false)?;
+        let feats = self.window_features(
+            case,
+            &case.operating,
+            &case.simulation,
+            case.windows_per_run,
+            &sim,
+            &meas,
+            Some(&baselines),
+            false,
+        )?;
         let len = case.window_length;
         let windows = feats
             .into_iter()

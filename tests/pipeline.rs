@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use dataset_support::{read_f64, read_vibration};
 use gearsynth::dataset::merge::merge;
 use gearsynth::dataset::{generate, GenerateOptions, Recipe, Shard};
-use gearsynth::pipeline::physics_source;
+use gearsynth::pipeline::{physics_source, twin_record};
 
 /// The quickstart recipe shrunk to 6 runs of two 1024-sample windows.
 fn tiny_recipe() -> Recipe {
@@ -374,6 +374,7 @@ fn a_steady_baseline_is_periodic_under_a_ramp_and_a_torque_fluctuation() {
         .replacen("runs = 750", "runs = 24", 1)
         .replacen("settle_s = 0.1", "settle_s = 0.05", 1)
         .replacen("window_length = 16384", "window_length = 4096", 1)
+        .replacen("windows_per_run = 1", "windows_per_run = 3", 1)
         .replacen(
             "speed_profile_weights = { constant = 1.0, ramp = 0.0, sinusoidal = 0.0 }",
             "speed_profile_weights = { constant = 0.0, ramp = 1.0, sinusoidal = 0.0 }\n\
@@ -387,8 +388,8 @@ fn a_steady_baseline_is_periodic_under_a_ramp_and_a_torque_fluctuation() {
     let healthy = cases.iter().find(|c| c.fault.is_none()).unwrap();
     let cracked = cases.iter().find(|c| c.fault.is_some()).unwrap();
     let get = |m: &[(String, f64)], k: &str| m.iter().find(|(n, _)| n == k).map(|(_, v)| *v);
-    let sun_d = |out: &gearsynth::dataset::RunOutput| {
-        out.windows[0]
+    let sun_d_at = |out: &gearsynth::dataset::RunOutput, w: usize| {
+        out.windows[w]
             .features
             .iter()
             .find(|g| g.name == "severity")
@@ -396,6 +397,7 @@ fn a_steady_baseline_is_periodic_under_a_ramp_and_a_torque_fluctuation() {
             .get("acc_ring_0deg.sun_windowed.baseline_difference")
             .unwrap()
     };
+    let sun_d = |out: &gearsynth::dataset::RunOutput| sun_d_at(out, 0);
     let exact = Recipe::parse(&plain, "easy-ramp.toml").unwrap();
     let floor = sun_d(
         &physics_source(&exact)
@@ -406,7 +408,14 @@ fn a_steady_baseline_is_periodic_under_a_ramp_and_a_torque_fluctuation() {
     let mut keys = Vec::new();
     for case in [healthy, cracked] {
         assert_eq!(case.operating.speed_end_rpm, 1100.0);
+        // The steady reference is one record of one window, whatever the run's window count.
+        let (twin, twin_windows) = twin_record(case);
+        assert_eq!(twin_windows, 1);
+        assert_eq!(twin.duration_s, 4096.0 / twin.sampling_rate_hz);
+        assert_eq!(twin.settle_s, case.simulation.settle_s);
+        assert_eq!(case.windows_per_run, 3);
         let out = source.run(case).unwrap();
+        assert_eq!(out.windows.len(), 3);
         let m = &out.meta;
         let residual = get(m, "baseline_periodic_residual").unwrap();
         assert!(
@@ -416,15 +425,19 @@ fn a_steady_baseline_is_periodic_under_a_ramp_and_a_torque_fluctuation() {
         assert_eq!(get(m, "baseline_speed_rpm"), Some(1050.0));
         assert_eq!(get(m, "baseline_torque_nm"), Some(300.0));
         assert_eq!(get(m, "baseline_speed_ratio"), Some(1.0));
-        let d = sun_d(&out);
-        eprintln!(
-            "cracked {}: D {d:.4} against a steady twin (healthy, exact twin: {floor:.4})",
-            case.fault.is_some()
-        );
-        assert!(
-            d.is_finite() && d > 3.0 * floor,
-            "D {d}, exact twin's floor {floor}"
-        );
+        // Every window is compared with that one reference.
+        for w in 0..3 {
+            let d = sun_d_at(&out, w);
+            eprintln!(
+                "cracked {}, window {w}: D {d:.4} against a steady twin (healthy, exact twin: \
+                 {floor:.4})",
+                case.fault.is_some()
+            );
+            assert!(
+                d.is_finite() && d > 3.0 * floor,
+                "window {w}: D {d}, exact twin's floor {floor}"
+            );
+        }
         keys.push(m.iter().map(|(k, _)| k.clone()).collect::<Vec<_>>());
     }
     assert_eq!(

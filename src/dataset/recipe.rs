@@ -517,7 +517,9 @@ fn default_bins() -> usize {
 /// the run's mean sun speed over the record (the middle of a ramp, the centre of a sinusoidal
 /// fluctuation) and its mean torque, without ramp or fluctuations (the spread, if any, on top).
 /// Such a twin is periodic in the mesh cycle, so it comes from one period of its steady state
-/// ([`crate::periodic`]) instead of a second full simulation, whatever the run's own profile.
+/// ([`crate::periodic`]) instead of a second full simulation, whatever the run's own profile,
+/// and it is recorded once: one record of one window, which every window of the run is
+/// compared with ([`crate::pipeline::twin_record`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct BaselineSection {
@@ -541,7 +543,7 @@ pub enum BaselineProfile {
     /// The run's own profile (ramp, fluctuations and all).
     #[default]
     Run,
-    /// Constant speed and torque at the run's means.
+    /// Constant speed and torque at the run's means, one window long.
     Steady,
 }
 
