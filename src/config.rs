@@ -13,6 +13,41 @@ use crate::error::{check_positive, check_range, Error, InputError, Result};
 use crate::kinematics::Kinematics;
 use crate::units::{deg, rpm_to_hz, MM, UM};
 
+/// `Deserialize` for a unit enum written as one of a few strings: anything else is refused with
+/// a message that names the key and every allowed value (`faults.q2_rule must be `refuse` or
+/// `clip_to_q0`, got `clip``), to which the TOML reader adds the line and column. serde's
+/// derived message (`unknown variant`) named the values but not the key.
+macro_rules! string_choice {
+    ($ty:ty, $key:literal, { $($name:literal => $variant:expr),+ $(,)? }) => {
+        impl<'de> serde::Deserialize<'de> for $ty {
+            fn deserialize<D: serde::Deserializer<'de>>(
+                d: D,
+            ) -> std::result::Result<Self, D::Error> {
+                let v = String::deserialize(d)?;
+                match v.as_str() {
+                    $($name => Ok($variant),)+
+                    other => Err(serde::de::Error::custom(format!(
+                        "{} must be {}, got `{other}`",
+                        $key,
+                        $crate::config::one_of(&[$($name),+])
+                    ))),
+                }
+            }
+        }
+    };
+}
+pub(crate) use string_choice;
+
+/// "`a`", "`a` or `b`", "`a`, `b` or `c`": the allowed values of a key, for messages.
+pub(crate) fn one_of(names: &[&str]) -> String {
+    let quoted: Vec<String> = names.iter().map(|n| format!("`{n}`")).collect();
+    match quoted.split_last() {
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+        None => String::new(),
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // TOML sections (edge units)
 // ---------------------------------------------------------------------------------------------
@@ -177,7 +212,7 @@ pub struct GearboxSection {
 }
 
 /// Speed-profile kinds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum SpeedProfileKind {
     /// Constant sun speed `speed_rpm`.
@@ -188,6 +223,12 @@ pub enum SpeedProfileKind {
     /// `speed_rpm + speed_fluctuation_rpm · sin(2π speed_fluctuation_hz t)`.
     Sinusoidal,
 }
+
+string_choice!(SpeedProfileKind, "operating.speed_profile", {
+    "constant" => SpeedProfileKind::Constant,
+    "ramp" => SpeedProfileKind::Ramp,
+    "sinusoidal" => SpeedProfileKind::Sinusoidal,
+});
 
 impl SpeedProfileKind {
     /// Name as written in configs and labels.
@@ -298,7 +339,7 @@ pub fn default_rtol() -> f64 {
 }
 
 /// Time integrator of a run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum IntegratorKind {
     /// Adaptive Dormand–Prince 5(4) at `rtol` ([`crate::integrate`]): the reference, with an
@@ -312,6 +353,12 @@ pub enum IntegratorKind {
     #[default]
     Exponential,
 }
+
+// `[simulation] integrator` in configs, `[signal] integrator` in recipes.
+string_choice!(IntegratorKind, "integrator", {
+    "exponential" => IntegratorKind::Exponential,
+    "dopri5" => IntegratorKind::Dopri5,
+});
 
 impl IntegratorKind {
     /// Name as written in configs, recipes and on the command line.

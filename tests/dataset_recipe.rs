@@ -863,3 +863,64 @@ fn a_steady_baseline_runs_the_twin_at_the_runs_means() {
     let e = err(&format!("{base}\n[baseline]\nprofile = \"ramp\"\n"));
     assert!(e.contains("line") && e.contains("`run` or `steady`"), "{e}");
 }
+
+/// Every key that takes one of a few names refuses any other with one line that gives the
+/// place, the key and every allowed name (serde's derived message named the values only).
+#[test]
+fn every_choice_key_is_refused_naming_the_key_and_its_names() {
+    let base = include_str!("../datasets/quickstart.toml");
+    for (from, to, want) in [
+        (
+            "tooth_index = \"uniform\"",
+            "tooth_index = \"first\"",
+            "faults.tooth_index must be `uniform` or `zero`, got `first`",
+        ),
+        (
+            "q2_rule = \"clip_to_q0\"",
+            "q2_rule = \"clip\"",
+            "faults.q2_rule must be `refuse` or `clip_to_q0`, got `clip`",
+        ),
+        (
+            "settle_s = 0.1\n",
+            "settle_s = 0.1\nintegrator = \"rk4\"\n",
+            "integrator must be `exponential` or `dopri5`, got `rk4`",
+        ),
+    ] {
+        assert_eq!(base.matches(from).count(), 1, "{from}");
+        let e = err(&base.replacen(from, to, 1));
+        assert!(e.contains("line") && e.contains(want), "{e}");
+    }
+    // The simulation configs share the operating and simulation sections.
+    let config = include_str!("../datasets/chen2013.toml").replacen(
+        "torque_nm = 300.0    # sun\n",
+        "torque_nm = 300.0    # sun\nspeed_profile = \"linear\"\n",
+        1,
+    );
+    let e = gearsynth::config::ConfigFile::parse(&config, "bad.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("line")
+            && e.contains(
+                "operating.speed_profile must be `constant`, `ramp` or `sinusoidal`, got `linear`"
+            ),
+        "{e}"
+    );
+    // The names themselves still parse.
+    for (from, to) in [
+        ("tooth_index = \"uniform\"", "tooth_index = \"zero\""),
+        ("q2_rule = \"clip_to_q0\"", "q2_rule = \"refuse\""),
+        (
+            "settle_s = 0.1\n",
+            "settle_s = 0.1\nintegrator = \"dopri5\"\n",
+        ),
+    ] {
+        // (`refuse` needs q2 ≤ q0 for every draw.)
+        let text = base.replacen(from, to, 1).replacen(
+            "q2_mm = { type = \"uniform\", min = 0.0, max = 1.0 }",
+            "q2_mm = 0.0",
+            1,
+        );
+        Recipe::parse(&text, "ok.toml").unwrap_or_else(|e| panic!("{to}: {e}"));
+    }
+}

@@ -21,6 +21,7 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
+use crate::config::string_choice;
 use crate::config::{
     Crack, CrackSite, Fault, Gearbox, GearboxSection, IntegratorKind, Operating, OperatingSection,
     Simulation, SimulationSection, SpeedProfileKind,
@@ -119,7 +120,7 @@ impl Default for LocationWeights {
 }
 
 /// Which tooth of the faulted gear is cracked.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum ToothRule {
     /// Uniform over the gear's teeth (default).
@@ -128,6 +129,11 @@ pub enum ToothRule {
     /// Always tooth 0 (the paper's single cracked tooth).
     Zero,
 }
+
+string_choice!(ToothRule, "faults.tooth_index", {
+    "uniform" => ToothRule::Uniform,
+    "zero" => ToothRule::Zero,
+});
 
 fn default_healthy() -> f64 {
     0.25
@@ -241,7 +247,7 @@ pub struct SeverityWeights {
 pub const SEVERITY_MAX_DRAWS: usize = 500;
 
 /// `faults.q2_rule`: how a q2 draw above q0 is handled.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Q2Rule {
     /// Refuse a recipe whose q2_mm can exceed its q0_mm (default).
@@ -250,6 +256,11 @@ pub enum Q2Rule {
     /// Clip q2 to the run's q0.
     ClipToQ0,
 }
+
+string_choice!(Q2Rule, "faults.q2_rule", {
+    "refuse" => Q2Rule::Refuse,
+    "clip_to_q0" => Q2Rule::ClipToQ0,
+});
 
 fn zero_dist() -> Dist {
     Dist::fixed(0.0)
@@ -547,19 +558,10 @@ pub enum BaselineProfile {
     Steady,
 }
 
-impl<'de> Deserialize<'de> for BaselineProfile {
-    /// `"run"` or `"steady"`; anything else is refused naming the field and both values.
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
-        let v = String::deserialize(d)?;
-        match v.as_str() {
-            "run" => Ok(Self::Run),
-            "steady" => Ok(Self::Steady),
-            other => Err(serde::de::Error::custom(format!(
-                "baseline.profile must be `run` or `steady`, got `{other}`"
-            ))),
-        }
-    }
-}
+string_choice!(BaselineProfile, "baseline.profile", {
+    "run" => BaselineProfile::Run,
+    "steady" => BaselineProfile::Steady,
+});
 
 impl BaselineSection {
     /// True when the twin is the run's exact condition.
