@@ -17,21 +17,34 @@ use crate::units::{deg, rpm_to_hz, MM, UM};
 /// a message that names the key and every allowed value (`faults.q2_rule must be `refuse` or
 /// `clip_to_q0`, got `clip``), to which the TOML reader adds the line and column. serde's
 /// derived message (`unknown variant`) named the values but not the key.
+/// Also gives the type `NAMES` and `from_name`, for other readers of the same names.
 macro_rules! string_choice {
     ($ty:ty, $key:literal, { $($name:literal => $variant:expr),+ $(,)? }) => {
+        impl $ty {
+            /// The names this type is written as.
+            pub const NAMES: &'static [&'static str] = &[$($name),+];
+
+            /// The value written as `name`, if any.
+            pub fn from_name(name: &str) -> Option<Self> {
+                match name {
+                    $($name => Some($variant),)+
+                    _ => None,
+                }
+            }
+        }
+
         impl<'de> serde::Deserialize<'de> for $ty {
             fn deserialize<D: serde::Deserializer<'de>>(
                 d: D,
             ) -> std::result::Result<Self, D::Error> {
                 let v = String::deserialize(d)?;
-                match v.as_str() {
-                    $($name => Ok($variant),)+
-                    other => Err(serde::de::Error::custom(format!(
-                        "{} must be {}, got `{other}`",
+                <$ty>::from_name(&v).ok_or_else(|| {
+                    serde::de::Error::custom(format!(
+                        "{} must be {}, got `{v}`",
                         $key,
-                        $crate::config::one_of(&[$($name),+])
-                    ))),
-                }
+                        $crate::config::one_of(<$ty>::NAMES)
+                    ))
+                })
             }
         }
     };
@@ -369,16 +382,14 @@ impl IntegratorKind {
         }
     }
 
-    /// Parse a name (`dopri5` or `exponential`); `Error::Input` naming `field` otherwise.
+    /// Parse a name (`exponential` or `dopri5`); `Error::Input` naming `field` otherwise.
     pub fn parse(name: &str, field: &str) -> Result<Self> {
-        match name {
-            "dopri5" => Ok(IntegratorKind::Dopri5),
-            "exponential" => Ok(IntegratorKind::Exponential),
-            other => Err(Error::input(
+        Self::from_name(name).ok_or_else(|| {
+            Error::input(
                 field,
-                format!("must be dopri5 or exponential, got {other:?}"),
-            )),
-        }
+                format!("must be {}, got `{name}`", one_of(Self::NAMES)),
+            )
+        })
     }
 }
 
