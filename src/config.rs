@@ -17,12 +17,21 @@ use crate::units::{deg, rpm_to_hz, MM, UM};
 /// a message that names the key and every allowed value (`faults.q2_rule must be `refuse` or
 /// `clip_to_q0`, got `clip``), to which the TOML reader adds the line and column. serde's
 /// derived message (`unknown variant`) named the values but not the key.
-/// Also gives the type `NAMES` and `from_name`, for other readers of the same names.
+/// Also gives the type `Serialize`, `NAMES`, `from_name` and `name`, so that these names are
+/// written once.
 macro_rules! string_choice {
-    ($ty:ty, $key:literal, { $($name:literal => $variant:expr),+ $(,)? }) => {
+    ($ty:ty, $key:literal, { $($name:literal => $variant:path),+ $(,)? }) => {
         impl $ty {
-            /// The names this type is written as.
+            /// The names this type is written as (in configs, recipes, labels and on the
+            /// command line).
             pub const NAMES: &'static [&'static str] = &[$($name),+];
+
+            /// The name this value is written as.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $($variant => $name,)+
+                }
+            }
 
             /// The value written as `name`, if any.
             pub fn from_name(name: &str) -> Option<Self> {
@@ -30,6 +39,15 @@ macro_rules! string_choice {
                     $($name => Some($variant),)+
                     _ => None,
                 }
+            }
+        }
+
+        impl serde::Serialize for $ty {
+            fn serialize<S: serde::Serializer>(
+                &self,
+                s: S,
+            ) -> std::result::Result<S::Ok, S::Error> {
+                s.serialize_str(self.name())
             }
         }
 
@@ -225,8 +243,7 @@ pub struct GearboxSection {
 }
 
 /// Speed-profile kinds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SpeedProfileKind {
     /// Constant sun speed `speed_rpm`.
     #[default]
@@ -242,17 +259,6 @@ string_choice!(SpeedProfileKind, "operating.speed_profile", {
     "ramp" => SpeedProfileKind::Ramp,
     "sinusoidal" => SpeedProfileKind::Sinusoidal,
 });
-
-impl SpeedProfileKind {
-    /// Name as written in configs and labels.
-    pub fn name(self) -> &'static str {
-        match self {
-            SpeedProfileKind::Constant => "constant",
-            SpeedProfileKind::Ramp => "ramp",
-            SpeedProfileKind::Sinusoidal => "sinusoidal",
-        }
-    }
-}
 
 fn default_speed() -> f64 {
     1000.0
@@ -352,8 +358,7 @@ pub fn default_rtol() -> f64 {
 }
 
 /// Time integrator of a run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum IntegratorKind {
     /// Adaptive Dormand–Prince 5(4) at `rtol` ([`crate::integrate`]): the reference, with an
     /// error estimate; `rtol` applies to it only.
@@ -374,14 +379,6 @@ string_choice!(IntegratorKind, "integrator", {
 });
 
 impl IntegratorKind {
-    /// Name as written in configs, recipes and on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            IntegratorKind::Exponential => "exponential",
-            IntegratorKind::Dopri5 => "dopri5",
-        }
-    }
-
     /// Parse a name (`exponential` or `dopri5`); `Error::Input` naming `field` otherwise.
     pub fn parse(name: &str, field: &str) -> Result<Self> {
         Self::from_name(name).ok_or_else(|| {

@@ -120,8 +120,7 @@ impl Default for LocationWeights {
 }
 
 /// Which tooth of the faulted gear is cracked.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ToothRule {
     /// Uniform over the gear's teeth (default).
     #[default]
@@ -247,8 +246,7 @@ pub struct SeverityWeights {
 pub const SEVERITY_MAX_DRAWS: usize = 500;
 
 /// `faults.q2_rule`: how a q2 draw above q0 is handled.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Q2Rule {
     /// Refuse a recipe whose q2_mm can exceed its q0_mm (default).
     #[default]
@@ -548,8 +546,7 @@ pub struct BaselineSection {
 }
 
 /// `[baseline] profile`: the speed and torque profile of the healthy twin.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum BaselineProfile {
     /// The run's own profile (ramp, fluctuations and all).
     #[default]
